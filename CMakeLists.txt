@@ -41,7 +41,13 @@ find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Protobuf REQUIRED)
+# Fast DDS 2.9 (Debian: libfastrtps-dev, libfastcdr-dev, fastddsgen); spdlog for process logs.
+find_package(fastcdr REQUIRED)
+find_package(fastrtps 2.9 REQUIRED)
+find_package(spdlog REQUIRED)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
 
+add_subdirectory(idl)
 add_subdirectory(common)
 add_subdirectory(tools)
 

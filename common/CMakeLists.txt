@@ -37,3 +37,11 @@ target_include_directories(atena_proto PUBLIC ${PROJECT_BINARY_DIR}/gen)
 protobuf_generate(TARGET atena_proto LANGUAGE cpp IMPORT_DIRS ${PROJECT_SOURCE_DIR}
   PROTOC_OUT_DIR ${PROJECT_BINARY_DIR}/gen)
 atena_add_lib(atena_ckpt DEPS atena_model atena_proto atena_data GLOBS checkpoint/*.cc)
+
+# The roles (agent, learner, scripted oracle) over the channel seam; no DDS here.
+atena_add_lib(atena_service DEPS atena_nav spdlog::spdlog GLOBS service/*.cc)
+# Fast DDS implementation of the channel seam, and the participant it runs on.
+atena_add_lib(atena_dds DEPS atena_service atena_idl spdlog::spdlog GLOBS dds/*.cc)
+target_compile_definitions(atena_dds PRIVATE ATENA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# What the process mains share: signal handling, logging, the common flags.
+atena_add_lib(atena_app DEPS atena_dds atena_ckpt atena_world CLI11::CLI11 spdlog::spdlog GLOBS app/*.cc)

@@ -258,9 +258,10 @@ int main(int argc, char** argv) {
         j.label = label;
         j.cfg = c;
         j.seed = static_cast<int>(s);
-        j.cfg.order_seed = static_cast<uint64_t>(s);
-        j.cfg.oracle.seed = static_cast<uint64_t>(s) * 7 + 1;
-        j.cfg.sampling.seed = static_cast<uint64_t>(s) * 13 + 5;
+        const atena::ExperimentSeeds seeds_s = atena::SeedsFor(static_cast<uint64_t>(s));
+        j.cfg.order_seed = seeds_s.order;
+        j.cfg.oracle.seed = seeds_s.oracle;
+        j.cfg.sampling.seed = seeds_s.sampling;
         jobs.push_back(j);
       }
     return jobs;

@@ -16,6 +16,16 @@ void Count(Confusion* c, bool pred, bool truth) {
 }
 }  // namespace
 
+std::vector<int> EpisodeOrder(size_t num_episodes, uint64_t order_seed, int max_episodes) {
+  std::vector<int> order(num_episodes);
+  std::iota(order.begin(), order.end(), 0);
+  model::Rng rng(order_seed);
+  for (int i = static_cast<int>(order.size()) - 1; i > 0; --i)
+    std::swap(order[i], order[rng.UniformInt(i + 1)]);
+  if (max_episodes > 0 && static_cast<size_t>(max_episodes) < order.size()) order.resize(max_episodes);
+  return order;
+}
+
 Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const NavContext& ctx,
                                        const Dataset& ds, const EpisodeSet& split,
                                        const ExperimentConfig& cfg,
@@ -24,12 +34,7 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
   int n = static_cast<int>(split.episodes.size());
   if (cfg.max_episodes > 0) n = std::min(n, cfg.max_episodes);
   if (n == 0) return Status::Error("experiment: the split has no episodes");
-  std::vector<int> order(split.episodes.size());
-  std::iota(order.begin(), order.end(), 0);
-  model::Rng rng(cfg.order_seed);
-  for (int i = static_cast<int>(order.size()) - 1; i > 0; --i)
-    std::swap(order[i], order[rng.UniformInt(i + 1)]);
-  order.resize(n);
+  const std::vector<int> order = EpisodeOrder(split.episodes.size(), cfg.order_seed, n);
 
   adapt::SamplingConfig sampling = cfg.sampling;
   sampling.total_episodes = n;

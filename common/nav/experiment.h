@@ -43,6 +43,17 @@ struct ExperimentResult {
   double active_steps_pct() const { return total_steps ? 100.0 * human_steps / total_steps : 0.0; }
 };
 
+// The seeds one experiment seed S fixes, shared by atena-bench and the distributed processes so
+// that both replay the same run: episode order S, oracle 7S+1, feedback sampling 13S+5.
+struct ExperimentSeeds {
+  uint64_t order, oracle, sampling;
+};
+inline ExperimentSeeds SeedsFor(uint64_t s) { return {s, s * 7 + 1, s * 13 + 5}; }
+
+// The streamed episodes: a seeded Fisher–Yates shuffle of the split's indices, cut to
+// `max_episodes` when > 0.
+std::vector<int> EpisodeOrder(size_t num_episodes, uint64_t order_seed, int max_episodes);
+
 // `progress(done, total)` after each episode.
 Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const NavContext& ctx,
                                        const Dataset& ds, const EpisodeSet& split,

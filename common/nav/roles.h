@@ -59,6 +59,8 @@ class LearnerCore {
   // Same, reusing `out`'s buffers (no allocation once shapes are known: the hot path).
   void ExportWeights(WeightsUpdate* out) const;
   uint64_t version() const { return version_; }
+  // Continues a previous learner's version numbering (its weights were the `initial` policy).
+  void ResumeAt(uint64_t version) { version_ = version; }
   const model::Policy<float>& policy() const { return *policy_; }
   adapt::Method method() const { return adapter_->method(); }
 

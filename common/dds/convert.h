@@ -1,0 +1,84 @@
+// Domain messages (common/service/messages.h) ↔ wire types (idl/atena.idl). FromWire checks what
+// the bytes alone can prove — schema version, sizes that must agree, finite values, checksum —
+// and names the first problem; checks that need the receiver's model (dimensions, vocabulary)
+// are the role's (common/service/validate.h).
+#pragma once
+
+#include "common/core/status.h"
+#include "common/service/messages.h"
+#include "idl/atena.h"
+#include "idl/atenaPubSubTypes.h"
+
+namespace atena::dds {
+
+// Per message type: its wire type, type support, topic and QoS profile base name (the XML holds
+// <profile>_writer and <profile>_reader).
+template <typename T>
+struct WireOf;
+template <>
+struct WireOf<TrajectoryMsg> {
+  using Type = wire::Trajectory;
+  using PubSub = wire::TrajectoryPubSubType;
+  static constexpr const char* kTopic = "atena/trajectory";
+  static constexpr const char* kProfile = "atena_trajectory";
+};
+template <>
+struct WireOf<LabelRequestMsg> {
+  using Type = wire::LabelRequest;
+  using PubSub = wire::LabelRequestPubSubType;
+  static constexpr const char* kTopic = "atena/label_request";
+  static constexpr const char* kProfile = "atena_label_request";
+};
+template <>
+struct WireOf<LabelMsg> {
+  using Type = wire::Label;
+  using PubSub = wire::LabelPubSubType;
+  static constexpr const char* kTopic = "atena/label";
+  static constexpr const char* kProfile = "atena_label";
+};
+template <>
+struct WireOf<WeightsMsg> {
+  using Type = wire::Weights;
+  using PubSub = wire::WeightsPubSubType;
+  static constexpr const char* kTopic = "atena/weights";
+  static constexpr const char* kProfile = "atena_weights";
+};
+template <>
+struct WireOf<AckMsg> {
+  using Type = wire::EpisodeAck;
+  using PubSub = wire::EpisodeAckPubSubType;
+  static constexpr const char* kTopic = "atena/ack";
+  static constexpr const char* kProfile = "atena_ack";
+};
+template <>
+struct WireOf<StatusMsg> {
+  using Type = wire::Status;
+  using PubSub = wire::StatusPubSubType;
+  static constexpr const char* kTopic = "atena/status";
+  static constexpr const char* kProfile = "atena_status";
+};
+
+// ToWire reuses `out`'s buffers (sequences keep their capacity across calls).
+void ToWire(const TrajectoryMsg& m, wire::Trajectory* out);
+void ToWire(const LabelRequestMsg& m, wire::LabelRequest* out);
+void ToWire(const LabelMsg& m, wire::Label* out);
+void ToWire(const WeightsMsg& m, wire::Weights* out);
+void ToWire(const AckMsg& m, wire::EpisodeAck* out);
+void ToWire(const StatusMsg& m, wire::Status* out);
+
+Result<TrajectoryMsg> FromWire(const wire::Trajectory& w);
+Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w);
+Result<LabelMsg> FromWire(const wire::Label& w);
+Result<WeightsMsg> FromWire(const wire::Weights& w);
+Result<AckMsg> FromWire(const wire::EpisodeAck& w);
+Result<StatusMsg> FromWire(const wire::Status& w);
+
+// Key fields only (for disposed instances).
+void KeyFromWire(const wire::Trajectory& w, TrajectoryMsg* m);
+void KeyFromWire(const wire::LabelRequest& w, LabelRequestMsg* m);
+void KeyFromWire(const wire::Label& w, LabelMsg* m);
+void KeyFromWire(const wire::Weights& w, WeightsMsg* m);
+void KeyFromWire(const wire::EpisodeAck& w, AckMsg* m);
+void KeyFromWire(const wire::Status& w, StatusMsg* m);
+
+}  // namespace atena::dds

@@ -1,0 +1,188 @@
+// The Fast DDS implementation of the channel seam (common/service/channel.h). Each endpoint uses
+// the XML profiles <WireOf<T>::kProfile>_writer / _reader, so QoS lives in deploy/dds/profiles.xml.
+//
+// Readers: the listener only wakes the worker; taking, decoding and validation (FromWire) run in
+// TryTake, on the worker's thread. The samples wait in the DDS reader's own history (KEEP_ALL where
+// nothing may be lost), so there is no second queue to bound. Rejected samples are
+// logged (spdlog) with their reason and counted (rejected()).
+#pragma once
+
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <deque>
+#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "common/dds/convert.h"
+#include "common/dds/node.h"
+#include "common/service/channel.h"
+
+namespace atena::dds {
+
+template <typename T>
+class DdsWriter final : public Writer<T>, public Endpoint, public eprosima::fastdds::dds::DataWriterListener {
+ public:
+  using W = typename WireOf<T>::Type;
+
+  static Result<DdsWriter*> Create(Node* node) {
+    auto topic = node->GetTopic(WireOf<T>::kTopic, std::make_unique<typename WireOf<T>::PubSub>());
+    if (!topic.ok()) return topic.status();
+    std::unique_ptr<DdsWriter> w(new DdsWriter());
+    w->publisher_ = node->publisher();
+    const std::string profile = std::string(WireOf<T>::kProfile) + "_writer";
+    w->writer_ = node->publisher()->create_datawriter_with_profile(*topic, profile, w.get(),
+                                                                   eprosima::fastdds::dds::StatusMask::all());
+    if (w->writer_ == nullptr)
+      return Status::Error("could not create the DDS writer for " + std::string(WireOf<T>::kTopic) +
+                           " (profile " + profile + ")");
+    return node->Adopt(std::move(w));
+  }
+
+  Status Write(const T& sample) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (writer_ == nullptr) return Status::Error("writer closed");
+    ToWire(sample, &wire_);
+    auto rc = writer_->write(&wire_, eprosima::fastrtps::rtps::InstanceHandle_t());
+    if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+      return Status::Error(std::string("DDS write on ") + WireOf<T>::kTopic + " failed (code " +
+                           std::to_string(rc()) + (rc() == 10 ? ": timeout, readers are behind" : "") + ")");
+    return Status::Ok();
+  }
+
+  int matched() const override { return matched_.load(); }
+
+  Status Flush(double timeout_s) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (writer_ == nullptr) return Status::Error("writer closed");
+    eprosima::fastrtps::Duration_t d(timeout_s);
+    if (writer_->wait_for_acknowledgments(d) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+      return Status::Error(std::string("readers of ") + WireOf<T>::kTopic + " did not acknowledge within " +
+                           std::to_string(timeout_s) + " s");
+    return Status::Ok();
+  }
+
+  void Close() override {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (writer_ != nullptr) publisher_->delete_datawriter(writer_);
+    writer_ = nullptr;
+  }
+
+  void on_publication_matched(eprosima::fastdds::dds::DataWriter*,
+                              const eprosima::fastdds::dds::PublicationMatchedStatus& info) override {
+    matched_.store(info.current_count);
+  }
+
+ private:
+  DdsWriter() = default;
+  std::mutex mu_;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+  W wire_;  // reused: sequences keep their capacity
+  std::atomic<int> matched_{0};
+};
+
+template <typename T>
+class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fastdds::dds::DataReaderListener {
+ public:
+  using W = typename WireOf<T>::Type;
+
+  static Result<DdsReader*> Create(Node* node) {
+    auto topic = node->GetTopic(WireOf<T>::kTopic, std::make_unique<typename WireOf<T>::PubSub>());
+    if (!topic.ok()) return topic.status();
+    std::unique_ptr<DdsReader> r(new DdsReader());
+    r->subscriber_ = node->subscriber();
+    const std::string profile = std::string(WireOf<T>::kProfile) + "_reader";
+    r->reader_ = node->subscriber()->create_datareader_with_profile(
+        *topic, profile, r.get(), eprosima::fastdds::dds::StatusMask::all());
+    if (r->reader_ == nullptr)
+      return Status::Error("could not create the DDS reader for " + std::string(WireOf<T>::kTopic) +
+                           " (profile " + profile + ")");
+    return node->Adopt(std::move(r));
+  }
+
+  std::optional<Result<Received<T>>> TryTake() override {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (reader_ == nullptr) return std::nullopt;
+    eprosima::fastdds::dds::SampleInfo info;
+    for (;;) {
+      const auto rc = reader_->take_next_sample(&wire_, &info);
+      if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+        if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_NO_DATA)
+          spdlog::warn("take on {} failed (code {})", WireOf<T>::kTopic, rc());
+        return std::nullopt;
+      }
+      if (info.valid_data) break;
+      if (info.instance_state == eprosima::fastdds::dds::ALIVE_INSTANCE_STATE) continue;
+      auto it = keys_.find(info.instance_handle);
+      if (it == keys_.end()) continue;  // never seen alive here: nothing to withdraw
+      Received<T> gone{std::move(it->second), true};
+      keys_.erase(it);
+      return Result<Received<T>>(std::move(gone));
+    }
+    auto m = FromWire(wire_);
+    if (!m.ok()) {
+      ++rejected_;
+      spdlog::warn("rejected a sample on {}: {}", WireOf<T>::kTopic, m.message());
+      return Result<Received<T>>(m.status());
+    }
+    KeyFromWire(wire_, &keys_[info.instance_handle]);  // for a later dispose notice
+    return Result<Received<T>>(Received<T>{std::move(m).value(), false});
+  }
+
+  void SetNotify(std::function<void()> notify) override {
+    std::lock_guard<std::mutex> lock(notify_mu_);
+    notify_ = std::move(notify);
+  }
+
+  int matched() const override { return matched_.load(); }
+  long rejected() const { return rejected_.load(); }
+
+  void Close() override {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (reader_ != nullptr) subscriber_->delete_datareader(reader_);
+    reader_ = nullptr;
+  }
+
+  // Listener: only wakes the worker, which takes and decodes the samples in TryTake.
+  void on_data_available(eprosima::fastdds::dds::DataReader*) override {
+    std::function<void()> notify;
+    {
+      std::lock_guard<std::mutex> lock(notify_mu_);
+      notify = notify_;
+    }
+    if (notify) notify();
+  }
+
+  void on_subscription_matched(eprosima::fastdds::dds::DataReader*,
+                               const eprosima::fastdds::dds::SubscriptionMatchedStatus& info) override {
+    matched_.store(info.current_count);
+  }
+
+ private:
+  DdsReader() = default;
+  std::mutex mu_;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+  W wire_;  // reused: sequences keep their capacity
+  std::mutex notify_mu_;
+  std::map<eprosima::fastrtps::rtps::InstanceHandle_t, T> keys_;  // key fields per live instance
+  std::function<void()> notify_;
+  std::atomic<int> matched_{0};
+  std::atomic<long> rejected_{0};
+};
+
+}  // namespace atena::dds

@@ -1,0 +1,14 @@
+// Checks a received trajectory against the receiver's model: what the wire decoder cannot know.
+#pragma once
+
+#include "common/core/status.h"
+#include "common/model/policy.h"
+#include "common/model/trajectory.h"
+
+namespace atena {
+
+// Feature and state widths, token ids within the vocabulary, instruction length, object widths
+// (REVERIE) and that π is a distribution. Errors name the step and the mismatch.
+Status ValidateTrajectoryFor(const Trajectory& t, const model::PolicyConfig& cfg);
+
+}  // namespace atena
