@@ -1,33 +1,58 @@
 #!/usr/bin/env bash
 # The main job, one command on a fresh Debian 12 machine: install, build, generate the embedded
-# synthetic world, pre-train the base policy if no checkpoint exists, evaluate the reference agents,
-# then stream the unseen houses through the base policy and ATENA and print the comparison.
-# (Issue 5 turns the last step into separate agent/learner/oracle processes over DDS.)
+# synthetic world, pre-train the base policy if no checkpoint exists, evaluate the reference
+# agents, then run the distributed service — learner, scripted oracle and agent as separate
+# processes over Fast DDS (loopback only) — on the unseen houses, once with the base policy
+# (no adaptation) and once with ATENA, and print the comparison. Every process it starts is
+# stopped before it exits. Logs: $ATENA_DATA_DIR/logs. DDS domain: $ATENA_DOMAIN_ID (default 0).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./deploy/install-deps.sh
-./deploy/build.sh release
+./deploy/build.sh release  # incremental: rebuilds only what changed
 bin=build/bin
 data="${ATENA_DATA_DIR:-data}"
 world="$data/world"
 ckpt="$data/r2r.ckpt"
 mkdir -p "$data"
+export ATENA_DATA_DIR="$data"
+source deploy/service-lib.sh
 if [ ! -f "$world/connectivity/scans.txt" ]; then
   echo "== generating the embedded world in $world"
   "$bin/atena-world" --out "$world" --seed 1
 fi
+eval_preds() {
+  "$bin/atena-eval" --connectivity "$world/connectivity" --episodes "$world/R2R_val_unseen.json" --predictions "$1" --line
+}
 echo "== reference agents on val_unseen (R2R)"
 for agent in reference random heuristic; do
   preds="$data/preds_r2r_${agent}.json"
   "$bin/atena-predict" --connectivity "$world/connectivity" --episodes "$world/R2R_val_unseen.json" \
     --bbox "$world/BBox" --agent "$agent" --out "$preds" 2>/dev/null
-  printf '%-10s %s\n' "$agent" "$("$bin/atena-eval" --connectivity "$world/connectivity" \
-    --episodes "$world/R2R_val_unseen.json" --predictions "$preds")"
+  printf '%-10s %s\n' "$agent" "$(eval_preds "$preds")"
 done
 if [ ! -f "$ckpt" ]; then
-  echo "== pre-training the base policy (about 3 minutes on 2 cores)"
+  echo "== pre-training the base policy (about 1-3 minutes on 2 cores)"
   "$bin/atena-pretrain" --world "$world" --task r2r --epochs 8 --out "$ckpt" > "$data/pretrain_r2r.json"
 fi
-echo "== base vs ATENA on val_unseen (R2R, severity 3), seed 1"
-"$bin/atena-bench" --checkpoint "$ckpt" --world "$world" --task r2r --methods base,tent,atena --seeds 1 \
-  --delta 0.3 --lambda 0.75 --gamma 0.1 --json "$data/quickstart_bench.json"
+
+# One streamed run over DDS: learner (METHOD) + scripted oracle + a sync agent, seed 1.
+run_service() {
+  local method="$1"
+  echo "== $method: atena-learner + atena-oracle + atena-agent over DDS (domain ${ATENA_DOMAIN_ID:-0})"
+  svc_start "learner_$method" "$bin/atena-learner" --checkpoint "$ckpt" --method "$method" --seed 1 \
+    --delta 0.3 --lambda 0.75 --gamma 0.1 --summary "$data/quickstart_learner_$method.json"
+  svc_start "oracle_$method" "$bin/atena-oracle" --world "$world" --seed 1 \
+    --summary "$data/quickstart_oracle_$method.json"
+  "$bin/atena-agent" --checkpoint "$ckpt" --world "$world" --split val_unseen --mode sync --seed 1 \
+    --predictions "$data/quickstart_preds_$method.json" --summary "$data/quickstart_agent_$method.json" \
+    2>"$ATENA_LOG_DIR/agent_$method.log"
+  svc_stop "learner_$method"
+  svc_stop "oracle_$method"
+  tail -n 1 "$ATENA_LOG_DIR/learner_$method.log"
+}
+run_service base
+run_service atena
+echo "== base vs ATENA on val_unseen (R2R, severity 3), seed 1, over DDS"
+for method in base atena; do
+  printf '%-10s %s\n' "$method" "$(eval_preds "$data/quickstart_preds_$method.json")"
+done

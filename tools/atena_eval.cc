@@ -1,6 +1,7 @@
 // atena-eval: scores a predictions file with the DUET metrics and prints one JSON object.
 // Exit codes: 0 scored, 1 bad data (message on stderr), 2 bad usage.
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -11,7 +12,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Score VLN predictions (R2R or REVERIE) with the DUET metrics; prints one JSON object."};
   atena::EvalFiles files;
   std::string task = "r2r";
-  bool per_episode = false;
+  bool per_episode = false, line = false;
   app.add_option("--connectivity", files.connectivity_dir, "Directory of <scan>_connectivity.json files")
       ->required();
   app.add_option("--episodes", files.episodes, "R2R_<split>.json or REVERIE_<split>.json")->required();
@@ -20,6 +21,7 @@ int main(int argc, char** argv) {
   app.add_option("--task", task, "r2r or reverie")->check(CLI::IsMember({"r2r", "reverie"}));
   app.add_option("--bbox", files.bbox, "REVERIE object boxes: BBox directory or BBoxes.json");
   app.add_flag("--per-episode", per_episode, "Add an 'episodes' array with every prediction's scores");
+  app.add_flag("--line", line, "Print one aligned text line (metric value ...) instead of JSON");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -37,6 +39,13 @@ int main(int argc, char** argv) {
     std::cerr << "atena-eval: " << result.message() << "\n";
     return 1;
   }
-  std::cout << atena::EvalResultToJson(*result, per_episode).dump() << "\n";
+  const nlohmann::json j = atena::EvalResultToJson(*result, per_episode);
+  if (line) {
+    for (const char* m : {"sr", "spl", "ne", "tl", "osr", "ndtw", "rgs", "rgspl"})
+      if (j.contains(m)) std::printf("%s %6.2f  ", m, j[m].get<double>());
+    std::printf("(%d episodes)\n", j["count"].get<int>());
+    return 0;
+  }
+  std::cout << j.dump() << "\n";
   return 0;
 }

@@ -12,6 +12,16 @@ Clock::duration Seconds(double s) {
   return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
 }
 constexpr const char* kSharedModel = "shared";
+
+// KEEP_ALL writers block (up to their max_blocking_time) and fail when readers are behind; acks
+// and label requests must not be lost, so they are retried for a while before giving up.
+template <typename T>
+Status WriteReliably(Writer<T>* w, const T& m, double seconds = 10) {
+  const auto deadline = Clock::now() + Seconds(seconds);
+  Status st = w->Write(m);
+  while (!st.ok() && Clock::now() < deadline) st = w->Write(m);
+  return st;
+}
 }  // namespace
 
 Status ValidateLearnerOptions(const LearnerOptions& o) {
@@ -118,7 +128,7 @@ void LearnerService::Finish(Model* m, const std::string& model_id, const Traject
   ack.weights_version = m->core->version();
   ack.updated = r.updated;
   ack.route = route;
-  Status st = ports_.acks->Write(ack);
+  Status st = WriteReliably(ports_.acks, ack);
   std::lock_guard<std::mutex> lock(stats_mu_);
   if (!st.ok()) {
     ++stats_.publish_errors;
@@ -148,7 +158,7 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
     ack.episode_uid = t.episode_uid;
     ack.model_id = options_.model_per_agent ? t.agent_id : kSharedModel;
     ack.weights_version = mr.ok() ? mr.value()->core->version() : 0;
-    (void)ports_.acks->Write(ack);
+    (void)WriteReliably(ports_.acks, ack);
     return;
   }
   Model* m = *mr;
@@ -176,7 +186,7 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
   req.pred_obj_id = t.traj.pred_obj_id;
   req.policy_version = t.traj.policy_version;
   req.requested_unix_ms = UnixMs();
-  Status st = ports_.requests->Write(req);
+  Status st = WriteReliably(ports_.requests, req);
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
     ++stats_.human_requested;
@@ -220,7 +230,7 @@ void LearnerService::CloseRequest(const std::string& agent_id, uint64_t uid, con
   closed.open = false;
   closed.closed_by = by;
   closed.learner_id = options_.learner_id;
-  Status st = ports_.requests->Write(closed);
+  Status st = WriteReliably(ports_.requests, closed);
   if (!st.ok()) {
     spdlog::warn("learner: closing the label request of {} episode {} failed: {}", agent_id, uid,
                  st.message());
@@ -254,7 +264,7 @@ void LearnerService::ExpireHuman(Clock::time_point now) {
       ack.episode_uid = p.traj.episode_uid;
       ack.model_id = p.model_id;
       ack.weights_version = (*mr)->core->version();
-      (void)ports_.acks->Write(ack);
+      (void)WriteReliably(ports_.acks, ack);
       std::lock_guard<std::mutex> lock(stats_mu_);
       stats_.last_ms = NowMs();
     }

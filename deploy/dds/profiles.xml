@@ -15,9 +15,11 @@
   for samples that size (../shared/GUIDE.md §6).
 
   Endpoints (one writer and one reader profile per topic; see idl/atena.idl)
-    trajectory, label, ack   RELIABLE + KEEP_ALL with explicit limits: nothing is dropped while the
-                             writer lives; a full writer history blocks write() up to 1 s, and the
-                             caller retries.
+    trajectory, label, ack   RELIABLE + KEEP_ALL with explicit limits (64 instances = agents or
+                             labelers; 256 trajectories / 1024 labels or acks each, unacknowledged):
+                             nothing is dropped while the writer lives; a full writer history
+                             blocks write() up to 1 s, and the caller retries. Heartbeats every
+                             50 ms so that acknowledgements free the histories quickly.
     weights                  RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per model: a late agent gets
                              the current weights.
     label_request            RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per request: each request's
@@ -86,9 +88,9 @@
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>4096</max_samples>
+          <max_samples>16384</max_samples>
           <max_instances>64</max_instances>
-          <max_samples_per_instance>64</max_samples_per_instance>
+          <max_samples_per_instance>256</max_samples_per_instance>
           <allocated_samples>8</allocated_samples>
         </resourceLimitsQos>
       </topic>
@@ -99,15 +101,20 @@
         </reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <times>
+        <!-- Readers acknowledge on heartbeats: at Fast DDS's default 3 s a KEEP_ALL history fills
+             with samples already delivered but not yet acknowledged, and write() blocks. -->
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_trajectory_reader">
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>4096</max_samples>
+          <max_samples>16384</max_samples>
           <max_instances>64</max_instances>
-          <max_samples_per_instance>64</max_samples_per_instance>
+          <max_samples_per_instance>256</max_samples_per_instance>
           <allocated_samples>8</allocated_samples>
         </resourceLimitsQos>
       </topic>
@@ -123,9 +130,9 @@
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>4096</max_samples>
+          <max_samples>65536</max_samples>
           <max_instances>64</max_instances>
-          <max_samples_per_instance>64</max_samples_per_instance>
+          <max_samples_per_instance>1024</max_samples_per_instance>
           <allocated_samples>16</allocated_samples>
         </resourceLimitsQos>
       </topic>
@@ -136,15 +143,20 @@
         </reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <times>
+        <!-- Readers acknowledge on heartbeats: at Fast DDS's default 3 s a KEEP_ALL history fills
+             with samples already delivered but not yet acknowledged, and write() blocks. -->
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_label_reader">
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>4096</max_samples>
+          <max_samples>65536</max_samples>
           <max_instances>64</max_instances>
-          <max_samples_per_instance>64</max_samples_per_instance>
+          <max_samples_per_instance>1024</max_samples_per_instance>
           <allocated_samples>16</allocated_samples>
         </resourceLimitsQos>
       </topic>
@@ -160,9 +172,9 @@
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>4096</max_samples>
+          <max_samples>65536</max_samples>
           <max_instances>64</max_instances>
-          <max_samples_per_instance>64</max_samples_per_instance>
+          <max_samples_per_instance>1024</max_samples_per_instance>
           <allocated_samples>16</allocated_samples>
         </resourceLimitsQos>
       </topic>
@@ -173,15 +185,20 @@
         </reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <times>
+        <!-- Readers acknowledge on heartbeats: at Fast DDS's default 3 s a KEEP_ALL history fills
+             with samples already delivered but not yet acknowledged, and write() blocks. -->
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_ack_reader">
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>4096</max_samples>
+          <max_samples>65536</max_samples>
           <max_instances>64</max_instances>
-          <max_samples_per_instance>64</max_samples_per_instance>
+          <max_samples_per_instance>1024</max_samples_per_instance>
           <allocated_samples>16</allocated_samples>
         </resourceLimitsQos>
       </topic>
@@ -207,6 +224,10 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
+      <times>
+        <!-- A lost fragment of a Weights sample is repaired on the next heartbeat. -->
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_weights_reader">
