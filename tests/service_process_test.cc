@@ -167,6 +167,7 @@ TEST_F(ServiceProcessTest, AsyncLosesNothingAndNeverWaits) {
   EXPECT_EQ(a["wait_ms"]["max"].get<double>(), 0.0);
   EXPECT_EQ(a["publish_retries"], 0);
   EXPECT_EQ(a["backlog_left"], 0);
+  EXPECT_EQ(a["unacknowledged"], false);
   EXPECT_EQ(l["received"], 50);  // every trajectory arrived
   EXPECT_EQ(l["decode_rejected"], 0);
   EXPECT_EQ(l["rejected"], 0);

@@ -145,6 +145,7 @@ int main(int argc, char** argv) {
   out["backlog_dropped"] = s.backlog_dropped;
   out["backlog_left"] = s.backlog_left;
   out["initial_version"] = s.initial_version;
+  out["unacknowledged"] = s.unacknowledged;
   out["wall_s"] = wall_s;
   out["nav_ms"] = atena::app::LatencyJson(s.nav_ms);
   out["wait_ms"] = atena::app::LatencyJson(s.wait_ms);

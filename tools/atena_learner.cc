@@ -58,6 +58,9 @@ int main(int argc, char** argv) {
   app.add_option("--on-timeout", on_timeout, "self (use the self label) | skip (no update)")
       ->capture_default_str();
   app.add_option("--summary", summary_out, "Write the counters and throughput as JSON on exit");
+  app.add_option("--exit-after", lo.exit_after,
+                 "Exit once this many trajectories are finished (0 = run until SIGINT/SIGTERM)")
+      ->capture_default_str();
   app.add_option("--state", state_file,
                  "Shared model: resume from this file when it exists, save the adapted policy there on exit");
   atena::app::AddDdsFlags(app, &ddsf);

@@ -42,13 +42,24 @@ AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentP
 
 void AgentService::DrainWeights() {
   std::optional<WeightsMsg> newest;
+  // Weights of another model are kept (newest per model): the ack that moves this agent to that
+  // model (one model per agent) may be read after them.
+  if (auto it = other_weights_.find(options_.model_id); it != other_weights_.end()) {
+    newest = std::move(it->second);
+    other_weights_.erase(it);
+  }
   while (auto r = ports_.weights->TryTake()) {
     if (!r->ok()) {
       ++stats_.weights_rejected;
       continue;
     }
     Received<WeightsMsg>& w = r->value();
-    if (w.disposed || w.value.model_id != options_.model_id) continue;
+    if (w.disposed) continue;
+    if (w.value.model_id != options_.model_id) {
+      auto& kept = other_weights_[w.value.model_id];
+      if (w.value.weights.version >= kept.weights.version) kept = std::move(w.value);
+      continue;
+    }
     if (!newest || w.value.weights.version > newest->weights.version) newest = std::move(w.value);
   }
   if (!newest) return;
@@ -239,9 +250,16 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     while (!backlog_.empty() && WriteWithRetry(backlog_.front(), stop).ok()) backlog_.pop_front();
   }
   stats_.backlog_left = static_cast<long>(backlog_.size());
+  // Deleting the writer drops what the learner has not acknowledged yet (a busy learner's reader
+  // history is full): wait for the acknowledgements while the learner is there.
   if (ports_.trajectories->matched() > 0) {
-    Status fl = ports_.trajectories->Flush(std::max(1.0, options_.drain_timeout_s));
-    if (!fl.ok()) spdlog::warn("{}: {}", options_.agent_id, fl.message());
+    Status fl = ports_.trajectories->Flush(0.5);
+    while (!fl.ok() && ports_.trajectories->matched() > 0 && !stop.load() && Clock::now() < drain_deadline)
+      fl = ports_.trajectories->Flush(0.5);
+    if (!fl.ok()) {
+      stats_.unacknowledged = true;
+      spdlog::warn("{}: {}; the last trajectories may be lost", options_.agent_id, fl.message());
+    }
   }
   if (!backlog_.empty())
     spdlog::warn("{}: {} trajectories never reached a learner", options_.agent_id, backlog_.size());

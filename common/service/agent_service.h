@@ -9,6 +9,7 @@
 #include <atomic>
 #include <deque>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -29,8 +30,9 @@ struct AgentOptions {
   // Trajectories finished while no learner is matched wait here (oldest dropped beyond this,
   // counted and logged) and go out once one appears: a restarted learner gets them.
   int max_backlog = 10000;
-  // After the last episode, how long to wait for a learner to take held trajectories.
-  double drain_timeout_s = 5;
+  // After the last episode, how long to wait for a learner to appear and take held trajectories,
+  // and for it to acknowledge every trajectory sent (a busy learner may be minutes behind).
+  double drain_timeout_s = 120;
 };
 Status ValidateAgentOptions(const AgentOptions& o);
 
@@ -42,7 +44,9 @@ struct AgentStats {
   long versions_skipped = 0;  // async: versions superseded before the agent looked
   long acks = 0, sync_timeouts = 0, publish_retries = 0;
   long backlogged = 0, backlog_dropped = 0, backlog_left = 0;  // held while no learner was matched
-  uint64_t initial_version = 0;                                // weights version of the first episode
+  uint64_t initial_version = 0;
+  bool unacknowledged = false;  // exited before the learner acknowledged every trajectory // weights version
+                                // of the first episode
   uint64_t version = 0;
   std::vector<double> nav_ms;     // per episode
   std::vector<double> wait_ms;    // sync: time blocked per episode (0 in async)
@@ -86,6 +90,7 @@ class AgentService {
   std::chrono::steady_clock::time_point last_status_{};
   TrajectoryMsg msg_;
   std::deque<TrajectoryMsg> backlog_;
+  std::map<std::string, WeightsMsg> other_weights_;
 };
 
 }  // namespace atena

@@ -29,6 +29,7 @@ Status ValidateLearnerOptions(const LearnerOptions& o) {
   if (!(o.label_timeout_s > 0)) return Status::Error("label timeout must be > 0 seconds");
   if (!(o.status_period_s > 0)) return Status::Error("status period must be > 0 seconds");
   if (!(o.republish_after_s > 0)) return Status::Error("republish delay must be > 0 seconds");
+  if (o.exit_after < 0) return Status::Error("exit-after must be >= 0");
   return Status::Ok();
 }
 
@@ -145,8 +146,10 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
     ++stats_.received;
     if (stats_.first_ms < 0) stats_.first_ms = NowMs();
   }
-  auto mr = ModelFor(t.agent_id);
-  Status valid = mr.ok() ? ValidateTrajectoryFor(t.traj, mr.value()->core->policy().config()) : mr.status();
+  // Every model shares the base's configuration: validate before a model is made for a new agent.
+  Status valid = ValidateTrajectoryFor(t.traj, base_->config());
+  auto mr = valid.ok() ? ModelFor(t.agent_id) : Result<Model*>(valid);
+  if (!mr.ok()) valid = mr.status();
   if (!valid.ok()) {
     spdlog::warn("learner: rejected trajectory from {}: {}", t.agent_id, valid.message());
     {
@@ -157,7 +160,8 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
     ack.agent_id = t.agent_id;
     ack.episode_uid = t.episode_uid;
     ack.model_id = options_.model_per_agent ? t.agent_id : kSharedModel;
-    ack.weights_version = mr.ok() ? mr.value()->core->version() : 0;
+    auto known = models_.find(ack.model_id);
+    ack.weights_version = known == models_.end() ? 0 : known->second.core->version();
     (void)WriteReliably(ports_.acks, ack);
     return;
   }
@@ -347,6 +351,7 @@ void LearnerService::Run(const std::atomic<bool>& stop) {
   PublishStatus(true);
   while (!stop.load()) {
     Poll();
+    if (options_.exit_after > 0 && pending_.empty() && stats().finished() >= options_.exit_after) break;
     auto deadline = Clock::now() + std::chrono::milliseconds(200);
     for (const auto& [k, p] : pending_) deadline = std::min(deadline, p.deadline);
     wake_.WaitUntil(deadline);

@@ -28,6 +28,9 @@ struct LearnerOptions {
   double status_period_s = 1.0;
   // Agents that lag behind the published version this long get the weights again.
   double republish_after_s = 2.0;
+  // > 0: Run returns once this many trajectories are finished (updated, skipped or rejected) and
+  // none waits for a label — for scripted benchmarks. 0 = run until stopped.
+  long exit_after = 0;
 };
 Status ValidateLearnerOptions(const LearnerOptions& o);
 
@@ -43,6 +46,9 @@ struct LearnerStats {
   double weights_bytes = 0;            // payload of the last Weights message (tensor values only)
   double first_ms = -1, last_ms = -1;  // learner clock at the first trajectory / last processed
   double adapt_ms_total = 0;
+  long finished() const {
+    return self_labeled + human_answered + timeouts_self + timeouts_skipped + rejected;
+  }
   double episodes_per_s() const {
     const long done = self_labeled + human_answered + timeouts_self + timeouts_skipped;
     return (last_ms > first_ms && done > 1) ? 1000.0 * (done - 1) / (last_ms - first_ms) : 0.0;
