@@ -1,0 +1,158 @@
+// What a message costs on the wire, before any transport: the CDR size of a Trajectory and of a
+// Weights message (D = 128 policy, group "all"), and the CPU time to convert + serialize on the
+// sending side and deserialize + validate + convert on the receiving side, plus the checksum.
+// Untrained weights on a generated world: sizes and costs do not depend on the values.
+#include <benchmark/benchmark.h>
+#include <fastdds/rtps/common/SerializedPayload.h>
+
+#include <filesystem>
+
+#include "common/adapt/adapter.h"
+#include "common/dds/convert.h"
+#include "common/nav/dataset.h"
+#include "common/nav/roles.h"
+#include "common/world/dataset_writer.h"
+#include "common/world/world_generator.h"
+
+namespace atena {
+namespace {
+
+struct Env {
+  std::string dir;
+  Dataset ds;
+  std::unique_ptr<ObservationEncoder> enc;
+  Tokenizer tok;
+  std::unique_ptr<model::Policy<float>> policy;
+  std::vector<TrajectoryMsg> msgs;
+  WeightsMsg weights;
+  Env() {
+    dir = (std::filesystem::temp_directory_path() / "atena_wire_bench").string();
+    world::WorldOptions o;
+    o.train_houses = 4;
+    o.unseen_houses = 2;
+    o.write_meta = false;
+    auto w = world::GenerateWorld(o);
+    if (!w.ok() || !world::WriteWorld(*w, dir, true).ok()) std::abort();
+    auto d = LoadDataset(WorldSpec(dir, Task::kR2R, {"val_unseen"}));
+    if (!d.ok()) std::abort();
+    ds = std::move(d).value();
+    enc = std::make_unique<ObservationEncoder>(ds.objects_or_null(), 128);
+    std::vector<std::string> texts;
+    for (const auto& e : ds.split("val_unseen")->episodes) texts.push_back(e.instruction);
+    tok = Tokenizer::Build(texts, 1);
+    model::PolicyConfig c;
+    c.vocab_size = tok.vocab_size();
+    c.candidate_dim = enc->feature_dim();
+    policy = std::make_unique<model::Policy<float>>(c);
+    AgentCore agent(*policy, NavContext{enc.get(), &tok}, &ds.graphs);
+    for (const auto& ep : ds.split("val_unseen")->episodes) {
+      auto t = agent.Navigate(ep);
+      if (!t.ok()) std::abort();
+      TrajectoryMsg m;
+      m.agent_id = "agent-1";
+      m.model_id = "shared";
+      m.dataset = "r2r";
+      m.instruction = ep.instruction;
+      const NavGraph* g = ds.graphs.find(ep.scan);
+      for (int v : t->path) m.path_ids.push_back(g->id(v));
+      for (const auto& s : t->steps) {
+        m.candidate_ids.emplace_back();
+        for (int v : s.cand_vp) m.candidate_ids.back().push_back(v < 0 ? "" : g->id(v));
+      }
+      m.traj = std::move(t).value();
+      msgs.push_back(std::move(m));
+    }
+    adapt::AdaptConfig ac;  // ATENA adapts group "all": the largest Weights message
+    auto learner = LearnerCore::Create(*policy, ac, adapt::SamplingConfig());
+    if (!learner.ok()) std::abort();
+    (*learner)->ExportWeights(&weights.weights);
+    weights.model_id = "shared";
+    weights.checksum = WeightsChecksum(weights.weights);
+  }
+  ~Env() { std::filesystem::remove_all(dir); }
+};
+
+Env& TheEnv() {
+  static Env* env = new Env();  // shared by every case; never destroyed mid-run
+  return *env;
+}
+
+void BM_TrajectorySend(benchmark::State& state) {
+  Env& env = TheEnv();
+  wire::Trajectory w;
+  wire::TrajectoryPubSubType type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(8 << 20);
+  size_t i = 0;
+  double bytes = 0;
+  for (auto _ : state) {
+    dds::ToWire(env.msgs[i++ % env.msgs.size()], &w);
+    type.serialize(&w, &payload);
+    bytes += payload.length;
+  }
+  state.counters["bytes/msg"] = bytes / static_cast<double>(state.iterations());
+}
+
+void BM_TrajectoryReceive(benchmark::State& state) {
+  Env& env = TheEnv();
+  std::vector<eprosima::fastrtps::rtps::SerializedPayload_t> payloads(16);
+  wire::TrajectoryPubSubType type;
+  wire::Trajectory w;
+  for (size_t k = 0; k < payloads.size(); ++k) {
+    payloads[k].reserve(8 << 20);
+    dds::ToWire(env.msgs[k % env.msgs.size()], &w);
+    type.serialize(&w, &payloads[k]);
+  }
+  size_t i = 0;
+  for (auto _ : state) {
+    type.deserialize(&payloads[i++ % payloads.size()], &w);
+    auto m = dds::FromWire(w);
+    if (!m.ok()) state.SkipWithError(m.message().c_str());
+    benchmark::DoNotOptimize(m);
+  }
+}
+
+void BM_WeightsSend(benchmark::State& state) {
+  Env& env = TheEnv();
+  wire::Weights w;
+  wire::WeightsPubSubType type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(8 << 20);
+  for (auto _ : state) {
+    env.weights.checksum = WeightsChecksum(env.weights.weights);
+    dds::ToWire(env.weights, &w);
+    type.serialize(&w, &payload);
+  }
+  state.counters["bytes/msg"] = payload.length;
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) * payload.length);
+}
+
+void BM_WeightsReceive(benchmark::State& state) {
+  Env& env = TheEnv();
+  wire::Weights w;
+  wire::WeightsPubSubType type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(8 << 20);
+  dds::ToWire(env.weights, &w);
+  type.serialize(&w, &payload);
+  for (auto _ : state) {
+    type.deserialize(&payload, &w);
+    auto m = dds::FromWire(w);  // includes the checksum check
+    if (!m.ok()) state.SkipWithError(m.message().c_str());
+    benchmark::DoNotOptimize(m);
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) * payload.length);
+}
+
+void BM_WeightsChecksum(benchmark::State& state) {
+  Env& env = TheEnv();
+  for (auto _ : state) benchmark::DoNotOptimize(WeightsChecksum(env.weights.weights));
+}
+
+BENCHMARK(BM_TrajectorySend)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TrajectoryReceive)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WeightsSend)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WeightsReceive)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WeightsChecksum)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace atena
+
+BENCHMARK_MAIN();

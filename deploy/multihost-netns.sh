@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Two "hosts" on one machine: network namespaces atena_a (10.77.0.1) and atena_b (10.77.0.2)
+# joined by a veth pair. The discovery server and the learner + oracle run in atena_a, the agent
+# in atena_b, all with the atena_multihost profile — the README's multi-host setup, verified
+# without a second machine. Needs root (ip netns); removes the namespaces on exit.
+# Usage: sudo deploy/multihost-netns.sh [episodes, default 30]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+n="${1:-30}"
+data="${ATENA_DATA_DIR:-data}"
+bin="$PWD/build/bin"
+cleanup() {
+  for ns in atena_a atena_b; do
+    ip netns pids "$ns" 2>/dev/null | xargs -r kill -INT 2>/dev/null || true
+  done
+  sleep 1
+  ip netns del atena_a 2>/dev/null || true
+  ip netns del atena_b 2>/dev/null || true
+}
+trap cleanup EXIT
+cleanup
+ip netns add atena_a
+ip netns add atena_b
+ip link add atena_va type veth peer name atena_vb
+ip link set atena_va netns atena_a
+ip link set atena_vb netns atena_b
+ip -n atena_a addr add 10.77.0.1/24 dev atena_va
+ip -n atena_b addr add 10.77.0.2/24 dev atena_vb
+for ns in atena_a atena_b; do ip -n "$ns" link set lo up; done
+ip -n atena_a link set atena_va up
+ip -n atena_b link set atena_vb up
+mh=(--dds-profile atena_multihost --discovery-server 10.77.0.1:11811 --log-level warn)
+logs="$data/logs"
+mkdir -p "$logs"
+ip netns exec atena_a fastdds discovery -i 0 -l 10.77.0.1 -p 11811 > "$logs/netns_discovery.log" 2>&1 &
+sleep 1
+ip netns exec atena_a "$bin/atena-learner" --checkpoint "$data/r2r.ckpt" --delta 0.3 --lambda 0.75 --gamma 0.1 \
+  "${mh[@]}" > "$logs/netns_learner.log" 2>&1 &
+ip netns exec atena_a "$bin/atena-oracle" --world "$data/world" "${mh[@]}" > "$logs/netns_oracle.log" 2>&1 &
+ip netns exec atena_b "$bin/atena-agent" --checkpoint "$data/r2r.ckpt" --world "$data/world" --max-episodes "$n" \
+  "${mh[@]}" --summary "$data/netns_agent.json"
