@@ -45,3 +45,10 @@ atena_add_lib(atena_dds DEPS atena_service atena_idl spdlog::spdlog GLOBS dds/*.
 target_compile_definitions(atena_dds PRIVATE ATENA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # What the process mains share: signal handling, logging, the common flags.
 atena_add_lib(atena_app DEPS atena_dds atena_ckpt atena_world CLI11::CLI11 spdlog::spdlog GLOBS app/*.cc)
+# The labeling model (queue, outbox, journal) and the scripted oracle that shares it; no ncurses.
+atena_add_lib(atena_console DEPS atena_service atena_proto GLOBS console/*.cc)
+# The console's ncurses front end.
+set(CURSES_NEED_WIDE TRUE)
+find_package(Curses REQUIRED)
+atena_add_lib(atena_console_ui DEPS atena_console ${CURSES_LIBRARIES} GLOBS console_ui/*.cc)
+target_include_directories(atena_console_ui PRIVATE ${CURSES_INCLUDE_DIRS})

@@ -8,12 +8,12 @@
 
 #include <thread>
 
+#include "common/console/oracle_service.h"
 #include "common/nav/dataset.h"
 #include "common/nav/experiment.h"
 #include "common/service/agent_service.h"
 #include "common/service/learner_service.h"
 #include "common/service/local_channel.h"
-#include "common/service/oracle_service.h"
 #include "common/world/dataset_writer.h"
 #include "common/world/world_generator.h"
 #include "tests/test_util.h"
@@ -156,7 +156,9 @@ TEST_F(ServiceLocalTest, SyncRunEqualsTheInProcessExperiment) {
   auto learner = LearnerService::Create(Base(), cfg.adapt, cfg.sampling, bus.Learner(), {});
   ASSERT_TRUE(learner.ok()) << learner.message();
   ScriptedOracle scripted(Graphs(), &Split(), nullptr, cfg.oracle);
-  OracleService oracle(&scripted, Graphs(), bus.Oracle(), {});
+  auto created = OracleService::Create(&scripted, Graphs(), bus.Oracle(), {});
+  ASSERT_TRUE(created.ok()) << created.message();
+  OracleService& oracle = **created;
   AgentCore core(Base(), Ctx(), Graphs(), cfg.max_steps);
   AgentService agent(&core, Graphs(), ap, {});
   Background bg;
@@ -203,7 +205,9 @@ TEST_F(ServiceLocalTest, ModelPerAgentAdaptsEachAgentOnlyWithItsOwnEpisodes) {
   auto learner = LearnerService::Create(Base(), cfg.adapt, cfg.sampling, bus.Learner(), lo);
   ASSERT_TRUE(learner.ok()) << learner.message();
   ScriptedOracle scripted(Graphs(), &Split(), nullptr, cfg.oracle);
-  OracleService oracle(&scripted, Graphs(), bus.Oracle(), {});
+  auto created = OracleService::Create(&scripted, Graphs(), bus.Oracle(), {});
+  ASSERT_TRUE(created.ok()) << created.message();
+  OracleService& oracle = **created;
   AgentCore ca(Base(), Ctx(), Graphs()), cb(Base(), Ctx(), Graphs());
   AgentOptions oa, ob;
   oa.agent_id = "a";

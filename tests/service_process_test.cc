@@ -16,9 +16,8 @@
 #include "common/dds/dds_channel.h"
 #include "common/nav/dataset.h"
 #include "common/nav/experiment.h"
-#include "common/world/dataset_writer.h"
-#include "common/world/world_generator.h"
 #include "tests/process_util.h"
+#include "tests/service_fixture.h"
 #include "tests/test_util.h"
 
 namespace atena {
@@ -30,33 +29,7 @@ class ServiceProcessTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir();
-    world::WorldOptions o;
-    o.train_houses = 3;
-    o.unseen_houses = 3;
-    o.r2r = {4, 2, 8};
-    o.reverie = {2, 1, 2};
-    o.write_meta = false;
-    auto w = world::GenerateWorld(o);
-    ASSERT_TRUE(w.ok()) << w.message();
-    ASSERT_TRUE(world::WriteWorld(*w, World(), true).ok());
-    auto ds = LoadDataset(WorldSpec(World(), Task::kR2R, {"train", "val_unseen"}));
-    ASSERT_TRUE(ds.ok()) << ds.message();
-    ASSERT_GE(ds->split("val_unseen")->episodes.size(), 50u);
-    std::vector<std::string> texts;
-    for (const auto& e : ds->split("train")->episodes) texts.push_back(e.instruction);
-    Tokenizer tok = Tokenizer::Build(texts);
-    ObservationEncoder enc(ds->objects_or_null(), 32);
-    model::PolicyConfig c;
-    c.dim = 32;
-    c.num_heads = 2;
-    c.ffn_dim = 64;
-    c.vocab_size = tok.vocab_size();
-    c.candidate_dim = enc.feature_dim();
-    c.seed = 5;
-    model::Policy<float> policy(c);
-    CheckpointMeta meta;
-    meta.visual_dim = 32;
-    ASSERT_TRUE(SaveCheckpoint(Ckpt(), policy, tok, meta).ok());
+    testing::MakeWorldAndCheckpoint(World(), Ckpt());
   }
   static void TearDownTestSuite() { delete dir_; }
 

@@ -7,10 +7,10 @@
 #include "common/app/logging.h"
 #include "common/app/process_flags.h"
 #include "common/app/signals.h"
+#include "common/console/oracle_service.h"
 #include "common/core/json_file.h"
 #include "common/dds/dds_channel.h"
 #include "common/nav/experiment.h"
-#include "common/service/oracle_service.h"
 
 namespace {
 int Fail(const std::string& m) {
@@ -63,11 +63,12 @@ int main(int argc, char** argv) {
   auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
   for (const atena::Status& s : {rr.status(), lw.status(), sw.status()})
     if (!s.ok()) return Fail(s.message());
-  atena::OracleService service(&oracle, &ds->graphs, atena::OraclePorts{*rr, *lw, *sw}, oo);
+  auto service = atena::OracleService::Create(&oracle, &ds->graphs, atena::OraclePorts{*rr, *lw, *sw}, oo);
+  if (!service.ok()) return Fail(service.message());
   spdlog::info("{}: answering {} requests (flip rate {}, mean latency {} s)", oo.labeler_id, data.split,
                oc.flip_rate, oc.latency_mean_s);
-  service.Run(signals.flag());
-  const atena::OracleStats s = service.stats();
+  (*service)->Run(signals.flag());
+  const atena::OracleStats s = (*service)->stats();
   std::printf("%s: %ld requests, %ld answered (%ld flipped), %ld withdrawn, %ld unanswerable\n",
               oo.labeler_id.c_str(), s.requests, s.answered, s.flipped, s.withdrawn, s.unknown);
   if (!summary_out.empty()) {

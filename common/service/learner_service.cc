@@ -223,6 +223,8 @@ void LearnerService::HandleLabel(const LabelMsg& l) {
     std::lock_guard<std::mutex> lock(stats_mu_);
     ++stats_.human_answered;
   }
+  spdlog::info("learner: label {} for {} ({} episode {}) from {}", l.success ? "success" : "failure",
+               p.traj.traj.instr_id, l.agent_id, l.episode_uid, l.labeler_id);
   auto mr = ModelFor(p.traj.agent_id);
   if (mr.ok()) Finish(*mr, p.model_id, p.traj, l.success, AckRoute::kHuman);
 }
