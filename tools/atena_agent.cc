@@ -81,10 +81,7 @@ int main(int argc, char** argv) {
   if (!ds.ok()) return Fail(ds.message());
   const atena::EpisodeSet& split = *ds->split(data.split);
   atena::ObservationEncoder enc(ds->objects_or_null(), loaded->meta.visual_dim);
-  if (enc.feature_dim() != loaded->policy->config().candidate_dim)
-    return Fail("checkpoint expects candidate features of width " +
-                std::to_string(loaded->policy->config().candidate_dim) + ", the data gives " +
-                std::to_string(enc.feature_dim()));
+  if (auto fit = atena::app::CheckEncoderFits(enc, *loaded); !fit.ok()) return Fail(fit.message());
   atena::NavContext ctx{&enc, &loaded->tokenizer};
   std::vector<const atena::Episode*> episodes;
   for (int i : atena::EpisodeOrder(split.episodes.size(), atena::SeedsFor(seed).order, max_episodes))

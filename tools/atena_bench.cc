@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "common/app/process_flags.h"
 #include "common/checkpoint/checkpoint.h"
 #include "common/core/json_file.h"
 #include "common/nav/experiment.h"
@@ -115,15 +116,7 @@ int main(int argc, char** argv) {
   app.add_option("--max-episodes", max_episodes, "Stream only the first N of the shuffled split (0 = all)")
       ->capture_default_str();
   app.add_option("--threads", threads, "Runs in parallel")->capture_default_str()->check(CLI::Range(1, 64));
-  app.add_option("--lambda", ac.lambda, "MEO mixture weight λ")->capture_default_str();
-  app.add_option("--delta", ac.delta, "Uncertainty threshold δ on mean entropy")->capture_default_str();
-  app.add_option("--gamma", ac.gamma, "SAL BCE weight γ")->capture_default_str();
-  app.add_option("--lr-human", ac.lr_human, "AdamW lr, human-labeled episodes")->capture_default_str();
-  app.add_option("--lr-self", ac.lr_self, "AdamW lr, self-labeled episodes")->capture_default_str();
-  app.add_option("--tent-lr", ac.tent_lr, "TENT/FSTTA lr")->capture_default_str();
-  app.add_option("--group", ac.group, "Parameter group MEO/SAL adapt: all | norm | head | body")
-      ->capture_default_str();
-  app.add_flag("--persistent-optimizer", ac.persistent_optimizer, "Keep one AdamW across episodes");
+  atena::app::AddAdaptFlags(app, &ac);
   app.add_option("--sampling", sampling_name, "uncertainty | random | consecutive | all | none")
       ->capture_default_str();
   app.add_option("--fraction", fraction, "random/consecutive share of episodes")->capture_default_str();
@@ -175,10 +168,7 @@ int main(int argc, char** argv) {
   const atena::EpisodeSet* episodes = ds->split(split);
   if (episodes == nullptr) return Fail("no split '" + split + "' in the dataset");
   atena::ObservationEncoder enc(ds->objects_or_null(), loaded->meta.visual_dim);
-  if (enc.feature_dim() != loaded->policy->config().candidate_dim)
-    return Fail("checkpoint expects candidate features of width " +
-                std::to_string(loaded->policy->config().candidate_dim) + ", the data gives " +
-                std::to_string(enc.feature_dim()));
+  if (auto fit = atena::app::CheckEncoderFits(enc, *loaded); !fit.ok()) return Fail(fit.message());
   atena::NavContext ctx{&enc, &loaded->tokenizer};
 
   ExperimentConfig base_cfg;

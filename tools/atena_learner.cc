@@ -35,15 +35,7 @@ int main(int argc, char** argv) {
   app.add_option("--checkpoint", checkpoint, "Pre-trained policy (the agents' checkpoint)")->required();
   app.add_option("--method", method, "base | tent | fstta | tent-al | fstta-al | meo-al | atena")
       ->capture_default_str();
-  app.add_option("--lambda", ac.lambda, "MEO mixture weight λ")->capture_default_str();
-  app.add_option("--delta", ac.delta, "Uncertainty threshold δ on mean entropy")->capture_default_str();
-  app.add_option("--gamma", ac.gamma, "SAL BCE weight γ")->capture_default_str();
-  app.add_option("--lr-human", ac.lr_human, "AdamW lr, human-labeled episodes")->capture_default_str();
-  app.add_option("--lr-self", ac.lr_self, "AdamW lr, self-labeled episodes")->capture_default_str();
-  app.add_option("--tent-lr", ac.tent_lr, "TENT/FSTTA lr")->capture_default_str();
-  app.add_option("--group", ac.group, "Parameter group MEO/SAL adapt: all | norm | head | body")
-      ->capture_default_str();
-  app.add_flag("--persistent-optimizer", ac.persistent_optimizer, "Keep one AdamW across episodes");
+  atena::app::AddAdaptFlags(app, &ac);
   app.add_option("--sampling", sampling_name, "uncertainty | random | consecutive | all | none")
       ->capture_default_str();
   app.add_option("--fraction", sc.fraction, "random/consecutive share of episodes")->capture_default_str();

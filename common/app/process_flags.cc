@@ -61,6 +61,25 @@ Result<Dataset> LoadData(const DataFlags& f) {
   return ds;
 }
 
+void AddAdaptFlags(CLI::App& app, adapt::AdaptConfig* ac) {
+  app.add_option("--lambda", ac->lambda, "MEO mixture weight λ")->capture_default_str();
+  app.add_option("--delta", ac->delta, "Uncertainty threshold δ on mean entropy")->capture_default_str();
+  app.add_option("--gamma", ac->gamma, "SAL BCE weight γ")->capture_default_str();
+  app.add_option("--lr-human", ac->lr_human, "AdamW lr, human-labeled episodes")->capture_default_str();
+  app.add_option("--lr-self", ac->lr_self, "AdamW lr, self-labeled episodes")->capture_default_str();
+  app.add_option("--tent-lr", ac->tent_lr, "TENT/FSTTA lr")->capture_default_str();
+  app.add_option("--group", ac->group, "Parameter group MEO/SAL adapt: all | norm | head | body")
+      ->capture_default_str();
+  app.add_flag("--persistent-optimizer", ac->persistent_optimizer, "Keep one AdamW across episodes");
+}
+
+Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& policy) {
+  if (enc.feature_dim() == policy.policy->config().candidate_dim) return Status::Ok();
+  return Status::Error("checkpoint expects candidate features of width " +
+                       std::to_string(policy.policy->config().candidate_dim) + ", the data gives " +
+                       std::to_string(enc.feature_dim()));
+}
+
 void AddLogFlags(CLI::App& app, LogFlags* f) {
   app.add_option("--log-level", f->level, "trace | debug | info | warn | error | off")->capture_default_str();
   app.add_option("--log-file", f->file, "Write logs to this file instead of stderr");

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "common/adapt/adapter.h"
 #include "common/checkpoint/checkpoint.h"
 #include "common/dds/node.h"
 #include "common/nav/dataset.h"
@@ -32,6 +33,11 @@ struct DataFlags {
 };
 void AddDataFlags(CLI::App& app, DataFlags* f);
 Result<Dataset> LoadData(const DataFlags& f);
+
+// The adaptation hyperparameters atena-bench and atena-learner share (defaults: AdaptConfig's).
+void AddAdaptFlags(CLI::App& app, adapt::AdaptConfig* ac);
+// Errors when the checkpoint's candidate-feature width differs from what the data produces.
+Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& policy);
 
 struct LogFlags {
   std::string level = "info";

@@ -1,6 +1,7 @@
 #include "common/console_ui/screen.h"
 
 #include <curses.h>
+#include <langinfo.h>
 
 #include <algorithm>
 #include <clocale>
@@ -48,17 +49,19 @@ std::string Age(Clock::time_point since) {
   return buf;
 }
 
+bool g_utf8 = true;
+
 // Glyphs carry the meaning; colour only repeats it (colour-blind users, NO_COLOR).
 const char* Glyph(const DecisionEntry& e) {
   switch (e.state) {
     case EntryState::kPending:
-      return "…";
+      return g_utf8 ? "…" : ".";
     case EntryState::kSent:
-      return e.success ? "✓" : "✗";
+      return e.success ? (g_utf8 ? "✓" : "+") : (g_utf8 ? "✗" : "x");
     case EntryState::kUndone:
-      return "↶";
+      return g_utf8 ? "↶" : "<";
     case EntryState::kCancelled:
-      return "⊘";
+      return g_utf8 ? "⊘" : "/";
   }
   return "?";
 }
@@ -67,6 +70,12 @@ const char* Glyph(const DecisionEntry& e) {
 
 Screen::Screen() {
   std::setlocale(LC_ALL, "");
+  // The glyphs need a UTF-8 locale; a bare "C"/"POSIX" environment gets C.UTF-8 (always present
+  // on Debian) and, failing that, ASCII stand-ins.
+  utf8_ = std::string(nl_langinfo(CODESET)) == "UTF-8";
+  if (!utf8_ && std::setlocale(LC_CTYPE, "C.UTF-8") != nullptr)
+    utf8_ = std::string(nl_langinfo(CODESET)) == "UTF-8";
+  g_utf8 = utf8_;
   ::setenv("ESCDELAY", "25", 0);  // Esc must not wait a second for an escape sequence
   initscr();
   cbreak();
@@ -170,7 +179,7 @@ void Screen::DrawDetail(const QueuedRequest& q, const GraphSet* graphs, int top,
   if (color_) attron(COLOR_PAIR(kDim));
   for (int v : on_floor) {
     cell(v, &cx, &cy);
-    mvaddstr(cy, cx, "·");
+    mvaddstr(cy, cx, g_utf8 ? "·" : ".");
   }
   if (color_) attroff(COLOR_PAIR(kDim));
   for (size_t i = 0; i < path.size(); ++i) {

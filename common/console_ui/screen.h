@@ -45,6 +45,7 @@ class Screen {
   void DrawRecent(const LabelDesk& desk, int top, int height);
   void DrawStatus(const LabelDesk& desk, const SystemView& sys, const ViewState& view);
   bool color_ = false;
+  bool utf8_ = true;
 };
 
 // Minimum terminal size the layout needs.
