@@ -10,6 +10,7 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include "common/checkpoint/checkpoint.h"
 #include "common/core/json_file.h"
@@ -203,6 +204,40 @@ TEST_F(ServiceProcessTest, LateAgentGetsCurrentWeightsAndARestartedLearnerCarrie
   EXPECT_GE(next["initial_version"].get<int>(), v2);  // carried on from where the first learner stopped
   EXPECT_GT(next["final_version"].get<int>(), next["initial_version"].get<int>());
   EXPECT_EQ(l2s["received"], 15);  // the backlog of ten and the five new episodes
+}
+
+TEST_F(ServiceProcessTest, TwoLabelersNeverLabelAnEpisodeTwice) {
+  const int domain = 154;
+  Process learner, c1, c2, agent;
+  ASSERT_TRUE(learner.Start("atena-learner", Concat(LearnerArgs(File("two_l.json")), {"--sampling", "all"}),
+                            File("two_l.log"), Env(domain)));
+  // Two scripted consoles on the same requests, with different delays: both try to answer each.
+  for (auto [p, id, latency] : {std::tuple{&c1, "console-1", "0.02"}, std::tuple{&c2, "console-2", "0.03"}})
+    ASSERT_TRUE(p->Start("atena-console",
+                         {"--scripted", "--world", World(), "--id", id, "--latency-mean", latency,
+                          "--journal", File(std::string(id) + ".journal"), "--log-level", "warn"},
+                         File(std::string(id) + ".log"), Env(domain)));
+  ASSERT_TRUE(agent.Start("atena-agent",
+                          Concat(AgentArgs("agent-two", 20, File("two_a.json")), {"--mode", "async"}),
+                          File("two_a.log"), Env(domain)));
+  ASSERT_EQ(agent.Wait(240), 0) << agent.Output();
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  EXPECT_EQ(learner.Stop(), 0);
+  EXPECT_EQ(c1.Stop(), 0);
+  EXPECT_EQ(c2.Stop(), 0);
+  const auto l = Json(File("two_l.json"));
+  EXPECT_EQ(l["human_requested"], 20);
+  EXPECT_EQ(l["human_answered"], 20);  // each episode's update applied once, from the first label
+  EXPECT_EQ(l["updates"], 20);
+  EXPECT_EQ(l["pending_human"], 0);
+  // Every label the two consoles sent was either the first for its episode (applied) or ignored.
+  auto answered = [](const std::string& out) {
+    const size_t at = out.find(" answered");
+    const size_t start = out.rfind(' ', at - 1);
+    return at == std::string::npos ? -1 : std::stoi(out.substr(start + 1, at - start - 1));
+  };
+  const int sent = answered(c1.Output()) + answered(c2.Output());
+  EXPECT_EQ(sent, 20 + l["labels_unmatched"].get<int>()) << c1.Output() << c2.Output();
 }
 
 // A test publisher writes wire samples directly (what a buggy or hostile peer could send).
