@@ -100,15 +100,12 @@ int main(int argc, char** argv) {
 
   if (scripted) {
     oc.seed = atena::SeedsFor(seed).oracle;
-    st = atena::ValidateOracleConfig(oc);
-    if (!st.ok()) return Fail(st.message());
-    atena::ScriptedOracle oracle(&ds->graphs, ds->split(data.split), ds->objects_or_null(), oc);
     atena::OracleServiceOptions oo;
     oo.labeler_id = desk_opts.labeler_id;
-    auto service = atena::OracleService::Create(&oracle, &ds->graphs, atena::OraclePorts{*rr, *lw, *sw}, oo);
-    if (!service.ok()) return Fail(service.message());
-    (*service)->Run(signals.flag());
-    const auto s = (*service)->stats();
+    auto run =
+        atena::RunScriptedOracle(*ds, data.split, oc, oo, atena::OraclePorts{*rr, *lw, *sw}, signals.flag());
+    if (!run.ok()) return Fail(run.message());
+    const atena::OracleStats s = *run;
     std::printf("%s: %ld requests, %ld answered\n", oo.labeler_id.c_str(), s.requests, s.answered);
     return 0;
   }

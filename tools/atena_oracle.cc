@@ -52,7 +52,6 @@ int main(int argc, char** argv) {
   if (!st.ok()) return Fail(st.message());
   auto ds = atena::app::LoadData(data);
   if (!ds.ok()) return Fail(ds.message());
-  atena::ScriptedOracle oracle(&ds->graphs, ds->split(data.split), ds->objects_or_null(), oc);
 
   auto nopt = atena::app::ResolveDds(ddsf, "atena-oracle " + oo.labeler_id);
   if (!nopt.ok()) return Fail(nopt.message());
@@ -63,12 +62,10 @@ int main(int argc, char** argv) {
   auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
   for (const atena::Status& s : {rr.status(), lw.status(), sw.status()})
     if (!s.ok()) return Fail(s.message());
-  auto service = atena::OracleService::Create(&oracle, &ds->graphs, atena::OraclePorts{*rr, *lw, *sw}, oo);
-  if (!service.ok()) return Fail(service.message());
-  spdlog::info("{}: answering {} requests (flip rate {}, mean latency {} s)", oo.labeler_id, data.split,
-               oc.flip_rate, oc.latency_mean_s);
-  (*service)->Run(signals.flag());
-  const atena::OracleStats s = (*service)->stats();
+  auto run =
+      atena::RunScriptedOracle(*ds, data.split, oc, oo, atena::OraclePorts{*rr, *lw, *sw}, signals.flag());
+  if (!run.ok()) return Fail(run.message());
+  const atena::OracleStats s = *run;
   std::printf("%s: %ld requests, %ld answered (%ld flipped), %ld withdrawn, %ld unanswerable\n",
               oo.labeler_id.c_str(), s.requests, s.answered, s.flipped, s.withdrawn, s.unknown);
   if (!summary_out.empty()) {

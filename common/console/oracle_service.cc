@@ -108,6 +108,21 @@ void OracleService::Poll() {
   PublishStatus(false);
 }
 
+Result<OracleStats> RunScriptedOracle(const Dataset& ds, const std::string& split, const OracleConfig& oc,
+                                      const OracleServiceOptions& options, const OraclePorts& ports,
+                                      const std::atomic<bool>& stop) {
+  const EpisodeSet* episodes = ds.split(split);
+  if (episodes == nullptr) return Status::Error("oracle: no split '" + split + "' in the dataset");
+  ATENA_RETURN_IF_ERROR(ValidateOracleConfig(oc));
+  ScriptedOracle oracle(&ds.graphs, episodes, ds.objects_or_null(), oc);
+  auto service = OracleService::Create(&oracle, &ds.graphs, ports, options);
+  if (!service.ok()) return service.status();
+  spdlog::info("{}: answering {} requests (flip rate {}, mean latency {} s)", options.labeler_id, split,
+               oc.flip_rate, oc.latency_mean_s);
+  (*service)->Run(stop);
+  return (*service)->stats();
+}
+
 void OracleService::Run(const std::atomic<bool>& stop) {
   PublishStatus(true);
   while (!stop.load()) {

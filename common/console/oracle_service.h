@@ -12,6 +12,7 @@
 #include <string>
 
 #include "common/console/label_desk.h"
+#include "common/nav/dataset.h"
 #include "common/nav/oracle.h"
 #include "common/service/ports.h"
 
@@ -56,5 +57,11 @@ class OracleService {
   std::map<console::Key, Planned> planned_;  // decided by the script, waiting out its latency
   std::chrono::steady_clock::time_point last_status_{};
 };
+
+// The scripted oracle's whole run (atena-oracle, atena-console --scripted): ground truth from
+// `ds`'s `split`, answers over `ports` until `stop`. Errors: unknown split, bad options/journal.
+Result<OracleStats> RunScriptedOracle(const Dataset& ds, const std::string& split, const OracleConfig& oc,
+                                      const OracleServiceOptions& options, const OraclePorts& ports,
+                                      const std::atomic<bool>& stop);
 
 }  // namespace atena
