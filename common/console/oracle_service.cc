@@ -26,6 +26,10 @@ Result<std::unique_ptr<OracleService>> OracleService::Create(const ScriptedOracl
   return s;
 }
 
+OracleService::~OracleService() {
+  if (ports_.requests) ports_.requests->SetNotify({});  // the reader outlives the service
+}
+
 void OracleService::Schedule(const console::QueuedRequest& q, Clock::time_point now) {
   const LabelRequestMsg& r = q.request;
   const console::Key key{r.agent_id, r.episode_uid};

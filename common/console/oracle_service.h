@@ -34,6 +34,7 @@ class OracleService {
   static Result<std::unique_ptr<OracleService>> Create(const ScriptedOracle* oracle, const GraphSet* graphs,
                                                        const OraclePorts& ports,
                                                        const OracleServiceOptions& options);
+  ~OracleService();
   void Run(const std::atomic<bool>& stop);
   void Poll();
   OracleStats stats() const { return stats_; }

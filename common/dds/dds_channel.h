@@ -158,13 +158,11 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
   }
 
   // Listener: only wakes the worker, which takes and decodes the samples in TryTake.
+  // Called under notify_mu_, so that once SetNotify({}) returns no callback is running or will
+  // run: a role clears it in its destructor while the reader lives on.
   void on_data_available(eprosima::fastdds::dds::DataReader*) override {
-    std::function<void()> notify;
-    {
-      std::lock_guard<std::mutex> lock(notify_mu_);
-      notify = notify_;
-    }
-    if (notify) notify();
+    std::lock_guard<std::mutex> lock(notify_mu_);
+    if (notify_) notify_();
   }
 
   void on_subscription_matched(eprosima::fastdds::dds::DataReader*,

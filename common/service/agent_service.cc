@@ -40,6 +40,12 @@ AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentP
   ports_.acks->SetNotify([this] { wake_.Poke(); });
 }
 
+AgentService::~AgentService() {
+  // The readers outlive the service: stop them from poking a destroyed Wakeup.
+  ports_.weights->SetNotify({});
+  ports_.acks->SetNotify({});
+}
+
 void AgentService::DrainWeights() {
   std::optional<WeightsMsg> newest;
   // Weights of another model are kept (newest per model): the ack that moves this agent to that

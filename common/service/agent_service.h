@@ -57,6 +57,9 @@ class AgentService {
  public:
   // `core`, `graphs` and the ports' endpoints must outlive the service.
   AgentService(AgentCore* core, const GraphSet* graphs, const AgentPorts& ports, const AgentOptions& options);
+  ~AgentService();
+  AgentService(const AgentService&) = delete;
+  AgentService& operator=(const AgentService&) = delete;
   // Runs the episodes in order until done or `stop`. `progress(done, total)` after each one.
   Result<std::vector<Prediction>> Run(const std::vector<const Episode*>& episodes,
                                       const std::atomic<bool>& stop,

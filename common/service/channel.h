@@ -12,7 +12,8 @@
 //    come back with `disposed` set and only the key fields filled; roles never dispose: state
 //    changes travel as samples (LabelRequest.open).
 //  - Reader::SetNotify installs a callback run (from the transport's thread) after a sample has
-//    been enqueued; it must only wake a worker, never do work.
+//    been enqueued; it must only wake a worker, never do work. Once SetNotify({}) has returned
+//    the old callback is not running and will not run again (roles clear it when destroyed).
 #pragma once
 
 #include <functional>

@@ -63,6 +63,13 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(const model::Poli
   return s;
 }
 
+LearnerService::~LearnerService() {
+  // The readers outlive the service: stop them from poking a destroyed Wakeup.
+  if (ports_.trajectories) ports_.trajectories->SetNotify({});
+  if (ports_.labels) ports_.labels->SetNotify({});
+  if (ports_.peers) ports_.peers->SetNotify({});
+}
+
 double LearnerService::NowMs() const {
   return std::chrono::duration<double, std::milli>(Clock::now() - start_).count();
 }

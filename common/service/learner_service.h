@@ -61,6 +61,7 @@ struct LearnerStats {
 
 class LearnerService {
  public:
+  ~LearnerService();
   // The ports' endpoints must outlive the service.
   static Result<std::unique_ptr<LearnerService>> Create(const model::Policy<float>& base,
                                                         const adapt::AdaptConfig& adapt,

@@ -31,13 +31,9 @@ class LocalTopic {
     }
     int matched() const override { return 1; }
     void Push(Received<T> r) {
-      std::function<void()> n;
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        q_.push_back(std::move(r));
-        n = notify_;
-      }
-      if (n) n();
+      std::lock_guard<std::mutex> lock(mu_);
+      q_.push_back(std::move(r));
+      if (notify_) notify_();  // under the lock: SetNotify({}) is a barrier
     }
 
    private:
