@@ -1,12 +1,27 @@
-# Every tests/*_test.cc is its own GoogleTest binary; ctest discovers each TEST.
+# tests/<folder>/*_test.cc mirror the tree: each is its own GoogleTest binary linking the libraries
+# of the folder it tests (tests/system: the multi-process and all-role tests). ctest discovers
+# every TEST.
 include(GoogleTest)
-file(GLOB ATENA_TEST_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
-foreach(src ${ATENA_TEST_SRCS})
-  get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE atena_console_ui atena_console atena_app atena_dds atena_service atena_ckpt atena_nav atena_world atena_data atena_model GTest::gtest_main atena_warnings)
-  target_compile_definitions(${name} PRIVATE
-    ATENA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ATENA_BIN_DIR="${ATENA_BIN_DIR}")
-  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+set(ATENA_COMMON_LIBS atena_app atena_dds atena_service atena_ckpt atena_nav atena_world atena_data
+  atena_model)
+set(ATENA_TEST_LIBS_common ${ATENA_COMMON_LIBS})
+set(ATENA_TEST_LIBS_agent atena_agent ${ATENA_COMMON_LIBS})
+set(ATENA_TEST_LIBS_learner atena_learner ${ATENA_COMMON_LIBS})
+set(ATENA_TEST_LIBS_oracle_console atena_console_ui atena_oracle_console ${ATENA_COMMON_LIBS})
+set(ATENA_TEST_LIBS_system atena_agent atena_learner atena_oracle_console ${ATENA_COMMON_LIBS})
+foreach(folder common agent learner oracle_console system)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cc)
+  foreach(src ${srcs})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_include_directories(${name} PRIVATE ${ATENA_INCLUDE_ROOTS}/tests)
+    target_link_libraries(${name} PRIVATE ${ATENA_TEST_LIBS_${folder}} GTest::gtest_main atena_warnings)
+    target_compile_definitions(${name} PRIVATE
+      ATENA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ATENA_BIN_DIR="${ATENA_BIN_DIR}")
+    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endforeach()
 endforeach()
+
+# The layout rules on the source tree (deploy/check-layout.sh names every violation).
+add_test(NAME Layout.DependencyRules COMMAND ${PROJECT_SOURCE_DIR}/deploy/check-layout.sh)

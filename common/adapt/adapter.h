@@ -77,6 +77,9 @@ class Adapter {
   virtual UpdateResult Update(const Trajectory& traj, std::optional<bool> human_label) = 0;
   // Names of the policy parameters this method may change (what Weights messages must carry).
   virtual std::vector<std::string> AdaptedParams() const = 0;
+  // Parameters the method learns outside the policy (ATENA's self-prediction head), or null:
+  // what a learner's resume state must carry besides the policy.
+  virtual model::ParamSet<float>* MethodParams() { return nullptr; }
 };
 
 // `policy` must outlive the adapter; the adapter updates it in place.

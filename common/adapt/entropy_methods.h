@@ -23,6 +23,7 @@ class MeoAdapter : public Adapter {
   Method method() const override { return with_sal_ ? Method::kAtena : Method::kMeoAl; }
   UpdateResult Update(const Trajectory& traj, std::optional<bool> human_label) override;
   std::vector<std::string> AdaptedParams() const override;
+  model::ParamSet<float>* MethodParams() override { return with_sal_ ? &head_.params() : nullptr; }
 
  private:
   AdaptConfig cfg_;

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "common/core/hash.h"
 #include "common/core/json_file.h"
 #include "proto/checkpoint.pb.h"
 
@@ -11,12 +12,11 @@ namespace atena {
 
 namespace {
 
+// FNV-1a 64 over the fields in a fixed order (the format's checksum: changing it breaks every
+// checkpoint already written).
 struct Fnv {
   uint64_t h = 1469598103934665603ULL;
-  void Bytes(const void* p, size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ULL;
-  }
+  void Bytes(const void* p, size_t n) { h = Fnv1a64(std::string_view(static_cast<const char*>(p), n), h); }
   void Str(const std::string& s) {
     const uint64_t n = s.size();
     Bytes(&n, sizeof n);
@@ -59,7 +59,9 @@ model::PolicyConfig FromProto(const proto::ModelConfig& m) {
 }
 
 Status ValidateConfig(const proto::ModelConfig& m, const std::string& path) {
-  auto bad = [&](const std::string& what) { return Status::Error(path + ": invalid model config: " + what); };
+  auto bad = [&](const std::string& what) {
+    return Status::Corruption(path + ": invalid model config: " + what);
+  };
   if (m.dim() <= 0 || m.dim() > 4096) return bad("dim " + std::to_string(m.dim()));
   if (m.num_heads() <= 0 || m.dim() % m.num_heads() != 0) return bad("num_heads must divide dim");
   if (m.ffn_dim() <= 0 || m.num_layers() < 0 || m.num_layers() > 32) return bad("ffn_dim/num_layers");
@@ -72,20 +74,21 @@ Status ValidateConfig(const proto::ModelConfig& m, const std::string& path) {
 Status ApplyTensors(const proto::Checkpoint& c, model::Policy<float>* policy, const std::string& path) {
   auto& params = policy->params();
   if (c.tensors_size() != params.size())
-    return Status::Error(path + ": holds " + std::to_string(c.tensors_size()) + " tensors, the model has " +
-                         std::to_string(params.size()));
+    return Status::InvalidArgument(path + ": holds " + std::to_string(c.tensors_size()) +
+                                   " tensors, the model has " + std::to_string(params.size()));
   for (const auto& t : c.tensors()) {
     const auto* p = params.Find(t.name());
     if (p == nullptr)
-      return Status::Error(path + ": tensor " + t.name() + " is not a parameter of this model");
+      return Status::InvalidArgument(path + ": tensor " + t.name() + " is not a parameter of this model");
     if (p->value.rows() != t.rows() || p->value.cols() != t.cols() ||
         static_cast<int64_t>(t.data_size()) != int64_t(t.rows()) * t.cols())
-      return Status::Error(path + ": tensor " + t.name() + " has shape " + std::to_string(t.rows()) + "x" +
-                           std::to_string(t.cols()) + ", the model expects " +
-                           std::to_string(p->value.rows()) + "x" + std::to_string(p->value.cols()));
+      return Status::InvalidArgument(path + ": tensor " + t.name() + " has shape " +
+                                     std::to_string(t.rows()) + "x" + std::to_string(t.cols()) +
+                                     ", the model expects " + std::to_string(p->value.rows()) + "x" +
+                                     std::to_string(p->value.cols()));
     for (float v : t.data())
       if (!std::isfinite(v))
-        return Status::Error(path + ": tensor " + t.name() + " holds a non-finite value");
+        return Status::Corruption(path + ": tensor " + t.name() + " holds a non-finite value");
   }
   for (const auto& t : c.tensors()) {
     auto* p = params.Find(t.name());
@@ -94,30 +97,70 @@ Status ApplyTensors(const proto::Checkpoint& c, model::Policy<float>* policy, co
   return Status::Ok();
 }
 
+// `name` is what errors call the bytes (a path, or "<state file>: policy").
+Result<proto::Checkpoint> ParseProto(const std::string& bytes, const std::string& name) {
+  proto::Checkpoint c;
+  if (!c.ParseFromString(bytes))
+    return Status::Corruption(name + ": not a checkpoint (protobuf parse failed; truncated?)");
+  if (c.format_version() != kCheckpointFormatVersion)
+    return Status::Corruption(name + ": checkpoint format version " + std::to_string(c.format_version()) +
+                              ", this build reads version " + std::to_string(kCheckpointFormatVersion));
+  if (Checksum(c) != c.checksum()) return Status::Corruption(name + ": checksum mismatch (file corrupted)");
+  ATENA_RETURN_IF_ERROR(ValidateConfig(c.config(), name));
+  if (c.vocabulary_size() != c.config().vocab_size())
+    return Status::Corruption(name + ": vocabulary has " + std::to_string(c.vocabulary_size()) +
+                              " words, config says " + std::to_string(c.config().vocab_size()));
+  return c;
+}
+
 Result<proto::Checkpoint> ReadProto(const std::string& path) {
   auto bytes = ReadTextFile(path);
   if (!bytes.ok()) return bytes.status();
-  proto::Checkpoint c;
-  if (!c.ParseFromString(*bytes))
-    return Status::Error(path + ": not a checkpoint (protobuf parse failed; truncated?)");
-  if (c.format_version() != kCheckpointFormatVersion)
-    return Status::Error(path + ": checkpoint format version " + std::to_string(c.format_version()) +
-                         ", this build reads version " + std::to_string(kCheckpointFormatVersion));
-  if (Checksum(c) != c.checksum()) return Status::Error(path + ": checksum mismatch (file corrupted)");
-  ATENA_RETURN_IF_ERROR(ValidateConfig(c.config(), path));
-  if (c.vocabulary_size() != c.config().vocab_size())
-    return Status::Error(path + ": vocabulary has " + std::to_string(c.vocabulary_size()) +
-                         " words, config says " + std::to_string(c.config().vocab_size()));
-  return c;
+  return ParseProto(*bytes, path);
+}
+
+Result<LoadedPolicy> FromCheckpointProto(const proto::Checkpoint& c, const std::string& name) {
+  LoadedPolicy out;
+  out.policy = std::make_unique<model::Policy<float>>(FromProto(c.config()));
+  ATENA_RETURN_IF_ERROR(ApplyTensors(c, out.policy.get(), name));
+  out.tokenizer =
+      Tokenizer::FromWords({c.vocabulary().begin(), c.vocabulary().end()}, c.config().max_tokens());
+  out.meta.visual_dim = c.config().visual_dim();
+  out.meta.task = c.task();
+  out.meta.notes = c.notes();
+  return out;
 }
 
 }  // namespace
 
-Status SaveCheckpoint(const std::string& path, const model::Policy<float>& policy, const Tokenizer& tokenizer,
-                      const CheckpointMeta& meta) {
+Status CheckSameModel(const model::PolicyConfig& a, const std::string& a_name, const model::PolicyConfig& b,
+                      const std::string& b_name) {
+  // Every field of PolicyConfig: a new field must be added here (the static_assert keeps count).
+  static_assert(sizeof(model::PolicyConfig) == 8 * sizeof(int) + sizeof(uint64_t),
+                "PolicyConfig changed: compare the new field in CheckSameModel");
+  const std::pair<const char*, std::pair<int64_t, int64_t>> fields[] = {
+      {"dim", {a.dim, b.dim}},
+      {"num_heads", {a.num_heads, b.num_heads}},
+      {"ffn_dim", {a.ffn_dim, b.ffn_dim}},
+      {"num_layers", {a.num_layers, b.num_layers}},
+      {"vocab_size", {a.vocab_size, b.vocab_size}},
+      {"max_tokens", {a.max_tokens, b.max_tokens}},
+      {"candidate_dim", {a.candidate_dim, b.candidate_dim}},
+      {"object_dim", {a.object_dim, b.object_dim}},
+      {"seed", {static_cast<int64_t>(a.seed), static_cast<int64_t>(b.seed)}},
+  };
+  for (const auto& [field, v] : fields)
+    if (v.first != v.second)
+      return Status::FailedPrecondition(a_name + " holds a different model than " + b_name + ": " + field +
+                                        " " + std::to_string(v.first) + " vs " + std::to_string(v.second));
+  return Status::Ok();
+}
+
+Result<std::string> EncodeCheckpoint(const model::Policy<float>& policy, const Tokenizer& tokenizer,
+                                     const CheckpointMeta& meta) {
   const auto& cfg = policy.config();
   if (tokenizer.vocab_size() != cfg.vocab_size)
-    return Status::Error("checkpoint " + path + ": tokenizer vocabulary does not match the model");
+    return Status::InvalidArgument("checkpoint: tokenizer vocabulary does not match the model");
   proto::Checkpoint c;
   c.set_format_version(kCheckpointFormatVersion);
   auto* m = c.mutable_config();
@@ -145,40 +188,34 @@ Status SaveCheckpoint(const std::string& path, const model::Policy<float>& polic
   c.set_task(meta.task);
   c.set_notes(meta.notes);
   c.set_checksum(Checksum(c));
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::Error(tmp + ": cannot create");
-    if (!c.SerializeToOstream(&out)) return Status::Error(tmp + ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) return Status::Error(path + ": rename failed");
-  return Status::Ok();
+  std::string bytes;
+  if (!c.SerializeToString(&bytes)) return Status::Internal("checkpoint: serialization failed");
+  return bytes;
+}
+
+Result<LoadedPolicy> DecodeCheckpoint(const std::string& bytes, const std::string& name) {
+  auto c = ParseProto(bytes, name);
+  if (!c.ok()) return c.status();
+  return FromCheckpointProto(*c, name);
+}
+
+Status SaveCheckpoint(const std::string& path, const model::Policy<float>& policy, const Tokenizer& tokenizer,
+                      const CheckpointMeta& meta) {
+  auto bytes = EncodeCheckpoint(policy, tokenizer, meta);
+  if (!bytes.ok()) return bytes.status().WithContext(path);
+  return WriteFileAtomically(path, *bytes);
 }
 
 Result<LoadedPolicy> LoadCheckpoint(const std::string& path) {
   auto c = ReadProto(path);
   if (!c.ok()) return c.status();
-  LoadedPolicy out;
-  out.policy = std::make_unique<model::Policy<float>>(FromProto(c->config()));
-  ATENA_RETURN_IF_ERROR(ApplyTensors(*c, out.policy.get(), path));
-  out.tokenizer =
-      Tokenizer::FromWords({c->vocabulary().begin(), c->vocabulary().end()}, c->config().max_tokens());
-  out.meta.visual_dim = c->config().visual_dim();
-  out.meta.task = c->task();
-  out.meta.notes = c->notes();
-  return out;
+  return FromCheckpointProto(*c, path);
 }
 
 Status LoadCheckpointInto(const std::string& path, model::Policy<float>* policy) {
   auto c = ReadProto(path);
   if (!c.ok()) return c.status();
-  const auto want = FromProto(c->config());
-  const auto& have = policy->config();
-  if (want.dim != have.dim || want.vocab_size != have.vocab_size || want.num_layers != have.num_layers ||
-      want.candidate_dim != have.candidate_dim || want.object_dim != have.object_dim)
-    return Status::Error(path + ": checkpoint model (D=" + std::to_string(want.dim) + ", vocabulary " +
-                         std::to_string(want.vocab_size) + ") does not match this model (D=" +
-                         std::to_string(have.dim) + ", vocabulary " + std::to_string(have.vocab_size) + ")");
+  ATENA_RETURN_IF_ERROR(CheckSameModel(FromProto(c->config()), path, policy->config(), "this model"));
   return ApplyTensors(*c, policy, path);
 }
 

@@ -1,19 +1,31 @@
 #include "common/core/json_file.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 namespace atena {
 
+namespace {
+Status OsError(const std::string& what) {
+  const int e = errno;
+  const std::string m = what + " (" + std::strerror(e) + ")";
+  return e == ENOENT ? Status::NotFound(m) : Status::IoError(m);
+}
+}  // namespace
+
 Result<std::string> ReadTextFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(path + ": cannot open (" + std::strerror(errno) + ")");
+  if (!in) return OsError(path + ": cannot open");
   std::ostringstream ss;
   ss << in.rdbuf();
-  if (in.bad()) return Status::Error(path + ": read error");
+  if (in.bad()) return Status::IoError(path + ": read error");
   return ss.str();
 }
 
@@ -27,26 +39,51 @@ Result<nlohmann::json> ReadJsonFile(const std::string& path) {
       nlohmann::json again = nlohmann::json::parse(*text);
       (void)again;
     } catch (const nlohmann::json::parse_error& e) {
-      return Status::Error(path + ": malformed JSON at byte " + std::to_string(e.byte));
+      return Status::Corruption(path + ": malformed JSON at byte " + std::to_string(e.byte));
     }
-    return Status::Error(path + ": malformed JSON");
+    return Status::Corruption(path + ": malformed JSON");
   }
   return j;
 }
 
-Status WriteJsonFile(const std::string& path, const nlohmann::json& j, int indent) {
+Status WriteFileAtomically(const std::string& path, const std::string& bytes, bool durable) {
   const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::Error(tmp + ": cannot create (" + std::strerror(errno) + ")");
-    out << j.dump(indent);
-    if (indent >= 0) out << '\n';
-    out.flush();
-    if (!out) return Status::Error(tmp + ": write failed");
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return OsError(tmp + ": cannot create");
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      Status st = OsError(tmp + ": write failed");
+      ::close(fd);
+      return st;
+    }
+    done += static_cast<size_t>(n);
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    return Status::Error(path + ": rename failed (" + std::strerror(errno) + ")");
+  if (durable && ::fsync(fd) != 0) {
+    Status st = OsError(tmp + ": fsync failed");
+    ::close(fd);
+    return st;
+  }
+  ::close(fd);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) return OsError(path + ": rename failed");
+  if (!durable) return Status::Ok();
+  // The rename itself must survive a crash: sync the directory entry too.
+  std::string dir = std::filesystem::path(path).parent_path().string();
+  if (dir.empty()) dir = ".";
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    (void)::fsync(dfd);
+    ::close(dfd);
+  }
   return Status::Ok();
+}
+
+Status WriteJsonFile(const std::string& path, const nlohmann::json& j, int indent) {
+  std::string text = j.dump(indent);
+  if (indent >= 0) text += '\n';
+  return WriteFileAtomically(path, text, /*durable=*/false);
 }
 
 }  // namespace atena

@@ -15,6 +15,10 @@ enum class Task { kR2R, kReverie };
 const char* TaskName(Task t);
 Result<Task> ParseTask(const std::string& s);
 
+// Moves an agent may make in one episode, both tasks (the authors' protocol): the default of
+// every rollout, experiment and process.
+inline constexpr int kMaxEpisodeSteps = 15;
+
 // One path entry of the file (shared by its instructions).
 struct PathEntry {
   std::string scan;

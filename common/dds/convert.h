@@ -1,7 +1,7 @@
 // Domain messages (common/service/messages.h) ↔ wire types (idl/atena.idl). FromWire checks what
 // the bytes alone can prove — schema version, sizes that must agree, finite values, checksum —
 // and names the first problem; checks that need the receiver's model (dimensions, vocabulary)
-// are the role's (common/service/validate.h).
+// are the role's (learner/validate.h).
 #pragma once
 
 #include "common/core/status.h"

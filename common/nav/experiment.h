@@ -21,7 +21,7 @@ struct ExperimentConfig {
   OracleConfig oracle;
   uint64_t order_seed = 1;  // episode order
   int max_episodes = 0;     // 0 = the whole split
-  int max_steps = 15;
+  int max_steps = kMaxEpisodeSteps;
 };
 
 struct Confusion {

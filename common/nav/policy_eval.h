@@ -13,7 +13,7 @@
 namespace atena {
 
 struct PolicyEvalOptions {
-  int max_steps = 15;
+  int max_steps = kMaxEpisodeSteps;
   int threads = 1;       // rollouts in parallel (each thread its own episode cache)
   int max_episodes = 0;  // 0 = all; otherwise the first N (a fixed subset for quick validation)
 };

@@ -26,7 +26,7 @@ struct PretrainOptions {
   double teacher_prob_start = 1.0;  // probability of following the teacher, first epoch…
   double teacher_prob_end = 0.2;    // …and last epoch (linear in between)
   double ground_weight = 1.0;       // weight of the grounding cross-entropy (REVERIE)
-  int max_steps = 15;
+  int max_steps = kMaxEpisodeSteps;
   int threads = 2;
   uint64_t seed = 1;
 };

@@ -29,7 +29,7 @@ struct WeightsUpdate {
 class AgentCore {
  public:
   AgentCore(const model::Policy<float>& initial, const NavContext& ctx, const GraphSet* graphs,
-            int max_steps = 15);
+            int max_steps = kMaxEpisodeSteps);
   // Navigates one episode with the current weights. Errors: unknown scan or start viewpoint.
   Result<Trajectory> Navigate(const Episode& episode);
   // Applies every tensor or none (unknown name / wrong shape → error, nothing changed).
@@ -63,6 +63,9 @@ class LearnerCore {
   void ResumeAt(uint64_t version) { version_ = version; }
   const model::Policy<float>& policy() const { return *policy_; }
   adapt::Method method() const { return adapter_->method(); }
+  // What the method learns besides the policy (see Adapter::MethodParams), or null.
+  model::ParamSet<float>* method_params() { return adapter_->MethodParams(); }
+  const model::ParamSet<float>* method_params() const { return adapter_->MethodParams(); }
 
  private:
   LearnerCore() = default;

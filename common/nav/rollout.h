@@ -19,7 +19,7 @@ namespace atena {
 enum class ActionMode { kGreedy, kSample, kTeacherMix };
 
 struct RolloutOptions {
-  int max_steps = 15;  // moves at most; the episode ends where it is after that
+  int max_steps = kMaxEpisodeSteps;  // moves at most; the episode ends where it is after that
   ActionMode mode = ActionMode::kGreedy;
   double teacher_prob = 1.0;  // kTeacherMix only
   bool ground = true;         // run the grounding head at the end when the model has one

@@ -1,0 +1,248 @@
+#include "oracle_console/journal.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "common/core/hash.h"
+#include "proto/journal.pb.h"
+
+namespace atena::console {
+
+namespace {
+
+constexpr uint64_t kMaxRecordBytes = 1 << 20;  // a record longer than this is damage, not data
+constexpr size_t kChecksumBytes = 8;
+
+std::string ErrnoText(int err) { return std::strerror(err); }
+
+// Decodes a base-128 varint at data[*pos, n). Returns false (pos unchanged) when it runs off the
+// end (`*truncated` set) or is longer than 10 bytes / overflows 64 bits (`*truncated` clear).
+bool ReadVarint(const unsigned char* data, size_t n, size_t* pos, uint64_t* value, bool* truncated) {
+  uint64_t v = 0;
+  size_t p = *pos;
+  for (int i = 0; i < 10; ++i) {
+    if (p >= n) {
+      *truncated = true;
+      return false;
+    }
+    const unsigned char b = data[p++];
+    if (i == 9 && b > 1) break;  // bits beyond 64
+    v |= static_cast<uint64_t>(b & 0x7f) << (7 * i);
+    if ((b & 0x80) == 0) {
+      *pos = p;
+      *value = v;
+      return true;
+    }
+  }
+  *truncated = false;
+  return false;
+}
+
+void AppendVarint(uint64_t v, std::string* out) {
+  while (v >= 0x80) {
+    out->push_back(static_cast<char>((v & 0x7f) | 0x80));
+    v >>= 7;
+  }
+  out->push_back(static_cast<char>(v));
+}
+
+uint64_t LoadLe64(const unsigned char* p) {
+  uint64_t v = 0;
+  for (int i = 7; i >= 0; --i) v = (v << 8) | p[i];
+  return v;
+}
+
+void AppendLe64(uint64_t v, std::string* out) {
+  for (int i = 0; i < 8; ++i) out->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+
+// Reads the whole file; a missing file is `*missing` with an OK status.
+Status ReadAll(const std::string& path, std::string* bytes, bool* missing) {
+  *missing = false;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    if (err == ENOENT) {
+      *missing = true;
+      return Status::Ok();
+    }
+    return Status::Error("journal " + path + ": cannot open for reading: " + ErrnoText(err));
+  }
+  bytes->clear();
+  char buf[1 << 16];
+  for (;;) {
+    const ssize_t r = ::read(fd, buf, sizeof buf);
+    if (r < 0) {
+      if (errno == EINTR) continue;
+      const int err = errno;
+      ::close(fd);
+      return Status::Error("journal " + path + ": read failed: " + ErrnoText(err));
+    }
+    if (r == 0) break;
+    bytes->append(buf, static_cast<size_t>(r));
+  }
+  ::close(fd);
+  return Status::Ok();
+}
+
+Status WriteAll(int fd, const std::string& bytes) {
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      return Status::Error(ErrnoText(errno));
+    }
+    if (w == 0) return Status::Error("write returned 0");
+    done += static_cast<size_t>(w);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<JournalContents> ReadJournal(const std::string& path) {
+  std::string bytes;
+  bool missing = false;
+  ATENA_RETURN_IF_ERROR(ReadAll(path, &bytes, &missing));
+  JournalContents out;
+  if (missing) return out;
+
+  const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
+  const size_t n = bytes.size();
+  size_t pos = 0;
+  std::string why;
+  while (pos < n) {
+    size_t p = pos;
+    uint64_t len = 0;
+    bool truncated = false;
+    if (!ReadVarint(data, n, &p, &len, &truncated)) {
+      why = truncated ? "truncated record length" : "malformed record length";
+      break;
+    }
+    if (len > kMaxRecordBytes) {
+      why = "absurd record length " + std::to_string(len);
+      break;
+    }
+    if (n - p < len) {
+      why = "truncated record (" + std::to_string(len) + " bytes announced, " + std::to_string(n - p) +
+            " present)";
+      break;
+    }
+    const unsigned char* body = data + p;
+    p += len;
+    if (n - p < kChecksumBytes) {
+      why = "truncated checksum";
+      break;
+    }
+    const uint64_t stored = LoadLe64(data + p);
+    p += kChecksumBytes;
+    if (stored != Checksum64(body, len)) {
+      why = "checksum mismatch";
+      break;
+    }
+    proto::JournalRecord rec;
+    if (!rec.ParseFromArray(body, static_cast<int>(len))) {
+      why = "unparsable record";
+      break;
+    }
+    if (rec.kind() != proto::JOURNAL_DECIDED && rec.kind() != proto::JOURNAL_UNDONE &&
+        rec.kind() != proto::JOURNAL_SENT) {
+      why = "unknown record kind " + std::to_string(static_cast<int>(rec.kind()));
+      break;
+    }
+    JournalEntry e;
+    e.kind = static_cast<JournalEntry::Kind>(rec.kind());
+    e.seq = rec.seq();
+    e.agent_id = rec.agent_id();
+    e.episode_uid = rec.episode_uid();
+    e.instr_id = rec.instr_id();
+    e.success = rec.success();
+    e.unix_ms = rec.unix_ms();
+    out.entries.push_back(std::move(e));
+    pos = p;
+  }
+  out.good_bytes = pos;
+  if (pos < n) {
+    out.damage = "journal " + path + ": record " + std::to_string(out.entries.size() + 1) +
+                 " at byte offset " + std::to_string(pos) + ": " + why + "; the " + std::to_string(n - pos) +
+                 " bytes from there on are ignored, the " + std::to_string(out.entries.size()) +
+                 " records before it kept";
+  }
+  return out;
+}
+
+Result<std::unique_ptr<JournalWriter>> JournalWriter::Open(const std::string& path, uint64_t good_bytes) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return Status::Error("journal " + path + ": cannot open for appending: " + ErrnoText(errno));
+  std::unique_ptr<JournalWriter> w(new JournalWriter());
+  w->fd_ = fd;
+  w->path_ = path;
+  struct stat st;
+  if (::fstat(fd, &st) != 0) return Status::Error("journal " + path + ": fstat failed: " + ErrnoText(errno));
+  const auto size = static_cast<uint64_t>(st.st_size);
+  if (size < good_bytes) {
+    return Status::Error("journal " + path + ": is " + std::to_string(size) +
+                         " bytes, shorter than the good prefix of " + std::to_string(good_bytes) +
+                         " bytes it was read with (changed meanwhile?)");
+  }
+  if (size > good_bytes) {
+    if (::ftruncate(fd, static_cast<off_t>(good_bytes)) != 0)
+      return Status::Error("journal " + path + ": cannot cut the damaged tail at byte " +
+                           std::to_string(good_bytes) + ": " + ErrnoText(errno));
+    if (::fsync(fd) != 0) return Status::Error("journal " + path + ": fsync failed: " + ErrnoText(errno));
+  }
+  return w;
+}
+
+JournalWriter::~JournalWriter() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+Status JournalWriter::Append(const JournalEntry& e) {
+  proto::JournalRecord rec;
+  rec.set_kind(static_cast<proto::JournalKind>(e.kind));
+  rec.set_seq(e.seq);
+  rec.set_agent_id(e.agent_id);
+  rec.set_episode_uid(e.episode_uid);
+  rec.set_instr_id(e.instr_id);
+  rec.set_success(e.success);
+  rec.set_unix_ms(e.unix_ms);
+  std::string body;
+  if (!rec.SerializeToString(&body)) return Status::Error("journal " + path_ + ": cannot serialize record");
+  if (body.size() > kMaxRecordBytes)
+    return Status::Error("journal " + path_ + ": record of " + std::to_string(body.size()) +
+                         " bytes is too long");
+  std::string frame;
+  frame.reserve(body.size() + 10 + kChecksumBytes);
+  AppendVarint(body.size(), &frame);
+  frame += body;
+  AppendLe64(Checksum64(body.data(), body.size()), &frame);
+
+  // Where this record starts, so that a failed write can be cut off again: otherwise its partial
+  // bytes would hide every later record from the reader. A record whose append reported an error
+  // must not be replayed either (the caller did not act on it).
+  const off_t start = ::lseek(fd_, 0, SEEK_END);
+  auto cut = [&] {
+    if (start >= 0 && ::ftruncate(fd_, start) != 0) {
+      // Best effort: the reader stops at a partial record anyway.
+    }
+  };
+  const Status st = WriteAll(fd_, frame);
+  if (!st.ok()) {
+    cut();
+    return Status::Error("journal " + path_ + ": write failed: " + st.message());
+  }
+  if (::fsync(fd_) != 0) {
+    const int err = errno;
+    cut();
+    return Status::Error("journal " + path_ + ": fsync failed: " + ErrnoText(err));
+  }
+  return Status::Ok();
+}
+
+}  // namespace atena::console

@@ -1,0 +1,141 @@
+#include "oracle_console/oracle_service.h"
+
+#include <spdlog/spdlog.h>
+
+namespace atena {
+
+using console::Clock;
+
+Result<std::unique_ptr<OracleService>> OracleService::Create(const ScriptedOracle* oracle,
+                                                             const GraphSet* graphs, const OraclePorts& ports,
+                                                             const OracleServiceOptions& options) {
+  console::DeskOptions d;
+  d.labeler_id = options.labeler_id;
+  d.grace_s = 0;  // a script does not change its mind
+  d.journal_path = options.journal_path;
+  auto desk = console::LabelDesk::Open(d, Clock::now());
+  if (!desk.ok()) return desk.status();
+  std::unique_ptr<OracleService> s(new OracleService());
+  s->oracle_ = oracle;
+  s->graphs_ = graphs;
+  s->ports_ = ports;
+  s->options_ = options;
+  s->desk_ = std::move(desk).value();
+  for (const auto& w : s->desk_->warnings()) spdlog::warn("oracle journal: {}", w);
+  s->ports_.requests->SetNotify([p = s.get()] { p->wake_.Poke(); });
+  return s;
+}
+
+OracleService::~OracleService() {
+  if (ports_.requests) ports_.requests->SetNotify({});  // the reader outlives the service
+}
+
+void OracleService::Schedule(const console::QueuedRequest& q, Clock::time_point now) {
+  const LabelRequestMsg& r = q.request;
+  const console::Key key{r.agent_id, r.episode_uid};
+  const NavGraph* g = graphs_->find(r.scan);
+  Trajectory t;
+  t.instr_id = r.instr_id;
+  t.scan = r.scan;
+  t.pred_obj_id = r.pred_obj_id;
+  bool ok = g != nullptr;
+  for (size_t i = 0; ok && i < r.path_ids.size(); ++i) {
+    const int v = g->index_of(r.path_ids[i]);
+    ok = v >= 0;
+    t.path.push_back(v);
+  }
+  auto answer = ok ? oracle_->Answer(t) : Result<OracleAnswer>(Status::Error("unknown scan or viewpoint"));
+  if (!answer.ok()) {
+    ++stats_.unknown;
+    spdlog::warn("oracle: cannot answer {} (agent {}): {}", r.instr_id, r.agent_id, answer.message());
+    (void)desk_->Skip(key);
+    planned_[key] = {false, Clock::time_point::max()};  // never
+    return;
+  }
+  ++stats_.requests;
+  if (answer->success != answer->truth) ++stats_.flipped;
+  planned_[key] = {answer->success, now + std::chrono::duration_cast<Clock::duration>(
+                                              std::chrono::duration<double>(answer->latency_s))};
+}
+
+void OracleService::PublishStatus(bool force) {
+  if (ports_.status == nullptr) return;
+  const auto now = Clock::now();
+  if (!force && now - last_status_ < std::chrono::duration<double>(options_.status_period_s)) return;
+  last_status_ = now;
+  StatusMsg s;
+  s.id = options_.labeler_id;
+  s.role = "oracle";
+  s.health = "ok";
+  s.detail = "scripted";
+  s.counters = {{"requests", static_cast<double>(stats_.requests)},
+                {"answered", static_cast<double>(stats_.answered)},
+                {"queue", static_cast<double>(desk_->Queue().size())}};
+  s.unix_ms = UnixMs();
+  (void)ports_.status->Write(s);
+}
+
+void OracleService::Poll() {
+  const auto now = Clock::now();
+  while (auto r = ports_.requests->TryTake()) {
+    if (!r->ok()) {
+      ++stats_.rejected;
+      continue;
+    }
+    const Received<LabelRequestMsg>& rq = r->value();
+    if (rq.disposed) continue;
+    const console::Key key{rq.value.agent_id, rq.value.episode_uid};
+    if (!rq.value.open && planned_.erase(key) && desk_->Find(key) != nullptr) ++stats_.withdrawn;
+    desk_->OnRequest(rq.value, now);
+  }
+  for (const console::QueuedRequest* q : desk_->Queue()) {
+    const console::Key key{q->request.agent_id, q->request.episode_uid};
+    auto it = planned_.find(key);
+    if (it == planned_.end()) {
+      Schedule(*q, now);
+      it = planned_.find(key);
+    }
+    if (it->second.at <= now) (void)desk_->Decide(key, it->second.success, now);
+  }
+  for (LabelMsg l : desk_->Due(now)) {
+    l.decided_unix_ms = UnixMs();
+    Status st = ports_.labels->Write(l);
+    if (!st.ok()) {
+      spdlog::warn("oracle: label for {} episode {} not sent yet: {}", l.agent_id, l.episode_uid,
+                   st.message());
+      continue;
+    }
+    (void)desk_->MarkSent({l.agent_id, l.episode_uid}, now);
+    planned_.erase({l.agent_id, l.episode_uid});
+    ++stats_.answered;
+  }
+  PublishStatus(false);
+}
+
+Result<OracleStats> RunScriptedOracle(const Dataset& ds, const std::string& split, const OracleConfig& oc,
+                                      const OracleServiceOptions& options, const OraclePorts& ports,
+                                      const std::atomic<bool>& stop) {
+  const EpisodeSet* episodes = ds.split(split);
+  if (episodes == nullptr) return Status::Error("oracle: no split '" + split + "' in the dataset");
+  ATENA_RETURN_IF_ERROR(ValidateOracleConfig(oc));
+  ScriptedOracle oracle(&ds.graphs, episodes, ds.objects_or_null(), oc);
+  auto service = OracleService::Create(&oracle, &ds.graphs, ports, options);
+  if (!service.ok()) return service.status();
+  spdlog::info("{}: answering {} requests (flip rate {}, mean latency {} s)", options.labeler_id, split,
+               oc.flip_rate, oc.latency_mean_s);
+  (*service)->Run(stop);
+  return (*service)->stats();
+}
+
+void OracleService::Run(const std::atomic<bool>& stop) {
+  PublishStatus(true);
+  while (!stop.load()) {
+    Poll();
+    auto deadline = Clock::now() + std::chrono::milliseconds(200);
+    for (const auto& [k, p] : planned_) deadline = std::min(deadline, p.at);
+    wake_.WaitUntil(deadline);
+  }
+  PublishStatus(true);
+}
+
+}  // namespace atena

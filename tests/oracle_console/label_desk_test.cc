@@ -1,0 +1,618 @@
+#include "oracle_console/label_desk.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "common/core/hash.h"
+#include "oracle_console/journal.h"
+#include "tests/support/test_util.h"
+
+namespace atena::console {
+namespace {
+
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+
+LabelRequestMsg Request(const std::string& agent, uint64_t uid, const std::string& instr = "") {
+  LabelRequestMsg r;
+  r.agent_id = agent;
+  r.episode_uid = uid;
+  r.open = true;
+  r.learner_id = "learner";
+  r.instr_id = instr.empty() ? agent + "_" + std::to_string(uid) : instr;
+  r.instruction = "walk to the kitchen";
+  return r;
+}
+
+LabelRequestMsg Closed(const std::string& agent, uint64_t uid, const std::string& by) {
+  LabelRequestMsg r = Request(agent, uid);
+  r.open = false;
+  r.closed_by = by;
+  return r;
+}
+
+DeskOptions Options(const std::string& labeler = "console", double grace_s = 5.0,
+                    const std::string& journal = "") {
+  DeskOptions o;
+  o.labeler_id = labeler;
+  o.grace_s = grace_s;
+  o.journal_path = journal;
+  return o;
+}
+
+std::unique_ptr<LabelDesk> MustOpen(const DeskOptions& o, Clock::time_point now) {
+  auto d = LabelDesk::Open(o, now);
+  EXPECT_TRUE(d.ok()) << d.message();
+  return d.ok() ? std::move(d).value() : nullptr;
+}
+
+std::vector<Key> QueueKeys(const LabelDesk& d) {
+  std::vector<Key> out;
+  for (const QueuedRequest* q : d.Queue()) out.emplace_back(q->request.agent_id, q->request.episode_uid);
+  return out;
+}
+
+std::vector<Key> DueKeys(const LabelDesk& d, Clock::time_point now) {
+  std::vector<Key> out;
+  for (const LabelMsg& m : d.Due(now)) out.emplace_back(m.agent_id, m.episode_uid);
+  return out;
+}
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+void WriteBytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+}
+
+uint64_t GoodBytes(const std::string& path) {
+  auto c = ReadJournal(path);
+  EXPECT_TRUE(c.ok()) << c.message();
+  EXPECT_EQ(c->damage, "");
+  return c->good_bytes;
+}
+
+std::string AllWarnings(const LabelDesk& d) {
+  std::string s;
+  for (const auto& w : d.warnings()) s += w + "\n";
+  return s;
+}
+
+TEST(LabelDesk, ValidatesOptions) {
+  EXPECT_TRUE(ValidateDeskOptions(Options()).ok());
+  EXPECT_TRUE(ValidateDeskOptions(Options("x", 0.0)).ok());
+  EXPECT_TRUE(ValidateDeskOptions(Options("x", 3600.0)).ok());
+  EXPECT_FALSE(ValidateDeskOptions(Options("")).ok());
+  EXPECT_FALSE(ValidateDeskOptions(Options("x", -0.5)).ok());
+  EXPECT_FALSE(ValidateDeskOptions(Options("x", 3600.5)).ok());
+  EXPECT_FALSE(ValidateDeskOptions(Options("x", std::nan(""))).ok());
+  EXPECT_FALSE(ValidateDeskOptions(Options("x", std::numeric_limits<double>::infinity())).ok());
+  DeskOptions o = Options();
+  o.history = 0;
+  EXPECT_FALSE(ValidateDeskOptions(o).ok());
+  EXPECT_FALSE(LabelDesk::Open(o, Clock::now()).ok());
+}
+
+TEST(LabelDesk, QueueIsOldestFirstAndSkipMovesBehind) {
+  const Clock::time_point t0 = Clock::now();
+  auto desk = MustOpen(Options(), t0);
+  ASSERT_NE(desk, nullptr);
+  desk->OnRequest(Request("b", 2), t0 + seconds(2));
+  desk->OnRequest(Request("a", 1), t0 + seconds(1));
+  desk->OnRequest(Request("c", 3), t0 + seconds(3));
+  desk->OnRequest(Request("a", 0), t0 + seconds(3));  // same time as c: ties by key
+  EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"a", 1}, {"b", 2}, {"a", 0}, {"c", 3}}));
+
+  // A re-delivery keeps its place (and its received time).
+  desk->OnRequest(Request("a", 1), t0 + seconds(9));
+  EXPECT_EQ(desk->Find({"a", 1})->received, t0 + seconds(1));
+  EXPECT_EQ(desk->Queue().size(), 4u);
+
+  ASSERT_TRUE(desk->Skip({"a", 1}).ok());
+  EXPECT_TRUE(desk->Find({"a", 1})->skipped);
+  EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"b", 2}, {"a", 0}, {"c", 3}, {"a", 1}}));
+  ASSERT_TRUE(desk->Skip({"b", 2}).ok());
+  EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"a", 0}, {"c", 3}, {"a", 1}, {"b", 2}}));
+  // Skipping a skipped one again moves it behind the other skipped ones.
+  ASSERT_TRUE(desk->Skip({"a", 1}).ok());
+  EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"a", 0}, {"c", 3}, {"b", 2}, {"a", 1}}));
+  EXPECT_FALSE(desk->Skip({"zz", 9}).ok());
+  EXPECT_EQ(desk->Find({"zz", 9}), nullptr);
+}
+
+TEST(LabelDesk, ClosedRequestsLeaveAndStayGone) {
+  const Clock::time_point t0 = Clock::now();
+  auto desk = MustOpen(Options(), t0);
+  ASSERT_NE(desk, nullptr);
+  desk->OnRequest(Request("a", 1), t0);
+  desk->OnRequest(Request("b", 2), t0 + seconds(1));
+  desk->OnRequest(Closed("a", 1, "console-2"), t0 + seconds(2));
+  EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"b", 2}}));
+  EXPECT_EQ(desk->Find({"a", 1}), nullptr);
+  // A late re-delivery of the open sample does not bring it back.
+  desk->OnRequest(Request("a", 1), t0 + seconds(3));
+  EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"b", 2}}));
+  EXPECT_FALSE(desk->Decide({"a", 1}, true, t0 + seconds(3)).ok());
+  // Closing something never seen is remembered too.
+  desk->OnRequest(Closed("c", 3, "timeout"), t0 + seconds(4));
+  desk->OnRequest(Request("c", 3), t0 + seconds(5));
+  EXPECT_EQ(desk->Find({"c", 3}), nullptr);
+}
+
+TEST(LabelDesk, OutboxWaitsOutTheGracePeriod) {
+  const Clock::time_point t0 = Clock::now();
+  auto desk = MustOpen(Options("console", 5.0), t0);
+  ASSERT_NE(desk, nullptr);
+  desk->OnRequest(Request("a", 1), t0);
+  desk->OnRequest(Request("b", 2), t0);
+  EXPECT_FALSE(desk->Decide({"x", 9}, true, t0).ok());
+  ASSERT_TRUE(desk->Decide({"a", 1}, true, t0).ok());
+  ASSERT_TRUE(desk->Decide({"b", 2}, false, t0 + seconds(1)).ok());
+  EXPECT_FALSE(desk->Decide({"a", 1}, false, t0 + seconds(1)).ok());  // already decided
+  EXPECT_TRUE(desk->Queue().empty());
+  EXPECT_EQ(desk->pending(), 2u);
+
+  EXPECT_TRUE(desk->Due(t0).empty());
+  EXPECT_TRUE(desk->Due(t0 + milliseconds(4999)).empty());
+  EXPECT_EQ(DueKeys(*desk, t0 + seconds(5)), (std::vector<Key>{{"a", 1}}));
+  const auto due = desk->Due(t0 + seconds(6));
+  ASSERT_EQ(due.size(), 2u);
+  EXPECT_EQ(due[0].agent_id, "a");
+  EXPECT_TRUE(due[0].success);
+  EXPECT_EQ(due[0].labeler_id, "console");
+  EXPECT_EQ(due[1].agent_id, "b");
+  EXPECT_FALSE(due[1].success);
+
+  ASSERT_TRUE(desk->MarkSent({"a", 1}, t0 + seconds(6)).ok());
+  EXPECT_FALSE(desk->MarkSent({"a", 1}, t0 + seconds(6)).ok());  // not pending any more
+  EXPECT_FALSE(desk->MarkSent({"x", 9}, t0 + seconds(6)).ok());
+  EXPECT_EQ(DueKeys(*desk, t0 + seconds(6)), (std::vector<Key>{{"b", 2}}));
+  EXPECT_EQ(desk->labeled(), 1);
+  EXPECT_EQ(desk->pending(), 1u);
+
+  const auto recent = desk->Recent();
+  ASSERT_EQ(recent.size(), 2u);
+  EXPECT_EQ(recent[0]->key, Key("b", 2));  // newest first
+  EXPECT_EQ(recent[0]->state, EntryState::kPending);
+  EXPECT_EQ(recent[1]->state, EntryState::kSent);
+  EXPECT_STREQ(EntryStateName(recent[1]->state), "sent");
+
+  // A sent (or pending) request re-delivered open is not queued again.
+  desk->OnRequest(Request("a", 1), t0 + seconds(7));
+  desk->OnRequest(Request("b", 2), t0 + seconds(7));
+  EXPECT_TRUE(desk->Queue().empty());
+}
+
+TEST(LabelDesk, ZeroGraceIsDueAtOnce) {
+  const Clock::time_point t0 = Clock::now();
+  auto desk = MustOpen(Options("console", 0.0), t0);
+  ASSERT_NE(desk, nullptr);
+  desk->OnRequest(Request("a", 1), t0);
+  ASSERT_TRUE(desk->Decide({"a", 1}, true, t0).ok());
+  EXPECT_EQ(DueKeys(*desk, t0), (std::vector<Key>{{"a", 1}}));
+}
+
+TEST(LabelDesk, UndoTakesBackTheNewestPendingDecision) {
+  const Clock::time_point t0 = Clock::now();
+  auto desk = MustOpen(Options("console", 5.0), t0);
+  ASSERT_NE(desk, nullptr);
+  EXPECT_FALSE(desk->Undo(t0).ok());  // nothing pending
+  desk->OnRequest(Request("a", 1), t0);
+  desk->OnRequest(Request("b", 2), t0 + seconds(1));
+  desk->OnRequest(Request("c", 3), t0 + seconds(2));
+  ASSERT_TRUE(desk->Decide({"a", 1}, true, t0 + seconds(3)).ok());
+  ASSERT_TRUE(desk->Decide({"b", 2}, false, t0 + seconds(4)).ok());
+  EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"c", 3}}));
+
+  auto undone = desk->Undo(t0 + seconds(5));
+  ASSERT_TRUE(undone.ok()) << undone.message();
+  EXPECT_EQ(*undone, Key("b", 2));
+  // Back in the queue at its original place (received before c).
+  EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"b", 2}, {"c", 3}}));
+  EXPECT_EQ(desk->Find({"b", 2})->received, t0 + seconds(1));
+  EXPECT_EQ(desk->Find({"b", 2})->request.instruction, "walk to the kitchen");
+  EXPECT_EQ(desk->pending(), 1u);
+  EXPECT_EQ(desk->Recent()[0]->state, EntryState::kUndone);
+  EXPECT_EQ(DueKeys(*desk, t0 + seconds(60)), (std::vector<Key>{{"a", 1}}));
+
+  // It can be decided again, differently.
+  ASSERT_TRUE(desk->Decide({"b", 2}, true, t0 + seconds(6)).ok());
+  const auto due = desk->Due(t0 + seconds(60));
+  ASSERT_EQ(due.size(), 2u);
+  EXPECT_TRUE(due[1].success);
+
+  // Sent decisions cannot be taken back: undo reaches only the pending ones, then errs.
+  ASSERT_TRUE(desk->MarkSent({"a", 1}, t0 + seconds(60)).ok());
+  ASSERT_TRUE(desk->MarkSent({"b", 2}, t0 + seconds(60)).ok());
+  auto none = desk->Undo(t0 + seconds(61));
+  EXPECT_FALSE(none.ok());
+  EXPECT_NE(none.message().find("pending"), std::string::npos) << none.message();
+  EXPECT_EQ(desk->labeled(), 2);
+  EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"c", 3}}));
+}
+
+TEST(LabelDesk, TwoDesksNeverLabelTheSameEpisodeTwice) {
+  const Clock::time_point t0 = Clock::now();
+  auto a = MustOpen(Options("A", 5.0), t0);
+  auto b = MustOpen(Options("B", 5.0), t0);
+  ASSERT_NE(a, nullptr);
+  ASSERT_NE(b, nullptr);
+  for (LabelDesk* d : {a.get(), b.get()}) {
+    d->OnRequest(Request("agent", 1), t0);
+    d->OnRequest(Request("agent", 2), t0);
+  }
+  // Episode 1: A decides and sends; B has not touched it.
+  ASSERT_TRUE(a->Decide({"agent", 1}, true, t0).ok());
+  // Episode 2: both decide; A's grace runs out first.
+  ASSERT_TRUE(a->Decide({"agent", 2}, true, t0 + seconds(1)).ok());
+  ASSERT_TRUE(b->Decide({"agent", 2}, false, t0 + seconds(2)).ok());
+  for (const LabelMsg& m : a->Due(t0 + seconds(6)))
+    ASSERT_TRUE(a->MarkSent({m.agent_id, m.episode_uid}, t0 + seconds(6)).ok());
+  EXPECT_EQ(a->labeled(), 2);
+
+  // The learner closes both with closed_by = A; the notices reach both desks.
+  for (uint64_t uid : {1, 2}) {
+    b->OnRequest(Closed("agent", uid, "A"), t0 + seconds(6));
+    a->OnRequest(Closed("agent", uid, "A"), t0 + seconds(6));
+  }
+  EXPECT_TRUE(b->Queue().empty());
+  EXPECT_EQ(b->pending(), 0u);
+  EXPECT_TRUE(b->Due(t0 + seconds(60)).empty());
+  ASSERT_EQ(b->Recent().size(), 1u);
+  EXPECT_EQ(b->Recent()[0]->state, EntryState::kCancelled);
+  EXPECT_EQ(b->Recent()[0]->note, "taken by A");
+  EXPECT_FALSE(b->MarkSent({"agent", 2}, t0 + seconds(60)).ok());
+  EXPECT_FALSE(b->Undo(t0 + seconds(60)).ok());  // a cancelled one is not pending
+  // A's own sent entries are untouched by its own closing notices.
+  EXPECT_EQ(a->Recent()[0]->state, EntryState::kSent);
+  EXPECT_EQ(a->Recent()[1]->state, EntryState::kSent);
+  // Re-deliveries of the open samples do not come back to B.
+  b->OnRequest(Request("agent", 2), t0 + seconds(61));
+  EXPECT_TRUE(b->Queue().empty());
+}
+
+TEST(LabelDesk, OwnClosingNoticeDoesNotCancelPendingDecision) {
+  // closed_by == our labeler id: the learner heard from this labeler (e.g. before a crash);
+  // the pending decision is left alone.
+  const Clock::time_point t0 = Clock::now();
+  auto desk = MustOpen(Options("A", 5.0), t0);
+  ASSERT_NE(desk, nullptr);
+  desk->OnRequest(Request("agent", 1), t0);
+  ASSERT_TRUE(desk->Decide({"agent", 1}, true, t0).ok());
+  desk->OnRequest(Closed("agent", 1, "A"), t0 + seconds(1));
+  EXPECT_EQ(desk->pending(), 1u);
+  EXPECT_EQ(DueKeys(*desk, t0 + seconds(5)), (std::vector<Key>{{"agent", 1}}));
+}
+
+TEST(LabelDesk, CancellationSurvivesRestart) {
+  testing::TempDir dir;
+  const std::string journal = dir.file("desk.journal");
+  const Clock::time_point t0 = Clock::now();
+  {
+    auto b = MustOpen(Options("B", 5.0, journal), t0);
+    ASSERT_NE(b, nullptr);
+    b->OnRequest(Request("agent", 1), t0);
+    ASSERT_TRUE(b->Decide({"agent", 1}, false, t0).ok());
+    b->OnRequest(Closed("agent", 1, "A"), t0 + seconds(1));
+    EXPECT_EQ(b->Recent()[0]->note, "taken by A");
+  }
+  auto b = MustOpen(Options("B", 5.0, journal), t0 + seconds(2));
+  ASSERT_NE(b, nullptr);
+  EXPECT_EQ(b->pending(), 0u);
+  EXPECT_TRUE(b->Due(t0 + seconds(100)).empty());
+}
+
+TEST(LabelDesk, JournalReplaySendsUnsentDecisionsOnRestart) {
+  testing::TempDir dir;
+  const std::string journal = dir.file("desk.journal");
+  const Clock::time_point t0 = Clock::now();
+  {
+    auto desk = MustOpen(Options("console", 5.0, journal), t0);
+    ASSERT_NE(desk, nullptr);
+    EXPECT_TRUE(desk->warnings().empty());
+    for (uint64_t uid : {1, 2, 3}) desk->OnRequest(Request("agent", uid), t0);
+    ASSERT_TRUE(desk->Decide({"agent", 1}, true, t0).ok());
+    ASSERT_TRUE(desk->Decide({"agent", 2}, false, t0 + seconds(1)).ok());
+    ASSERT_TRUE(desk->Decide({"agent", 3}, true, t0 + seconds(2)).ok());
+    ASSERT_TRUE(desk->MarkSent({"agent", 1}, t0 + seconds(5)).ok());
+    auto undone = desk->Undo(t0 + seconds(5));
+    ASSERT_TRUE(undone.ok());
+    EXPECT_EQ(*undone, Key("agent", 3));
+    // "Crash": the desk dies with agent/2 still waiting out its grace.
+  }
+  const Clock::time_point t1 = t0 + seconds(100);
+  {
+    auto desk = MustOpen(Options("console", 5.0, journal), t1);
+    ASSERT_NE(desk, nullptr);
+    EXPECT_TRUE(desk->warnings().empty()) << AllWarnings(*desk);
+    const auto due = desk->Due(t1);  // at once, no second grace period
+    ASSERT_EQ(due.size(), 1u);
+    EXPECT_EQ(due[0].agent_id, "agent");
+    EXPECT_EQ(due[0].episode_uid, 2u);
+    EXPECT_FALSE(due[0].success);
+    EXPECT_EQ(due[0].labeler_id, "console");
+    EXPECT_EQ(desk->pending(), 1u);
+    EXPECT_EQ(desk->labeled(), 0);  // the earlier send was another session's
+    const auto recent = desk->Recent();
+    ASSERT_EQ(recent.size(), 2u);
+    EXPECT_EQ(recent[0]->key, Key("agent", 2));
+    EXPECT_EQ(recent[0]->note, "replayed from journal");
+    EXPECT_EQ(recent[0]->instr_id, "agent_2");
+    EXPECT_EQ(recent[1]->key, Key("agent", 1));
+    EXPECT_EQ(recent[1]->state, EntryState::kSent);
+    // The learner re-delivers its open requests: only the undone one is queued again.
+    for (uint64_t uid : {1, 2, 3}) desk->OnRequest(Request("agent", uid), t1);
+    EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"agent", 3}}));
+    ASSERT_TRUE(desk->MarkSent({"agent", 2}, t1).ok());
+    EXPECT_EQ(desk->labeled(), 1);
+  }
+  const Clock::time_point t2 = t1 + seconds(100);
+  auto desk = MustOpen(Options("console", 5.0, journal), t2);
+  ASSERT_NE(desk, nullptr);
+  EXPECT_TRUE(desk->Due(t2 + seconds(1000)).empty());
+  EXPECT_EQ(desk->pending(), 0u);
+  EXPECT_EQ(desk->Recent().size(), 2u);
+  // The journal keeps numbering where it left off.
+  auto c = ReadJournal(journal);
+  ASSERT_TRUE(c.ok());
+  ASSERT_EQ(c->entries.size(), 6u);
+  for (size_t i = 1; i < c->entries.size(); ++i) EXPECT_GT(c->entries[i].seq, c->entries[i - 1].seq);
+}
+
+TEST(LabelDesk, UndoOfAReplayedDecisionRequeuesIt) {
+  testing::TempDir dir;
+  const std::string journal = dir.file("desk.journal");
+  const Clock::time_point t0 = Clock::now();
+  {
+    auto desk = MustOpen(Options("console", 5.0, journal), t0);
+    ASSERT_NE(desk, nullptr);
+    desk->OnRequest(Request("agent", 7, "instr_7"), t0);
+    ASSERT_TRUE(desk->Decide({"agent", 7}, true, t0).ok());
+  }
+  auto desk = MustOpen(Options("console", 5.0, journal), t0 + seconds(1));
+  ASSERT_NE(desk, nullptr);
+  auto undone = desk->Undo(t0 + seconds(1));
+  ASSERT_TRUE(undone.ok()) << undone.message();
+  const QueuedRequest* q = desk->Find({"agent", 7});
+  ASSERT_NE(q, nullptr);
+  EXPECT_EQ(q->request.instr_id, "instr_7");
+  // The learner's re-delivery fills in the rest.
+  desk->OnRequest(Request("agent", 7, "instr_7"), t0 + seconds(2));
+  EXPECT_EQ(desk->Find({"agent", 7})->request.instruction, "walk to the kitchen");
+}
+
+// Writes three decisions and returns the byte offsets where each record starts (and the end).
+std::vector<uint64_t> ThreeDecisions(const std::string& journal, Clock::time_point t0) {
+  std::vector<uint64_t> offsets;
+  auto desk = MustOpen(Options("console", 5.0, journal), t0);
+  if (desk == nullptr) return offsets;
+  offsets.push_back(GoodBytes(journal));
+  for (uint64_t uid : {1, 2, 3}) {
+    desk->OnRequest(Request("agent", uid), t0);
+    EXPECT_TRUE(desk->Decide({"agent", uid}, uid % 2 == 1, t0).ok());
+    offsets.push_back(GoodBytes(journal));
+  }
+  return offsets;
+}
+
+// After damage: a new decision lands right after the good prefix and a further reopen reads it.
+void AppendAfterDamageAndReopen(const std::string& journal, LabelDesk* desk, uint64_t good_prefix,
+                                size_t good_records, Clock::time_point now) {
+  desk->OnRequest(Request("agent", 9), now);
+  ASSERT_TRUE(desk->Decide({"agent", 9}, true, now).ok());
+  auto c = ReadJournal(journal);
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(c->damage, "");
+  ASSERT_EQ(c->entries.size(), good_records + 1);
+  EXPECT_GT(c->good_bytes, good_prefix);
+  EXPECT_EQ(c->entries.back().episode_uid, 9u);
+
+  auto again = MustOpen(Options("console", 5.0, journal), now + seconds(1));
+  ASSERT_NE(again, nullptr);
+  EXPECT_TRUE(again->warnings().empty()) << AllWarnings(*again);
+  std::vector<Key> want;
+  for (size_t i = 0; i < good_records; ++i) want.emplace_back("agent", i + 1);
+  want.emplace_back("agent", 9);
+  EXPECT_EQ(DueKeys(*again, now + seconds(1)), want);
+}
+
+TEST(LabelDesk, TruncatedJournalKeepsTheGoodPrefix) {
+  testing::TempDir dir;
+  const std::string journal = dir.file("desk.journal");
+  const Clock::time_point t0 = Clock::now();
+  const auto off = ThreeDecisions(journal, t0);
+  ASSERT_EQ(off.size(), 4u);
+  EXPECT_EQ(off[0], 0u);
+  // Cut the third record in the middle (a crash during its write).
+  std::filesystem::resize_file(journal, off[2] + (off[3] - off[2]) / 2);
+
+  const Clock::time_point t1 = t0 + seconds(100);
+  auto desk = MustOpen(Options("console", 5.0, journal), t1);
+  ASSERT_NE(desk, nullptr);
+  ASSERT_EQ(desk->warnings().size(), 2u);  // the damage, and where the damaged file was kept
+  EXPECT_NE(desk->warnings()[1].find("copied to"), std::string::npos) << desk->warnings()[1];
+  EXPECT_NE(desk->warnings()[0].find("offset " + std::to_string(off[2])), std::string::npos)
+      << desk->warnings()[0];
+  EXPECT_NE(desk->warnings()[0].find("truncated"), std::string::npos) << desk->warnings()[0];
+  const auto due = desk->Due(t1);
+  ASSERT_EQ(due.size(), 2u);
+  EXPECT_EQ(due[0].episode_uid, 1u);
+  EXPECT_TRUE(due[0].success);
+  EXPECT_EQ(due[1].episode_uid, 2u);
+  EXPECT_FALSE(due[1].success);
+  // The damaged tail was cut off on open.
+  EXPECT_EQ(std::filesystem::file_size(journal), off[2]);
+  AppendAfterDamageAndReopen(journal, desk.get(), off[2], 2, t1);
+}
+
+TEST(LabelDesk, CorruptedMiddleRecordKeepsTheGoodPrefix) {
+  testing::TempDir dir;
+  const std::string journal = dir.file("desk.journal");
+  const Clock::time_point t0 = Clock::now();
+  const auto off = ThreeDecisions(journal, t0);
+  ASSERT_EQ(off.size(), 4u);
+  std::string bytes = ReadBytes(journal);
+  ASSERT_EQ(bytes.size(), off[3]);
+  bytes[off[1] + 3] ^= 0x20;  // inside the second record's body
+  WriteBytes(journal, bytes);
+
+  const Clock::time_point t1 = t0 + seconds(100);
+  auto desk = MustOpen(Options("console", 5.0, journal), t1);
+  ASSERT_NE(desk, nullptr);
+  ASSERT_EQ(desk->warnings().size(), 2u);  // the damage, and where the damaged file was kept
+  EXPECT_NE(desk->warnings()[1].find("copied to"), std::string::npos) << desk->warnings()[1];
+  EXPECT_NE(desk->warnings()[0].find("offset " + std::to_string(off[1])), std::string::npos)
+      << desk->warnings()[0];
+  EXPECT_NE(desk->warnings()[0].find("checksum"), std::string::npos) << desk->warnings()[0];
+  EXPECT_EQ(DueKeys(*desk, t1), (std::vector<Key>{{"agent", 1}}));
+  EXPECT_EQ(std::filesystem::file_size(journal), off[1]);
+  AppendAfterDamageAndReopen(journal, desk.get(), off[1], 1, t1);
+}
+
+TEST(Journal, RoundTripsEntriesAndReadsAMissingFileAsEmpty) {
+  testing::TempDir dir;
+  const std::string path = dir.file("j");
+  auto missing = ReadJournal(path);
+  ASSERT_TRUE(missing.ok()) << missing.message();
+  EXPECT_TRUE(missing->entries.empty());
+  EXPECT_EQ(missing->good_bytes, 0u);
+  EXPECT_EQ(missing->damage, "");
+  {
+    auto w = JournalWriter::Open(path, 0);
+    ASSERT_TRUE(w.ok()) << w.message();
+    JournalEntry e;
+    e.kind = JournalEntry::Kind::kSent;
+    e.seq = 42;
+    e.agent_id = std::string("ag\xff\0nt", 6);  // not UTF-8, embedded NUL
+    e.episode_uid = ~uint64_t{0};
+    e.instr_id = "instr";
+    e.success = true;
+    e.unix_ms = 1700000000123;
+    ASSERT_TRUE((*w)->Append(e).ok());
+    e.kind = JournalEntry::Kind::kDecided;
+    e.success = false;
+    e.agent_id = "";
+    ASSERT_TRUE((*w)->Append(e).ok());
+  }
+  auto c = ReadJournal(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_EQ(c->damage, "");
+  EXPECT_EQ(c->good_bytes, std::filesystem::file_size(path));
+  ASSERT_EQ(c->entries.size(), 2u);
+  EXPECT_EQ(c->entries[0].kind, JournalEntry::Kind::kSent);
+  EXPECT_EQ(c->entries[0].seq, 42u);
+  EXPECT_EQ(c->entries[0].agent_id, std::string("ag\xff\0nt", 6));
+  EXPECT_EQ(c->entries[0].episode_uid, ~uint64_t{0});
+  EXPECT_EQ(c->entries[0].instr_id, "instr");
+  EXPECT_TRUE(c->entries[0].success);
+  EXPECT_EQ(c->entries[0].unix_ms, 1700000000123u);
+  EXPECT_EQ(c->entries[1].kind, JournalEntry::Kind::kDecided);
+  EXPECT_FALSE(c->entries[1].success);
+  EXPECT_EQ(c->entries[1].agent_id, "");
+}
+
+TEST(Journal, ReportsBadFramesAndWriterErrors) {
+  testing::TempDir dir;
+  const std::string path = dir.file("j");
+  // An absurd length (a 5-byte varint of 2^32 - 1).
+  WriteBytes(path, std::string("\xff\xff\xff\xff\x0f", 5) + std::string(64, 'x'));
+  auto c = ReadJournal(path);
+  ASSERT_TRUE(c.ok());
+  EXPECT_TRUE(c->entries.empty());
+  EXPECT_NE(c->damage.find("absurd"), std::string::npos) << c->damage;
+  EXPECT_NE(c->damage.find("offset 0"), std::string::npos) << c->damage;
+  // A varint that never ends within 10 bytes.
+  WriteBytes(path, std::string(12, '\xff'));
+  c = ReadJournal(path);
+  ASSERT_TRUE(c.ok());
+  EXPECT_NE(c->damage.find("malformed"), std::string::npos) << c->damage;
+  // A length byte and nothing more.
+  WriteBytes(path, std::string("\x85", 1));
+  c = ReadJournal(path);
+  ASSERT_TRUE(c.ok());
+  EXPECT_NE(c->damage.find("truncated"), std::string::npos) << c->damage;
+  EXPECT_EQ(c->good_bytes, 0u);
+  // A directory cannot be read or appended to: errors, naming the file.
+  auto rd = ReadJournal(dir.path());
+  EXPECT_FALSE(rd.ok());
+  auto w = JournalWriter::Open(dir.file("no/such/dir/j"), 0);
+  ASSERT_FALSE(w.ok());
+  EXPECT_NE(w.message().find("no/such/dir/j"), std::string::npos) << w.message();
+  EXPECT_FALSE(LabelDesk::Open(Options("console", 5.0, dir.file("no/such/dir/j")), Clock::now()).ok());
+}
+
+TEST(LabelDesk, RandomGarbageJournalNeverCrashes) {
+  testing::TempDir dir;
+  const std::string journal = dir.file("desk.journal");
+  std::mt19937_64 rng(12345);
+  // One valid record first, so garbage also follows a good prefix in some runs.
+  std::string valid;
+  {
+    const Clock::time_point t0 = Clock::now();
+    auto desk = MustOpen(Options("console", 5.0, journal), t0);
+    ASSERT_NE(desk, nullptr);
+    desk->OnRequest(Request("agent", 1), t0);
+    ASSERT_TRUE(desk->Decide({"agent", 1}, true, t0).ok());
+    valid = ReadBytes(journal);
+  }
+  for (int trial = 0; trial < 200; ++trial) {
+    std::string bytes = trial % 2 == 0 ? valid : "";
+    const size_t n = rng() % 300;
+    std::string garbage;
+    for (size_t i = 0; i < n; ++i) garbage.push_back(static_cast<char>(rng() & 0xff));
+    if (trial % 3 == 0 && n > 0 && n < 128) {
+      // A well-framed record (right length, right checksum) around a random body: protobuf
+      // parsing of garbage must not crash either.
+      bytes.push_back(static_cast<char>(n));
+      bytes += garbage;
+      const uint64_t sum = Checksum64(garbage.data(), garbage.size());
+      for (int i = 0; i < 8; ++i) bytes.push_back(static_cast<char>((sum >> (8 * i)) & 0xff));
+    } else {
+      bytes += garbage;
+    }
+    WriteBytes(journal, bytes);
+    auto c = ReadJournal(journal);
+    ASSERT_TRUE(c.ok()) << c.message();
+    EXPECT_LE(c->good_bytes, bytes.size());
+    const Clock::time_point now = Clock::now();
+    auto desk = LabelDesk::Open(Options("console", 5.0, journal), now);
+    ASSERT_TRUE(desk.ok()) << desk.message();
+    EXPECT_EQ((*desk)->warnings().empty(), c->damage.empty());
+    if (trial % 3 != 0 && n > 0) {
+      EXPECT_FALSE(c->damage.empty());  // unframed garbage is damage
+    }
+    if (trial % 2 == 0) {
+      ASSERT_GE(c->entries.size(), 1u);
+      EXPECT_EQ(c->entries[0].episode_uid, 1u);
+      EXPECT_GE((*desk)->pending(), 1u);
+    }
+  }
+}
+
+TEST(LabelDesk, LabelsPerMinute) {
+  const Clock::time_point t0 = Clock::now();
+  auto desk = MustOpen(Options("console", 0.0), t0);
+  ASSERT_NE(desk, nullptr);
+  EXPECT_EQ(desk->labels_per_minute(t0), 0.0);
+  for (uint64_t uid = 0; uid < 10; ++uid) {
+    const Clock::time_point t = t0 + seconds(3 * uid);
+    desk->OnRequest(Request("a", uid), t);
+    ASSERT_TRUE(desk->Decide({"a", uid}, true, t).ok());
+    ASSERT_TRUE(desk->MarkSent({"a", uid}, t).ok());
+  }
+  // 10 sends in the 30 s since the first: 20 per minute.
+  EXPECT_DOUBLE_EQ(desk->labels_per_minute(t0 + seconds(30)), 20.0);
+  // 90 s after the first send the last one (at 27 s) has left the minute's window.
+  EXPECT_DOUBLE_EQ(desk->labels_per_minute(t0 + seconds(90)), 0.0);
+  // At 60 s: sends after 0 s (9 of them) over a full minute.
+  EXPECT_DOUBLE_EQ(desk->labels_per_minute(t0 + seconds(60)), 9.0);
+  EXPECT_EQ(desk->labeled(), 10);
+}
+
+}  // namespace
+}  // namespace atena::console
