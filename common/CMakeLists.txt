@@ -1,11 +1,13 @@
 # What the three processes and the offline tools share. Nothing here includes agent/, learner/ or
 # oracle_console/ (their include roots are not visible to these targets).
+# Status, hashes, checks and files: what every other library builds on.
+atena_add_lib(atena_core ROOT common DEPS nlohmann_json::nlohmann_json GLOBS core/*.cc)
 atena_add_lib(atena_data ROOT common
-  DEPS Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  GLOBS core/*.cc graph/*.cc data/*.cc metrics/*.cc baselines/*.cc)
+  DEPS atena_core Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
+  GLOBS graph/*.cc data/*.cc metrics/*.cc baselines/*.cc)
 atena_add_lib(atena_world ROOT common DEPS atena_data GLOBS world/*.cc)
-# Numerics: Eigen only — no DDS, no I/O, no logging.
-atena_add_lib(atena_model ROOT common DEPS Eigen3::Eigen GLOBS model/*.cc model/layers/*.cc)
+# Numerics: Eigen only — no DDS, no I/O, no logging (atena_core for Status and ATENA_CHECK).
+atena_add_lib(atena_model ROOT common DEPS atena_core Eigen3::Eigen GLOBS model/*.cc model/layers/*.cc)
 # Test-time adaptation methods (ATENA, TENT, FSTTA): numerics only, like the model.
 atena_add_lib(atena_adapt ROOT common DEPS atena_model GLOBS adapt/*.cc)
 # Environment side of the policy: observations, rollouts, training loops, the role cores

@@ -12,7 +12,8 @@ Result<ReferenceAgent> ParseReferenceAgent(const std::string& name) {
   if (name == "reference") return ReferenceAgent::kReferencePath;
   if (name == "random") return ReferenceAgent::kRandomWalk;
   if (name == "heuristic") return ReferenceAgent::kObjectRich;
-  return Status::Error("unknown reference agent '" + name + "' (expected reference, random or heuristic)");
+  return Status::InvalidArgument("unknown reference agent '" + name +
+                                 "' (expected reference, random or heuristic)");
 }
 
 namespace {
@@ -33,9 +34,9 @@ Result<std::vector<Prediction>> RunReferenceAgent(ReferenceAgent agent, const Gr
                                                   const EpisodeSet& episodes, const RandomWalkOptions& opt,
                                                   const ObjectIndex* objects) {
   if (agent == ReferenceAgent::kObjectRich && objects == nullptr)
-    return Status::Error("the object-rich heuristic needs object annotations (--bbox)");
+    return Status::InvalidArgument("the object-rich heuristic needs object annotations (--bbox)");
   if (opt.min_steps < 0 || opt.max_steps < opt.min_steps)
-    return Status::Error("random walk: need 0 <= min_steps <= max_steps");
+    return Status::InvalidArgument("random walk: need 0 <= min_steps <= max_steps");
   std::vector<Prediction> out;
   out.reserve(episodes.episodes.size());
   for (const auto& ep : episodes.episodes) {
@@ -52,8 +53,8 @@ Result<std::vector<Prediction>> RunReferenceAgent(ReferenceAgent agent, const Gr
     const NavGraph& graph = **g;
     int cur = graph.index_of(ep.path.front());
     if (cur < 0)
-      return Status::Error("episode " + ep.instr_id + ": start viewpoint " + ep.path.front() +
-                           " not in scan " + ep.scan);
+      return Status::Corruption("episode " + ep.instr_id + ": start viewpoint " + ep.path.front() +
+                                " not in scan " + ep.scan);
     uint64_t state = SplitMix64(opt.seed ^ Fnv1a64(ep.instr_id));
     auto next = [&] { return state = SplitMix64(state); };
     if (agent == ReferenceAgent::kObjectRich) {

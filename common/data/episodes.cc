@@ -12,7 +12,7 @@ const char* TaskName(Task t) { return t == Task::kR2R ? "r2r" : "reverie"; }
 Result<Task> ParseTask(const std::string& s) {
   if (s == "r2r" || s == "R2R") return Task::kR2R;
   if (s == "reverie" || s == "REVERIE") return Task::kReverie;
-  return Status::Error("unknown task '" + s + "' (expected r2r or reverie)");
+  return Status::InvalidArgument("unknown task '" + s + "' (expected r2r or reverie)");
 }
 
 const Episode* EpisodeSet::find(const std::string& instr_id) const {
@@ -23,46 +23,47 @@ const Episode* EpisodeSet::find(const std::string& instr_id) const {
 namespace {
 
 Status ParsePathEntry(const nlohmann::json& e, Task task, PathEntry* out) {
-  if (!e.is_object()) return Status::Error("not an object");
+  if (!e.is_object()) return Status::Corruption("not an object");
   auto need = [&](const char* key) -> Status {
-    return e.contains(key) ? Status::Ok() : Status::Error(std::string("missing field '") + key + "'");
+    return e.contains(key) ? Status::Ok() : Status::Corruption(std::string("missing field '") + key + "'");
   };
   ATENA_RETURN_IF_ERROR(need("scan"));
   ATENA_RETURN_IF_ERROR(need("path"));
   ATENA_RETURN_IF_ERROR(need("instructions"));
   ATENA_RETURN_IF_ERROR(need("path_id"));
-  if (!e["scan"].is_string()) return Status::Error("'scan' is not a string");
+  if (!e["scan"].is_string()) return Status::Corruption("'scan' is not a string");
   out->scan = e["scan"].get<std::string>();
-  if (!e["path_id"].is_number_integer()) return Status::Error("'path_id' is not an integer");
+  if (!e["path_id"].is_number_integer()) return Status::Corruption("'path_id' is not an integer");
   out->path_id = e["path_id"].get<int>();
-  if (!e["path"].is_array() || e["path"].empty()) return Status::Error("'path' is not a non-empty array");
+  if (!e["path"].is_array() || e["path"].empty())
+    return Status::Corruption("'path' is not a non-empty array");
   for (const auto& v : e["path"]) {
-    if (!v.is_string()) return Status::Error("'path' holds a non-string viewpoint");
+    if (!v.is_string()) return Status::Corruption("'path' holds a non-string viewpoint");
     out->path.push_back(v.get<std::string>());
   }
   if (!e["instructions"].is_array() || e["instructions"].empty())
-    return Status::Error("'instructions' is not a non-empty array");
+    return Status::Corruption("'instructions' is not a non-empty array");
   for (const auto& s : e["instructions"]) {
-    if (!s.is_string()) return Status::Error("'instructions' holds a non-string");
+    if (!s.is_string()) return Status::Corruption("'instructions' holds a non-string");
     out->instructions.push_back(s.get<std::string>());
   }
   if (e.contains("heading")) {
     if (!e["heading"].is_number() || !std::isfinite(e["heading"].get<double>()))
-      return Status::Error("'heading' is not a finite number");
+      return Status::Corruption("'heading' is not a finite number");
     out->heading = e["heading"].get<double>();
   }
   if (e.contains("distance")) {
-    if (!e["distance"].is_number()) return Status::Error("'distance' is not a number");
+    if (!e["distance"].is_number()) return Status::Corruption("'distance' is not a number");
     out->distance = e["distance"].get<double>();
   } else if (task == Task::kR2R) {
-    return Status::Error("missing field 'distance'");
+    return Status::Corruption("missing field 'distance'");
   }
   if (task == Task::kReverie) {
     ATENA_RETURN_IF_ERROR(need("objId"));
-    if (!e["objId"].is_number_integer()) return Status::Error("'objId' is not an integer");
+    if (!e["objId"].is_number_integer()) return Status::Corruption("'objId' is not an integer");
     out->obj_id = e["objId"].get<int>();
     if (e.contains("id")) {
-      if (!e["id"].is_string()) return Status::Error("'id' is not a string");
+      if (!e["id"].is_string()) return Status::Corruption("'id' is not a string");
       out->id = e["id"].get<std::string>();
     } else {
       out->id = std::to_string(out->path_id) + "_" + std::to_string(out->obj_id);
@@ -74,7 +75,7 @@ Status ParsePathEntry(const nlohmann::json& e, Task task, PathEntry* out) {
 }  // namespace
 
 Result<EpisodeSet> ParseEpisodes(const nlohmann::json& j, Task task, const std::string& source) {
-  if (!j.is_array()) return Status::Error(source + ": expected a JSON array of episodes");
+  if (!j.is_array()) return Status::Corruption(source + ": expected a JSON array of episodes");
   EpisodeSet set;
   set.task = task;
   set.paths.reserve(j.size());
@@ -97,7 +98,8 @@ Result<EpisodeSet> ParseEpisodes(const nlohmann::json& j, Task task, const std::
       ep.obj_id = p.obj_id;
       ep.path_index = static_cast<int>(set.paths.size());
       if (!set.by_instr_id.emplace(ep.instr_id, static_cast<int>(set.episodes.size())).second)
-        return Status::Error(source + ": entry " + std::to_string(i) + ": duplicate instr_id " + ep.instr_id);
+        return Status::Corruption(source + ": entry " + std::to_string(i) + ": duplicate instr_id " +
+                                  ep.instr_id);
       set.episodes.push_back(std::move(ep));
     }
     set.paths.push_back(std::move(p));

@@ -38,11 +38,11 @@ Status ObjectIndex::AddViewpoint(const std::string& scan, const std::string& vp,
   const nlohmann::json* objs = &rec;
   // Accept both {objId: {...}} and the per-viewpoint file shape {vp: {objId: {...}}}.
   if (rec.is_object() && rec.size() == 1 && rec.contains(vp)) objs = &rec[vp];
-  if (!objs->is_object()) return Status::Error(source + ": viewpoint " + vp + ": expected an object");
+  if (!objs->is_object()) return Status::Corruption(source + ": viewpoint " + vp + ": expected an object");
   auto& list = at_[Key(scan, vp)];
   for (const auto& [key, o] : objs->items()) {
     auto bad = [&](const std::string& what) {
-      return Status::Error(source + ": viewpoint " + vp + ", object " + key + ": " + what);
+      return Status::Corruption(source + ": viewpoint " + vp + ", object " + key + ": " + what);
     };
     ObjectView ov;
     try {
@@ -95,12 +95,12 @@ Result<ObjectIndex> ObjectIndex::Load(const std::string& path, const std::vector
       if (entry.path().extension() != ".json") continue;
       files.push_back(entry.path());
     }
-    if (ec) return Status::Error(path + ": cannot list directory (" + ec.message() + ")");
+    if (ec) return Status::IoError(path + ": cannot list directory (" + ec.message() + ")");
     std::sort(files.begin(), files.end());
     for (const auto& f : files) {
       std::string scan, vp;
       if (!SplitKey(f.stem().string(), &scan, &vp))
-        return Status::Error(f.string() + ": file name is not <scan>_<viewpoint>.json");
+        return Status::Corruption(f.string() + ": file name is not <scan>_<viewpoint>.json");
       if (!WantScan(scans, scan)) continue;
       auto j = ReadJsonFile(f.string());
       if (!j.ok()) return j.status();
@@ -108,14 +108,14 @@ Result<ObjectIndex> ObjectIndex::Load(const std::string& path, const std::vector
     }
     return idx;
   }
-  if (!fs::exists(path, ec)) return Status::Error(path + ": no such file or directory (object boxes)");
+  if (!fs::exists(path, ec)) return Status::NotFound(path + ": no such file or directory (object boxes)");
   auto j = ReadJsonFile(path);
   if (!j.ok()) return j.status();
-  if (!j->is_object()) return Status::Error(path + ": expected an object keyed \"<scan>_<viewpoint>\"");
+  if (!j->is_object()) return Status::Corruption(path + ": expected an object keyed \"<scan>_<viewpoint>\"");
   for (const auto& [key, rec] : j->items()) {
     std::string scan, vp;
     if (!SplitKey(key, &scan, &vp))
-      return Status::Error(path + ": key '" + key + "' is not <scan>_<viewpoint>");
+      return Status::Corruption(path + ": key '" + key + "' is not <scan>_<viewpoint>");
     if (!WantScan(scans, scan)) continue;
     ATENA_RETURN_IF_ERROR(idx.AddViewpoint(scan, vp, rec, path));
   }

@@ -7,7 +7,7 @@
 namespace atena {
 
 Result<std::vector<Prediction>> ParsePredictions(const nlohmann::json& j, const std::string& source) {
-  if (!j.is_array()) return Status::Error(source + ": expected a JSON array of predictions");
+  if (!j.is_array()) return Status::Corruption(source + ": expected a JSON array of predictions");
   std::vector<Prediction> out;
   out.reserve(j.size());
   for (size_t i = 0; i < j.size(); ++i) {
@@ -15,7 +15,7 @@ Result<std::vector<Prediction>> ParsePredictions(const nlohmann::json& j, const 
     auto bad = [&](const std::string& what) {
       std::string id =
           e.is_object() && e.contains("instr_id") ? " (instr_id " + e["instr_id"].dump() + ")" : "";
-      return Status::Error(source + ": prediction " + std::to_string(i) + id + ": " + what);
+      return Status::Corruption(source + ": prediction " + std::to_string(i) + id + ": " + what);
     };
     if (!e.is_object()) return bad("not an object");
     Prediction p;

@@ -21,7 +21,7 @@ Result<std::vector<std::string>> ReadScanList(const std::string& path) {
     line.erase(line.find_last_not_of(" \t\r") + 1);
     if (!line.empty() && line[0] != '#') scans.push_back(line);
   }
-  if (scans.empty()) return Status::Error(path + ": lists no scans");
+  if (scans.empty()) return Status::Corruption(path + ": lists no scans");
   return scans;
 }
 
@@ -70,7 +70,7 @@ const NavGraph* GraphSet::find(const std::string& scan) const {
 
 Result<const NavGraph*> GraphSet::get(const std::string& scan) const {
   const NavGraph* g = find(scan);
-  if (g == nullptr) return Status::Error("unknown scan " + scan + " (not in the connectivity set)");
+  if (g == nullptr) return Status::NotFound("unknown scan " + scan + " (not in the connectivity set)");
   return g;
 }
 

@@ -52,14 +52,14 @@ Result<NavGraph> NavGraph::Build(std::string scan, std::vector<Viewpoint> vps,
   g.index_.reserve(n);
   for (int i = 0; i < n; ++i) {
     if (!g.index_.emplace(g.vps_[i].id, i).second)
-      return Status::Error("scan " + g.scan_ + ": duplicate viewpoint " + g.vps_[i].id);
+      return Status::Corruption("scan " + g.scan_ + ": duplicate viewpoint " + g.vps_[i].id);
   }
   g.adj_.assign(n, {});
   std::vector<std::vector<std::pair<int, double>>> wadj(n);
   for (auto [a, b] : edges) {
     if (a < 0 || b < 0 || a >= n || b >= n)
-      return Status::Error("scan " + g.scan_ + ": edge (" + std::to_string(a) + ", " + std::to_string(b) +
-                           ") out of range");
+      return Status::Corruption("scan " + g.scan_ + ": edge (" + std::to_string(a) + ", " +
+                                std::to_string(b) + ") out of range");
     if (a == b) continue;
     g.adj_[a].push_back(b);
     g.adj_[b].push_back(a);
@@ -107,7 +107,7 @@ Result<NavGraph> LoadConnectivityFile(const std::string& path, const std::string
   auto parsed = ReadJsonFile(path);
   if (!parsed.ok()) return parsed.status();
   const nlohmann::json& j = *parsed;
-  if (!j.is_array()) return Status::Error(path + ": expected a JSON array of viewpoints");
+  if (!j.is_array()) return Status::Corruption(path + ": expected a JSON array of viewpoints");
   const int total = static_cast<int>(j.size());
   std::vector<int> file_to_graph(total, -1);
   std::vector<Viewpoint> vps;
@@ -117,7 +117,7 @@ Result<NavGraph> LoadConnectivityFile(const std::string& path, const std::string
       std::string id = e.is_object() && e.contains("image_id") && e["image_id"].is_string()
                            ? e["image_id"].get<std::string>()
                            : "?";
-      return Status::Error(path + ": entry " + std::to_string(i) + " (image_id " + id + "): " + what);
+      return Status::Corruption(path + ": entry " + std::to_string(i) + " (image_id " + id + "): " + what);
     };
     if (!e.is_object()) return where("not an object");
     if (!e.contains("image_id") || !e["image_id"].is_string()) return where("missing string image_id");
@@ -152,17 +152,17 @@ Result<NavGraph> LoadConnectivityFile(const std::string& path, const std::string
     const auto& un = j[i]["unobstructed"];
     for (int k = i + 1; k < total; ++k) {
       if (!un[k].is_boolean())
-        return Status::Error(path + ": entry " + std::to_string(i) + ": unobstructed[" + std::to_string(k) +
-                             "] is not a boolean");
+        return Status::Corruption(path + ": entry " + std::to_string(i) + ": unobstructed[" +
+                                  std::to_string(k) + "] is not a boolean");
       const bool fwd = un[k].get<bool>();
       const auto& back = j[k]["unobstructed"][i];
       if (!back.is_boolean())
-        return Status::Error(path + ": entry " + std::to_string(k) + ": unobstructed[" + std::to_string(i) +
-                             "] is not a boolean");
+        return Status::Corruption(path + ": entry " + std::to_string(k) + ": unobstructed[" +
+                                  std::to_string(i) + "] is not a boolean");
       if (fwd != back.get<bool>())
-        return Status::Error(path + ": asymmetric edge between entry " + std::to_string(i) + " (" +
-                             j[i]["image_id"].get<std::string>() + ") and entry " + std::to_string(k) + " (" +
-                             j[k]["image_id"].get<std::string>() + ")");
+        return Status::Corruption(path + ": asymmetric edge between entry " + std::to_string(i) + " (" +
+                                  j[i]["image_id"].get<std::string>() + ") and entry " + std::to_string(k) +
+                                  " (" + j[k]["image_id"].get<std::string>() + ")");
       if (fwd && file_to_graph[k] >= 0) edges.emplace_back(file_to_graph[i], file_to_graph[k]);
     }
   }

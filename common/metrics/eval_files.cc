@@ -10,7 +10,7 @@ namespace atena {
 
 Result<EvalResult> EvaluateFiles(const EvalFiles& files) {
   if (files.task == Task::kReverie && files.bbox.empty())
-    return Status::Error("REVERIE evaluation needs the object boxes (--bbox)");
+    return Status::InvalidArgument("REVERIE evaluation needs the object boxes (--bbox)");
   auto episodes = LoadEpisodes(files.episodes, files.task);
   if (!episodes.ok()) return episodes.status();
   auto preds = LoadPredictions(files.predictions);

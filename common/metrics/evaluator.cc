@@ -72,26 +72,26 @@ class PredictionScorer {
       : task_(task), graphs_(graphs), objects_(objects), ws_(*ws) {}
 
   Status Score(const Episode& ep, const Prediction& pred, Scores* out) {
-    if (pred.trajectory.empty()) return Status::Error("empty trajectory");
+    if (pred.trajectory.empty()) return Status::Corruption("empty trajectory");
     if (pred.trajectory.front() != ep.path.front())
-      return Status::Error("trajectory starts at " + pred.trajectory.front() +
-                           ", not at the episode's start " + ep.path.front());
+      return Status::Corruption("trajectory starts at " + pred.trajectory.front() +
+                                ", not at the episode's start " + ep.path.front());
     const NavGraph* g = Graph(ep.scan);
-    if (g == nullptr) return Status::Error("scan " + ep.scan + " is not loaded");
+    if (g == nullptr) return Status::Corruption("scan " + ep.scan + " is not loaded");
     ATENA_RETURN_IF_ERROR(ToIndices(*g, pred.trajectory, "trajectory", &ws_.path));
     for (size_t k = 1; k < ws_.path.size(); ++k) {
       const int a = ws_.path[k - 1], b = ws_.path[k];
       if (a != b && !g->adjacent(a, b))
-        return Status::Error("trajectory steps " + std::to_string(k - 1) + "->" + std::to_string(k) + ": " +
-                             pred.trajectory[k - 1] + " -> " + pred.trajectory[k] +
-                             " is not an edge of scan " + ep.scan);
+        return Status::Corruption("trajectory steps " + std::to_string(k - 1) + "->" + std::to_string(k) +
+                                  ": " + pred.trajectory[k - 1] + " -> " + pred.trajectory[k] +
+                                  " is not an edge of scan " + ep.scan);
     }
     // The reference is data, not prediction, but a broken one would give infinite lengths: refuse it.
     ATENA_RETURN_IF_ERROR(ToIndices(*g, ep.path, "reference path", &ws_.ref));
     for (size_t k = 1; k < ws_.ref.size(); ++k) {
       if (g->distance(ws_.ref[k - 1], ws_.ref[k]) == kUnreachable)
-        return Status::Error("reference path: " + ep.path[k] + " is unreachable from " + ep.path[k - 1] +
-                             " in scan " + ep.scan);
+        return Status::Corruption("reference path: " + ep.path[k] + " is unreachable from " + ep.path[k - 1] +
+                                  " in scan " + ep.scan);
     }
     if (task_ == Task::kR2R) {
       *out = FromR2R(ScoreR2R(*g, ws_.path, ws_.ref, &ws_.metric));
@@ -118,15 +118,16 @@ class PredictionScorer {
     for (size_t k = 0; k < ids.size(); ++k) {
       const int i = g.index_of(ids[k]);
       if (i < 0)
-        return Status::Error(std::string(what) + " step " + std::to_string(k) + ": viewpoint " + ids[k] +
-                             " is not in scan " + g.scan());
+        return Status::Corruption(std::string(what) + " step " + std::to_string(k) + ": viewpoint " + ids[k] +
+                                  " is not in scan " + g.scan());
       out->push_back(i);
     }
     return Status::Ok();
   }
 
   Status Goals(const NavGraph& g, const Episode& ep) {
-    if (objects_ == nullptr) return Status::Error("REVERIE episode but no object annotations were given");
+    if (objects_ == nullptr)
+      return Status::InvalidArgument("REVERIE episode but no object annotations were given");
     ws_.goals.clear();
     // A goal viewpoint missing from the graph can never be reached, so dropping it changes nothing.
     for (const std::string& vp : objects_->goal_viewpoints(ep.scan, ep.obj_id)) {
@@ -134,8 +135,8 @@ class PredictionScorer {
       if (i >= 0) ws_.goals.push_back(i);
     }
     if (ws_.goals.empty())
-      return Status::Error("object " + std::to_string(ep.obj_id) + " of scan " + ep.scan +
-                           " is visible from no viewpoint of the object annotations");
+      return Status::Corruption("object " + std::to_string(ep.obj_id) + " of scan " + ep.scan +
+                                " is visible from no viewpoint of the object annotations");
     std::sort(ws_.goals.begin(), ws_.goals.end());
     return Status::Ok();
   }
@@ -162,8 +163,9 @@ const std::vector<std::string>& MetricNames(Task task) {
 Result<EvalResult> Evaluate(const GraphSet& graphs, const EpisodeSet& episodes,
                             const std::vector<Prediction>& preds, const ObjectIndex* objects) {
   const bool reverie = episodes.task == Task::kReverie;
-  if (reverie && objects == nullptr) return Status::Error("REVERIE evaluation needs the object annotations");
-  if (preds.empty()) return Status::Error("no predictions to score");
+  if (reverie && objects == nullptr)
+    return Status::InvalidArgument("REVERIE evaluation needs the object annotations");
+  if (preds.empty()) return Status::InvalidArgument("no predictions to score");
 
   EvalResult result;
   result.task = episodes.task;
@@ -174,7 +176,8 @@ Result<EvalResult> Evaluate(const GraphSet& graphs, const EpisodeSet& episodes,
   for (size_t i = 0; i < preds.size(); ++i) {
     const Prediction& pred = preds[i];
     auto fail = [&](const std::string& what) {
-      return Status::Error("prediction " + std::to_string(i) + " (instr_id " + pred.instr_id + "): " + what);
+      return Status::Corruption("prediction " + std::to_string(i) + " (instr_id " + pred.instr_id +
+                                "): " + what);
     };
     const auto it = episodes.by_instr_id.find(pred.instr_id);
     if (it == episodes.by_instr_id.end()) return fail("unknown instr_id (not in the episodes file)");

@@ -13,13 +13,13 @@
 // Instantiated for float and double.
 #pragma once
 
-#include <cassert>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "common/core/check.h"
 #include "common/model/layers/tensor.h"
 
 namespace atena::model {

@@ -1,7 +1,8 @@
 #include "common/model/policy.h"
 
-#include <cassert>
 #include <cmath>
+
+#include "common/core/check.h"
 
 namespace atena::model {
 
@@ -35,7 +36,7 @@ Policy<T>::Policy(const PolicyConfig& c) : config_(c), params_(c.seed) {
 
 template <typename T>
 void Policy<T>::Begin(std::span<const int> tokens, EpisodeCache* ep) const {
-  assert(!tokens.empty() && static_cast<int>(tokens.size()) <= config_.max_tokens);
+  ATENA_CHECK(!tokens.empty() && static_cast<int>(tokens.size()) <= config_.max_tokens);
   embed_.Forward(tokens, &ep->emb);
   ep->enc.resize(encoder_.size());
   const Mask none;
@@ -64,7 +65,7 @@ const typename Policy<T>::StepCache& Policy<T>::Step(const MatRef<T>& features, 
     s.gru_in.leftCols(d).setZero();
   } else {
     const StepCache& prev = ep->steps[t - 1];
-    assert(prev.action >= 0);
+    ATENA_CHECK(prev.action >= 0);
     s.gru_in.leftCols(d) = prev.cand_ln.y.row(prev.action);
   }
   s.gru_in.rightCols(d) = cands.row(k - 1);
@@ -88,13 +89,13 @@ const typename Policy<T>::StepCache& Policy<T>::Step(const MatRef<T>& features, 
 
 template <typename T>
 void Policy<T>::SetAction(int action, EpisodeCache* ep) const {
-  assert(ep->num_steps > 0);
+  ATENA_CHECK(ep->num_steps > 0);
   ep->steps[ep->num_steps - 1].action = action;
 }
 
 template <typename T>
 const Vec<T>& Policy<T>::Ground(const MatRef<T>& objects, EpisodeCache* ep) const {
-  assert(config_.object_dim > 0 && ep->num_steps > 0);
+  ATENA_CHECK(config_.object_dim > 0 && ep->num_steps > 0);
   GroundCache& g = ep->ground;
   obj_lin_.Forward(objects, &g.obj_lin);
   const Mat<T>& o = obj_ln_.Forward(g.obj_lin.y, &g.obj_ln);

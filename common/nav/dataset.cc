@@ -40,7 +40,7 @@ EpisodeSet Subset(const EpisodeSet& src, const std::function<bool(const PathEntr
 Result<Dataset> LoadDataset(const DatasetSpec& spec) {
   Dataset ds;
   ds.task = spec.task;
-  if (spec.split_files.empty()) return Status::Error("dataset: no episode files given");
+  if (spec.split_files.empty()) return Status::InvalidArgument("dataset: no episode files given");
   std::set<std::string> scans;
   for (const auto& [name, file] : spec.split_files) {
     auto eps = LoadEpisodes(file, spec.task);
@@ -56,8 +56,8 @@ Result<Dataset> LoadDataset(const DatasetSpec& spec) {
       const NavGraph* g = ds.graphs.find(ep.scan);
       for (const auto& vp : ep.path)
         if (g->index_of(vp) < 0)
-          return Status::Error(spec.split_files.at(name) + ": episode " + ep.instr_id + ": viewpoint " + vp +
-                               " is not in scan " + ep.scan);
+          return Status::Corruption(spec.split_files.at(name) + ": episode " + ep.instr_id + ": viewpoint " +
+                                    vp + " is not in scan " + ep.scan);
     }
   if (!spec.bbox.empty()) {
     auto objs = ObjectIndex::Load(spec.bbox, {scans.begin(), scans.end()});
@@ -65,19 +65,19 @@ Result<Dataset> LoadDataset(const DatasetSpec& spec) {
     ds.objects = std::move(objs).value();
     ds.has_objects = true;
   } else if (spec.task == Task::kReverie) {
-    return Status::Error("dataset: REVERIE needs object boxes (--bbox)");
+    return Status::InvalidArgument("dataset: REVERIE needs object boxes (--bbox)");
   }
   if (spec.holdout_scans > 0) {
     auto it = ds.splits.find("train");
-    if (it == ds.splits.end()) return Status::Error("dataset: --holdout-scans needs a train split");
+    if (it == ds.splits.end()) return Status::InvalidArgument("dataset: --holdout-scans needs a train split");
     std::vector<std::string> train_scans;
     for (const auto& p : it->second.paths)
       if (std::find(train_scans.begin(), train_scans.end(), p.scan) == train_scans.end())
         train_scans.push_back(p.scan);
     std::sort(train_scans.begin(), train_scans.end());
     if (spec.holdout_scans >= static_cast<int>(train_scans.size()))
-      return Status::Error("dataset: cannot hold out " + std::to_string(spec.holdout_scans) + " of " +
-                           std::to_string(train_scans.size()) + " train scans");
+      return Status::InvalidArgument("dataset: cannot hold out " + std::to_string(spec.holdout_scans) +
+                                     " of " + std::to_string(train_scans.size()) + " train scans");
     model::Rng rng(spec.holdout_seed);
     for (int i = static_cast<int>(train_scans.size()) - 1; i > 0; --i)
       std::swap(train_scans[i], train_scans[rng.UniformInt(i + 1)]);

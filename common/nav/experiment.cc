@@ -33,7 +33,7 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
   ATENA_RETURN_IF_ERROR(ValidateOracleConfig(cfg.oracle));
   int n = static_cast<int>(split.episodes.size());
   if (cfg.max_episodes > 0) n = std::min(n, cfg.max_episodes);
-  if (n == 0) return Status::Error("experiment: the split has no episodes");
+  if (n == 0) return Status::InvalidArgument("experiment: the split has no episodes");
   const std::vector<int> order = EpisodeOrder(split.episodes.size(), cfg.order_seed, n);
 
   adapt::SamplingConfig sampling = cfg.sampling;

@@ -11,7 +11,7 @@ Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavC
                                   std::vector<Prediction>* preds_out) {
   int n = static_cast<int>(episodes.episodes.size());
   if (opt.max_episodes > 0) n = std::min(n, opt.max_episodes);
-  if (n == 0) return Status::Error("no episodes to evaluate");
+  if (n == 0) return Status::InvalidArgument("no episodes to evaluate");
   std::vector<const NavGraph*> g(n);
   for (int i = 0; i < n; ++i) {
     const Episode& ep = episodes.episodes[i];
@@ -19,7 +19,7 @@ Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavC
     if (!got.ok()) return got.status().WithContext("episode " + ep.instr_id);
     g[i] = *got;
     if (g[i]->index_of(ep.path.front()) < 0 || g[i]->index_of(ep.path.back()) < 0)
-      return Status::Error("episode " + ep.instr_id + ": path viewpoint not in scan " + ep.scan);
+      return Status::Corruption("episode " + ep.instr_id + ": path viewpoint not in scan " + ep.scan);
   }
   std::vector<Prediction> preds(n);
   std::atomic<int> next{0};

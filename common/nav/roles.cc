@@ -18,7 +18,7 @@ Result<Trajectory> AgentCore::Navigate(const Episode& episode) {
   auto g = graphs_->get(episode.scan);
   if (!g.ok()) return g.status().WithContext("episode " + episode.instr_id);
   if ((*g)->index_of(episode.path.front()) < 0 || (*g)->index_of(episode.path.back()) < 0)
-    return Status::Error("episode " + episode.instr_id + ": path viewpoint not in scan " + episode.scan);
+    return Status::NotFound("episode " + episode.instr_id + ": path viewpoint not in scan " + episode.scan);
   Trajectory traj;
   RolloutOptions ro;
   ro.max_steps = max_steps_;
@@ -28,17 +28,18 @@ Result<Trajectory> AgentCore::Navigate(const Episode& episode) {
 }
 
 Status AgentCore::ApplyWeights(const WeightsUpdate& w) {
-  if (w.names.size() != w.values.size()) return Status::Error("weights: names and tensors differ in count");
+  if (w.names.size() != w.values.size())
+    return Status::InvalidArgument("weights: names and tensors differ in count");
   auto& params = policy_->params();
   std::vector<model::Param<float>*> targets;
   for (size_t i = 0; i < w.names.size(); ++i) {
     auto* p = params.Find(w.names[i]);
-    if (p == nullptr) return Status::Error("weights: unknown tensor " + w.names[i]);
+    if (p == nullptr) return Status::InvalidArgument("weights: unknown tensor " + w.names[i]);
     if (p->value.rows() != w.values[i].rows() || p->value.cols() != w.values[i].cols())
-      return Status::Error("weights: tensor " + w.names[i] + " has the wrong shape");
+      return Status::InvalidArgument("weights: tensor " + w.names[i] + " has the wrong shape");
     // x·0 is 0 for finite x and NaN otherwise: one vectorised pass instead of allFinite().
     if (!std::isfinite((w.values[i].array() * 0.0f).sum()))
-      return Status::Error("weights: tensor " + w.names[i] + " is not finite");
+      return Status::InvalidArgument("weights: tensor " + w.names[i] + " is not finite");
     targets.push_back(p);
   }
   for (size_t i = 0; i < targets.size(); ++i) targets[i]->value = w.values[i];

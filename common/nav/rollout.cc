@@ -1,7 +1,6 @@
 #include "common/nav/rollout.h"
 
-#include <cassert>
-
+#include "common/core/check.h"
 #include "common/graph/geometry.h"
 
 namespace atena {
@@ -48,7 +47,7 @@ void Rollout(const model::Policy<float>& policy, const NavContext& ctx, const Na
   if (teacher) teacher->clear();
   int vp = g.index_of(episode.path.front());
   const int goal = g.index_of(episode.path.back());
-  assert(vp >= 0 && goal >= 0);
+  ATENA_CHECK(vp >= 0 && goal >= 0);
   double heading = episode.heading;
   out->path.push_back(vp);
   policy.Begin(out->tokens, ep);

@@ -18,20 +18,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-Status WriteTextFile(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::Error(tmp + ": cannot create (" + std::strerror(errno) + ")");
-    out << text;
-    out.flush();
-    if (!out) return Status::Error(tmp + ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    return Status::Error(path + ": rename failed (" + std::strerror(errno) + ")");
-  return Status::Ok();
-}
-
 bool IsDatasetEntry(const std::string& name) {
   auto starts = [&](const char* p) { return name.rfind(p, 0) == 0; };
   auto json = name.size() > 5 && name.compare(name.size() - 5, 5, ".json") == 0;
@@ -42,22 +28,23 @@ bool IsDatasetEntry(const std::string& name) {
 Status PrepareDir(const std::string& dir, bool overwrite, bool meta, bool dry_run) {
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
-    return Status::Error("output " + dir + " exists and is not a directory");
+    return Status::FailedPrecondition("output " + dir + " exists and is not a directory");
   fs::create_directories(dir, ec);
-  if (ec) return Status::Error("cannot create output directory " + dir + ": " + ec.message());
+  if (ec) return Status::IoError("cannot create output directory " + dir + ": " + ec.message());
   std::vector<fs::path> existing;
   for (const auto& e : fs::directory_iterator(dir, ec))
     if (IsDatasetEntry(e.path().filename().string())) existing.push_back(e.path());
-  if (ec) return Status::Error("cannot list output directory " + dir + ": " + ec.message());
+  if (ec) return Status::IoError("cannot list output directory " + dir + ": " + ec.message());
   std::sort(existing.begin(), existing.end());
   if (!existing.empty()) {
     if (!overwrite)
-      return Status::Error("output directory " + dir + " already holds a dataset (" +
-                           existing.front().filename().string() + "); pass --overwrite to replace it");
+      return Status::AlreadyExists("output directory " + dir + " already holds a dataset (" +
+                                   existing.front().filename().string() +
+                                   "); pass --overwrite to replace it");
     if (dry_run) return Status::Ok();
     for (const auto& p : existing) {
       fs::remove_all(p, ec);
-      if (ec) return Status::Error("cannot remove " + p.string() + ": " + ec.message());
+      if (ec) return Status::IoError("cannot remove " + p.string() + ": " + ec.message());
     }
   }
   if (dry_run) return Status::Ok();
@@ -65,7 +52,7 @@ Status PrepareDir(const std::string& dir, bool overwrite, bool meta, bool dry_ru
   if (meta) subdirs.push_back("meta");
   for (const auto& sub : subdirs) {
     fs::create_directories(fs::path(dir) / sub, ec);
-    if (ec) return Status::Error("cannot create " + (fs::path(dir) / sub).string() + ": " + ec.message());
+    if (ec) return Status::IoError("cannot create " + (fs::path(dir) / sub).string() + ": " + ec.message());
   }
   return Status::Ok();
 }
@@ -183,7 +170,8 @@ Status WriteWorld(const World& w, const std::string& dir, bool overwrite) {
   std::sort(scans.begin(), scans.end());
   std::string list;
   for (const auto& s : scans) list += s + "\n";
-  ATENA_RETURN_IF_ERROR(WriteTextFile((root / "connectivity" / "scans.txt").string(), list));
+  ATENA_RETURN_IF_ERROR(
+      WriteFileAtomically((root / "connectivity" / "scans.txt").string(), list, /*durable=*/false));
   for (const char* split : kSplitNames) {
     ATENA_RETURN_IF_ERROR(WriteJsonFile((root / (std::string("R2R_") + split + ".json")).string(),
                                         EpisodesToJson(w.r2r.at(split), Task::kR2R), 2));

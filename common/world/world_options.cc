@@ -36,7 +36,7 @@ Status CheckRange(const char* flag, long long v, long long lo, long long hi) {
   if (v < lo || v > hi) {
     std::ostringstream m;
     m << flag << " must be in [" << lo << ", " << hi << "], got " << v;
-    return Status::Error(m.str());
+    return Status::InvalidArgument(m.str());
   }
   return Status::Ok();
 }
@@ -74,7 +74,7 @@ Status ParseShiftKnobs(const std::string& list, ShiftOptions* shift) {
       } else if (item == "detector") {
         s.detector = true;
       } else {
-        return Status::Error(
+        return Status::InvalidArgument(
             "--shifts: unknown knob '" + item +
             "' (expected all, none or a comma list of cooccurrence,synonyms,layout,detector)");
       }

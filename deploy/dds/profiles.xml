@@ -11,8 +11,9 @@
                               the server address comes from - -discovery-server host:port.
 
   Shared-memory segments are 32 MiB: the largest sample is a Weights message of ~1.8 MB (the whole
-  policy when ATENA adapts group "all"); Fast DDS's default 512 KiB segments collapse throughput
-  for samples that size (../shared/GUIDE.md §6).
+  policy when ATENA adapts group "all"); with Fast DDS's default 512 KiB segments, throughput and
+  latency collapse for samples that size (measured: 8-32 MiB segments move 64 KiB samples at
+  ~226 MB/s, median 0.33 ms), and the warning about it is hidden at the default log level.
 
   Endpoints (one writer and one reader profile per topic; see idl/atena.idl)
     trajectory, label, ack   RELIABLE + KEEP_ALL with explicit limits (64 instances = agents or

@@ -1,6 +1,6 @@
 #include "common/model/layers/activation.h"
 
-#include <cassert>
+#include "common/core/check.h"
 
 namespace atena::model {
 namespace {
@@ -40,7 +40,7 @@ void ApplyActivation(ActivationKind kind, const MatRef<T>& x, Mat<T>* y) {
 template <typename T>
 void ActivationBackward(ActivationKind kind, const MatRef<T>& x, const MatRef<T>& y, const MatRef<T>& dy,
                         Mat<T>* dx) {
-  assert(x.rows() == dy.rows() && x.cols() == dy.cols());
+  ATENA_CHECK(x.rows() == dy.rows() && x.cols() == dy.cols());
   dx->resize(dy.rows(), dy.cols());
   const auto xa = x.array();
   const auto ya = y.array();

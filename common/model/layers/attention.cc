@@ -1,8 +1,9 @@
 #include "common/model/layers/attention.h"
 
-#include <cassert>
 #include <cmath>
 #include <limits>
+
+#include "common/core/check.h"
 
 namespace atena::model {
 
@@ -14,13 +15,13 @@ MultiHeadAttention<T>::MultiHeadAttention(ParamSet<T>* params, const std::string
       out_proj_(params, name + ".out_proj", dim, dim),
       dim_(dim),
       num_heads_(num_heads) {
-  assert(num_heads > 0 && dim % num_heads == 0);
+  ATENA_CHECK(num_heads > 0 && dim % num_heads == 0);
 }
 
 template <typename T>
 void MultiHeadAttention<T>::Encode(const MatRef<T>& kv, const Mask& key_mask, Memory* memory) const {
-  assert(kv.cols() == dim_);
-  assert(key_mask.size() == 0 || key_mask.size() == kv.rows());
+  ATENA_CHECK(kv.cols() == dim_);
+  ATENA_CHECK(key_mask.size() == 0 || key_mask.size() == kv.rows());
   const Eigen::Index n = kv.rows();
   memory->input = kv;
   memory->kv.resize(n, 2 * dim_);
@@ -39,7 +40,7 @@ void MultiHeadAttention<T>::Encode(const MatRef<T>& kv, const Mask& key_mask, Me
 template <typename T>
 const Mat<T>& MultiHeadAttention<T>::Attend(const MatRef<T>& query, const Memory& memory,
                                             AttendCache* cache) const {
-  assert(query.cols() == dim_);
+  ATENA_CHECK(query.cols() == dim_);
   const Eigen::Index m = query.rows();
   const Eigen::Index n = memory.kv.rows();
   const int dh = dim_ / num_heads_;
@@ -82,8 +83,8 @@ void MultiHeadAttention<T>::BackwardAttend(const AttendCache& cache, const Memor
                                            const MatRef<T>& dout, Mat<T>* dquery, MemoryGrad* dmemory) {
   const Eigen::Index m = cache.query.rows();
   const Eigen::Index n = memory.kv.rows();
-  assert(dout.rows() == m && dout.cols() == dim_);
-  assert(dmemory->dkv.rows() == n && dmemory->dkv.cols() == 2 * dim_);
+  ATENA_CHECK(dout.rows() == m && dout.cols() == dim_);
+  ATENA_CHECK(dmemory->dkv.rows() == n && dmemory->dkv.cols() == 2 * dim_);
   const int dh = dim_ / num_heads_;
   const T scale = T(1) / std::sqrt(static_cast<T>(dh));
 
@@ -122,7 +123,7 @@ void MultiHeadAttention<T>::BackwardAttend(const AttendCache& cache, const Memor
 
 template <typename T>
 void MultiHeadAttention<T>::BackwardEncode(const Memory& memory, const MemoryGrad& dmemory, Mat<T>* dkv) {
-  assert(dmemory.dkv.rows() == memory.kv.rows() && dmemory.dkv.cols() == 2 * dim_);
+  ATENA_CHECK(dmemory.dkv.rows() == memory.kv.rows() && dmemory.dkv.cols() == 2 * dim_);
   in_weight_->grad.bottomRows(2 * dim_).noalias() += dmemory.dkv.transpose() * memory.input;
   in_bias_->grad.rightCols(2 * dim_) += dmemory.dkv.colwise().sum();
   if (dkv != nullptr) {

@@ -1,6 +1,6 @@
 #include "common/model/layers/embedding.h"
 
-#include <cassert>
+#include "common/core/check.h"
 
 namespace atena::model {
 
@@ -15,11 +15,11 @@ Embedding<T>::Embedding(ParamSet<T>* params, const std::string& name, int vocab_
 template <typename T>
 const Mat<T>& Embedding<T>::Forward(std::span<const int> ids, Cache* cache) const {
   const Eigen::Index len = static_cast<Eigen::Index>(ids.size());
-  assert(positions_ == nullptr || len <= positions_->value.rows());
+  ATENA_CHECK(positions_ == nullptr || len <= positions_->value.rows());
   cache->ids.assign(ids.begin(), ids.end());
   cache->out.resize(len, dim());
   for (Eigen::Index i = 0; i < len; ++i) {
-    assert(ids[i] >= 0 && ids[i] < vocab_size());
+    ATENA_CHECK(ids[i] >= 0 && ids[i] < vocab_size());
     if (positions_ != nullptr) {
       cache->out.row(i) = tokens_->value.row(ids[i]) + positions_->value.row(i);
     } else {
@@ -32,7 +32,7 @@ const Mat<T>& Embedding<T>::Forward(std::span<const int> ids, Cache* cache) cons
 template <typename T>
 void Embedding<T>::Backward(const Cache& cache, const MatRef<T>& dout) {
   const Eigen::Index len = static_cast<Eigen::Index>(cache.ids.size());
-  assert(dout.rows() == len && dout.cols() == dim());
+  ATENA_CHECK(dout.rows() == len && dout.cols() == dim());
   for (Eigen::Index i = 0; i < len; ++i) tokens_->grad.row(cache.ids[i]) += dout.row(i);
   if (positions_ != nullptr) positions_->grad.topRows(len) += dout;
 }

@@ -1,6 +1,6 @@
 #include "common/model/layers/gru.h"
 
-#include <cassert>
+#include "common/core/check.h"
 
 namespace atena::model {
 
@@ -14,7 +14,7 @@ GRUCell<T>::GRUCell(ParamSet<T>* params, const std::string& name, int input_dim,
 template <typename T>
 const Mat<T>& GRUCell<T>::Forward(const MatRef<T>& x, const MatRef<T>& h_prev, Cache* c) const {
   const int hd = hidden_dim();
-  assert(x.cols() == input_dim() && h_prev.cols() == hd && x.rows() == h_prev.rows());
+  ATENA_CHECK(x.cols() == input_dim() && h_prev.cols() == hd && x.rows() == h_prev.rows());
   const Eigen::Index b = x.rows();
   c->x = x;
   c->h_prev = h_prev;
@@ -39,7 +39,7 @@ template <typename T>
 void GRUCell<T>::Backward(const Cache& c, const MatRef<T>& dh, Mat<T>* dx, Mat<T>* dh_prev) {
   const int hd = hidden_dim();
   const Eigen::Index b = c.h.rows();
-  assert(dh.rows() == b && dh.cols() == hd);
+  ATENA_CHECK(dh.rows() == b && dh.cols() == hd);
   Mat<T>& dgi = c.dgi;
   Mat<T>& dgh = c.dgh;
   dgi.resize(b, 3 * hd);

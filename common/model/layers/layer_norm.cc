@@ -1,7 +1,8 @@
 #include "common/model/layers/layer_norm.h"
 
-#include <cassert>
 #include <cmath>
+
+#include "common/core/check.h"
 
 namespace atena::model {
 
@@ -13,7 +14,7 @@ LayerNorm<T>::LayerNorm(ParamSet<T>* params, const std::string& name, int dim, T
 
 template <typename T>
 const Mat<T>& LayerNorm<T>::Forward(const MatRef<T>& x, Cache* cache) const {
-  assert(x.cols() == dim());
+  ATENA_CHECK(x.cols() == dim());
   const Eigen::Index rows = x.rows();
   cache->xhat.resize(rows, x.cols());
   cache->rstd.resize(rows);
@@ -35,7 +36,7 @@ const Mat<T>& LayerNorm<T>::Forward(const MatRef<T>& x, Cache* cache) const {
 
 template <typename T>
 void LayerNorm<T>::Backward(const Cache& cache, const MatRef<T>& dy, Mat<T>* dx) {
-  assert(dy.rows() == cache.xhat.rows() && dy.cols() == dim());
+  ATENA_CHECK(dy.rows() == cache.xhat.rows() && dy.cols() == dim());
   gamma_->grad.row(0).array() += (dy.array() * cache.xhat.array()).colwise().sum();
   beta_->grad.row(0) += dy.colwise().sum();
   if (dx == nullptr) return;

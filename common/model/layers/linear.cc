@@ -9,7 +9,7 @@ Linear<T>::Linear(ParamSet<T>* params, const std::string& name, int in_dim, int 
 
 template <typename T>
 void Linear<T>::Apply(const MatRef<T>& x, Mat<T>* y) const {
-  assert(x.cols() == in_dim());
+  ATENA_CHECK(x.cols() == in_dim());
   y->resize(x.rows(), out_dim());
   y->noalias() = x * weight_->value.transpose();
   if (bias_ != nullptr) y->rowwise() += bias_->value.row(0);
@@ -17,7 +17,7 @@ void Linear<T>::Apply(const MatRef<T>& x, Mat<T>* y) const {
 
 template <typename T>
 void Linear<T>::BackwardWithInput(const MatRef<T>& x, const MatRef<T>& dy, Mat<T>* dx) {
-  assert(dy.rows() == x.rows() && dy.cols() == out_dim());
+  ATENA_CHECK(dy.rows() == x.rows() && dy.cols() == out_dim());
   weight_->grad.noalias() += dy.transpose() * x;
   if (bias_ != nullptr) bias_->grad += dy.colwise().sum();
   if (dx != nullptr) {

@@ -1,14 +1,15 @@
 #include "common/model/layers/losses.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
+
+#include "common/core/check.h"
 
 namespace atena::model {
 
 template <typename T>
 T MaskedCrossEntropy(const SoftmaxCache<T>& softmax, int target, Vec<T>* dlogits) {
-  assert(target >= 0 && target < softmax.probs.size() && softmax.mask(target));
+  ATENA_CHECK(target >= 0 && target < softmax.probs.size() && softmax.mask(target));
   if (dlogits != nullptr) {
     *dlogits = softmax.probs;
     (*dlogits)(target) -= T(1);
@@ -31,7 +32,7 @@ T BceWithLogits(T logit, T target, T* dlogit) {
 
 template <typename T>
 T BceWithLogits(const VecRef<T>& logits, const VecRef<T>& targets, const Mask& mask, Vec<T>* dlogits) {
-  assert(targets.size() == logits.size() && (mask.size() == 0 || mask.size() == logits.size()));
+  ATENA_CHECK(targets.size() == logits.size() && (mask.size() == 0 || mask.size() == logits.size()));
   if (dlogits != nullptr) dlogits->setZero(logits.size());
   T loss = T(0);
   for (Eigen::Index i = 0; i < logits.size(); ++i) {

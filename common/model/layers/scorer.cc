@@ -1,7 +1,8 @@
 #include "common/model/layers/scorer.h"
 
-#include <cassert>
 #include <cmath>
+
+#include "common/core/check.h"
 
 namespace atena::model {
 
@@ -13,7 +14,7 @@ DotScorer<T>::DotScorer(ParamSet<T>* params, const std::string& name, int state_
 
 template <typename T>
 const Vec<T>& DotScorer<T>::Forward(const MatRef<T>& state, const MatRef<T>& candidates, Cache* c) const {
-  assert(state.rows() == 1 && candidates.cols() == candidate_dim());
+  ATENA_CHECK(state.rows() == 1 && candidates.cols() == candidate_dim());
   const Mat<T>& u = proj_.Forward(state, &c->proj);
   c->candidates = candidates;
   c->logits.resize(candidates.rows());
@@ -25,7 +26,7 @@ const Vec<T>& DotScorer<T>::Forward(const MatRef<T>& state, const MatRef<T>& can
 
 template <typename T>
 void DotScorer<T>::Backward(const Cache& c, const VecRef<T>& dlogits, Mat<T>* dstate, Mat<T>* dcandidates) {
-  assert(dlogits.size() == c.candidates.rows());
+  ATENA_CHECK(dlogits.size() == c.candidates.rows());
   c.dproj.resize(1, candidate_dim());
   c.dproj.row(0).noalias() = dlogits.transpose() * c.candidates;
   c.dproj *= scale_;

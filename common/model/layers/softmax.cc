@@ -1,15 +1,16 @@
 #include "common/model/layers/softmax.h"
 
-#include <cassert>
 #include <cmath>
 #include <limits>
+
+#include "common/core/check.h"
 
 namespace atena::model {
 
 template <typename T>
 const Vec<T>& MaskedSoftmax(const VecRef<T>& logits, const Mask& mask, SoftmaxCache<T>* cache) {
   const Eigen::Index k = logits.size();
-  assert(mask.size() == 0 || mask.size() == k);
+  ATENA_CHECK(mask.size() == 0 || mask.size() == k);
   if (mask.size() == 0) {
     cache->mask.setConstant(k, true);
   } else {
@@ -31,7 +32,7 @@ const Vec<T>& MaskedSoftmax(const VecRef<T>& logits, const Mask& mask, SoftmaxCa
 
 template <typename T>
 void MaskedSoftmaxBackward(const SoftmaxCache<T>& cache, const VecRef<T>& dprobs, Vec<T>* dlogits) {
-  assert(dprobs.size() == cache.probs.size());
+  ATENA_CHECK(dprobs.size() == cache.probs.size());
   const auto p = cache.probs.array();
   const T dot = cache.mask.select(p * dprobs.array(), T(0)).sum();
   dlogits->resize(p.size());
