@@ -1,0 +1,43 @@
+// What the console's event loop (oracle_console/console_app.h) needs from a front end: draw the
+// desk and read a key. The ncurses Screen (oracle_console/ui) is the real one; tests script a fake,
+// so that the loop and the key handling run without a terminal. No curses here: key codes are the
+// keymap's (oracle_console/keymap.h).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/graph/graph_set.h"
+#include "oracle_console/label_desk.h"
+
+namespace atena::console {
+
+enum class Mode { kQueue, kDetail, kHelp, kConfirmQuit };
+
+// What the status line reports about the rest of the system (from Status samples).
+struct SystemView {
+  std::vector<std::string> learners;  // ids seen in the last few seconds
+  uint64_t model_version = 0;
+  double human_share = -1;  // < 0: unknown
+  int domain = 0;
+};
+
+struct ViewState {
+  Mode mode = Mode::kQueue;
+  size_t selected = 0;
+  std::string message;  // last action's outcome, shown above the status line
+};
+
+class Display {
+ public:
+  virtual ~Display() = default;
+  // `graphs` may be null (no map).
+  virtual void Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys,
+                    const GraphSet* graphs) = 0;
+  // Next key, or -1 after `timeout_ms` without one. The loop reads no other input, so this wait is
+  // also what paces it.
+  virtual int ReadKey(int timeout_ms) = 0;
+};
+
+}  // namespace atena::console
