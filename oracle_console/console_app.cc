@@ -1,0 +1,152 @@
+#include "oracle_console/console_app.h"
+
+#include <spdlog/spdlog.h>
+
+#include "common/service/wakeup.h"
+#include "oracle_console/keymap.h"
+
+namespace atena::console {
+
+namespace {
+Clock::duration Seconds(double s) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+}
+}  // namespace
+
+ConsoleApp::ConsoleApp(const ConsoleAppOptions& options, LabelDesk* desk, const OraclePorts& ports,
+                       Reader<StatusMsg>* learner_status, Display* display)
+    : options_(options), desk_(desk), ports_(ports), learner_status_(learner_status), display_(display) {
+  sys_.domain = options_.domain;
+  if (!desk_->warnings().empty()) view_.message = "journal: " + desk_->warnings().front();
+}
+
+void ConsoleApp::TakeSamples(Clock::time_point now) {
+  while (auto r = ports_.requests->TryTake())
+    if (r->ok() && !r->value().disposed) desk_->OnRequest(r->value().value, now);
+  if (learner_status_ != nullptr) {
+    while (auto s = learner_status_->TryTake()) {
+      if (!s->ok() || s->value().disposed || s->value().value.role != "learner") continue;
+      const StatusMsg& m = s->value().value;
+      learner_seen_[m.id] = now;
+      sys_.model_version = m.model_version;
+      sys_.human_share = m.counter("human_share", -1);
+    }
+  }
+  sys_.learners.clear();
+  for (const auto& [id, t] : learner_seen_)
+    if (now - t < Seconds(options_.learner_fresh_s)) sys_.learners.push_back(id);
+}
+
+void ConsoleApp::SendDue(Clock::time_point now) {
+  for (LabelMsg l : desk_->Due(now)) {
+    l.decided_unix_ms = UnixMs();
+    Status w = ports_.labels->Write(l);
+    // Unsent decisions stay due (and journaled): the next turn tries again.
+    if (w.ok()) w = desk_->MarkSent({l.agent_id, l.episode_uid}, now);
+    if (!w.ok()) view_.message = "not sent yet: " + w.message();
+  }
+}
+
+void ConsoleApp::Heartbeat(Clock::time_point now) {
+  if (ports_.status == nullptr) return;
+  if (last_status_ && now - *last_status_ < Seconds(options_.status_period_s)) return;
+  last_status_ = now;
+  StatusMsg s;
+  s.id = desk_->options().labeler_id;
+  s.role = "console";
+  s.health = "ok";
+  s.counters = {{"queue", static_cast<double>(desk_->Queue().size())},
+                {"pending", static_cast<double>(desk_->pending())},
+                {"labeled", static_cast<double>(desk_->labeled())}};
+  s.unix_ms = UnixMs();
+  (void)ports_.status->Write(s);  // a missed heartbeat is made up by the next one
+}
+
+// The queue changes under the cursor (requests closed elsewhere, decisions taken): keep the
+// selection on a row and leave the detail view when nothing is left to show.
+void ConsoleApp::FitView() {
+  const size_t n = desk_->Queue().size();
+  if (view_.selected >= n) view_.selected = n == 0 ? 0 : n - 1;
+  if (view_.mode == Mode::kDetail && n == 0) view_.mode = Mode::kQueue;
+}
+
+bool ConsoleApp::OnKey(int key) {
+  if (view_.mode == Mode::kConfirmQuit) {
+    view_.mode = Mode::kQueue;
+    return key == 'y' || key == 'Y';
+  }
+  const Binding* b = Lookup(key);
+  if (b == nullptr) return false;  // KEY_RESIZE and unbound keys: just redraw
+  const auto queue = desk_->Queue();
+  const QueuedRequest* sel = view_.selected < queue.size() ? queue[view_.selected] : nullptr;
+  const Key sel_key = sel ? Key{sel->request.agent_id, sel->request.episode_uid} : Key{};
+  // Copied before the desk acts: Decide and Skip move the request, invalidating `sel`.
+  const std::string sel_instr = sel ? sel->request.instr_id : "";
+  view_.message.clear();
+  switch (b->action) {
+    case Action::kSuccess:
+    case Action::kFailure: {
+      if (sel == nullptr || view_.mode == Mode::kHelp) break;
+      const bool success = b->action == Action::kSuccess;
+      const Status d = desk_->Decide(sel_key, success, Now());
+      view_.message =
+          d.ok() ? sel_instr + (success ? ": success" : ": failure") + " (pending, u undoes)" : d.message();
+      view_.mode = Mode::kQueue;
+      break;
+    }
+    case Action::kSkip:
+      if (sel != nullptr) {
+        const Status d = desk_->Skip(sel_key);
+        view_.message = d.ok() ? sel_instr + ": skipped" : d.message();
+      }
+      break;
+    case Action::kUndo: {
+      auto u = desk_->Undo(Now());
+      view_.message = u.ok() ? "undone: back in the queue" : u.message();
+      break;
+    }
+    case Action::kDown:
+      if (view_.selected + 1 < queue.size()) ++view_.selected;
+      break;
+    case Action::kUp:
+      if (view_.selected > 0) --view_.selected;
+      break;
+    case Action::kOpen:
+      if (sel != nullptr) view_.mode = Mode::kDetail;
+      break;
+    case Action::kBack:
+      view_.mode = Mode::kQueue;
+      break;
+    case Action::kHelp:
+      view_.mode = view_.mode == Mode::kHelp ? Mode::kQueue : Mode::kHelp;
+      break;
+    case Action::kQuit:
+      if (desk_->pending() == 0) return true;
+      view_.mode = Mode::kConfirmQuit;
+      break;
+  }
+  return false;
+}
+
+ConsoleExit ConsoleApp::Run(const std::atomic<bool>* also_stop) {
+  auto stopped = [&] { return stop_.load() || (also_stop != nullptr && also_stop->load()); };
+  ConsoleExit exit = ConsoleExit::kStopped;
+  while (!stopped()) {
+    const auto now = Now();
+    TakeSamples(now);
+    SendDue(now);
+    Heartbeat(now);
+    FitView();
+    display_->Draw(*desk_, view_, sys_, options_.graphs);
+    const int key = display_->ReadKey(options_.key_timeout_ms);
+    if (key >= 0 && OnKey(key)) {
+      exit = ConsoleExit::kQuit;
+      break;
+    }
+  }
+  spdlog::info("{}: labeled {} this session, {} pending at exit", desk_->options().labeler_id,
+               desk_->labeled(), desk_->pending());
+  return exit;
+}
+
+}  // namespace atena::console
