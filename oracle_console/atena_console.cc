@@ -4,17 +4,22 @@
 // journaled before they are sent as Labels. Logs go to a file, never to the screen.
 //   --print-keys   print the key list (the README's table) and exit
 //   --scripted     no terminal: answer from ground truth like atena-oracle (benchmarks)
+// The loop itself is ConsoleApp (oracle_console/console_app.h); this file parses flags and wires
+// the DDS endpoints, the desk and the ncurses screen to it.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <iostream>
-#include <map>
+#include <optional>
 
+#include "common/app/exit_codes.h"
 #include "common/app/logging.h"
 #include "common/app/process_flags.h"
 #include "common/app/signals.h"
 #include "common/dds/dds_channel.h"
 #include "common/nav/experiment.h"
+#include "oracle_console/console_app.h"
 #include "oracle_console/keymap.h"
 #include "oracle_console/label_desk.h"
 #include "oracle_console/oracle_service.h"
@@ -22,209 +27,133 @@
 
 namespace {
 
-using atena::console::Clock;
+namespace app = atena::app;
+namespace console = atena::console;
 
-int Fail(const std::string& m) {
-  std::cerr << "atena-console: " << m << "\n";
-  return 1;
+// Everything the command line sets. A configuration file fills the same struct (flags override).
+struct ConsoleFlags {
+  console::DeskOptions desk;
+  bool print_keys = false, scripted = false;
+  app::DataFlags data;
+  app::DdsFlags dds;
+  app::LogFlags log;
+  atena::OracleConfig oracle;  // --scripted only
+  uint64_t seed = 1;           // --scripted only
+};
+
+// Parses the command line into `f`. Returns the exit code when the process ends here: 0 after
+// --help, 2 (usage) for anything CLI11 refuses.
+std::optional<int> ParseFlags(int argc, char** argv, ConsoleFlags* f) {
+  CLI::App cli{"ATENA oracle console: label the episodes the agent was unsure of"};
+  cli.footer(app::kExitCodeHelp);
+  cli.add_option("--id", f->desk.labeler_id, "Labeler id (unique per console)");
+  cli.add_option("--grace", f->desk.grace_s, "Seconds a decision waits in the outbox (undo)")
+      ->capture_default_str();
+  cli.add_option("--journal", f->desk.journal_path, "Decision journal (default: atena-console-<id>.journal)");
+  cli.add_flag("--print-keys", f->print_keys, "Print the key list as a Markdown table and exit");
+  cli.add_flag("--scripted", f->scripted,
+               "Answer from ground truth without a terminal (needs --world or real data)");
+  app::AddDataFlags(cli, &f->data);
+  cli.add_option("--flip-rate", f->oracle.flip_rate, "--scripted: probability of a wrong label")
+      ->capture_default_str();
+  cli.add_option("--latency-mean", f->oracle.latency_mean_s, "--scripted: mean answer delay in seconds")
+      ->capture_default_str();
+  cli.add_option("--seed", f->seed, "--scripted: experiment seed")->capture_default_str();
+  app::AddDdsFlags(cli, &f->dds);
+  app::AddLogFlags(cli, &f->log);
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // CLI11's own exit codes (100+) would blur the convention: every usage error is 2.
+    return cli.exit(e) == 0 ? app::kExitOk : app::kExitUsage;
+  }
+  return std::nullopt;
+}
+
+// The defaults that depend on other flags, then the checks no single flag can make.
+atena::Status CompleteFlags(ConsoleFlags* f) {
+  if (f->log.file.empty() && !f->scripted) f->log.file = "atena-console-" + f->desk.labeler_id + ".log";
+  if (f->desk.journal_path.empty()) f->desk.journal_path = "atena-console-" + f->desk.labeler_id + ".journal";
+  if (atena::Status st = console::ValidateDeskOptions(f->desk); !st.ok())
+    return atena::Status::InvalidArgument(st.message());
+  if (f->scripted && f->data.world.empty() && f->data.connectivity.empty())
+    return atena::Status::InvalidArgument(
+        "--scripted needs the dataset (--world DIR, or --connectivity with --train/--val)");
+  return atena::Status::Ok();
+}
+
+int Fail(const atena::Status& s) {
+  std::cerr << "atena-console: " << s.message() << "\n";
+  return app::ExitCodeFor(s);
 }
 
 void PrintKeys() {
   std::printf("| key | action |\n|---|---|\n");
-  for (const auto& b : atena::console::kKeymap) std::printf("| `%s` | %s |\n", b.name, b.help);
+  for (const auto& b : console::kKeymap) std::printf("| `%s` | %s |\n", b.name, b.help);
+}
+
+int RunScripted(const ConsoleFlags& f, const atena::Dataset& ds, const atena::OraclePorts& ports,
+                const std::atomic<bool>& stop) {
+  atena::OracleConfig oc = f.oracle;
+  oc.seed = atena::SeedsFor(f.seed).oracle;
+  atena::OracleServiceOptions oo;
+  oo.labeler_id = f.desk.labeler_id;
+  auto run = atena::RunScriptedOracle(ds, f.data.split, oc, oo, ports, stop);
+  if (!run.ok()) return Fail(run.status());
+  const atena::OracleStats s = *run;
+  std::printf("%s: %ld requests, %ld answered\n", oo.labeler_id.c_str(), s.requests, s.answered);
+  return app::kExitOk;
+}
+
+int RunInteractive(const ConsoleFlags& f, const atena::Dataset* ds, int domain,
+                   const atena::OraclePorts& ports, atena::Reader<atena::StatusMsg>* learner_status,
+                   const std::atomic<bool>& stop) {
+  auto desk = console::LabelDesk::Open(f.desk, console::Clock::now());
+  if (!desk.ok()) return Fail(desk.status());
+  for (const auto& w : (*desk)->warnings()) spdlog::warn("journal: {}", w);
+  console::ConsoleAppOptions o;
+  o.domain = domain;
+  o.graphs = ds ? &ds->graphs : nullptr;
+  console::Screen screen;  // restores the terminal when it goes, before anything is printed
+  console::ConsoleApp loop(o, desk->get(), ports, learner_status, &screen);
+  loop.Run(&stop);
+  return app::kExitOk;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  atena::app::SignalStop signals;  // first: before any thread
-  CLI::App app{"ATENA oracle console: label the episodes the agent was unsure of"};
-  atena::console::DeskOptions desk_opts;
-  desk_opts.labeler_id = "console-" + std::to_string(::getpid());
-  std::string connectivity;
-  bool print_keys = false, scripted = false;
-  atena::app::DataFlags data;
-  atena::app::DdsFlags ddsf;
-  atena::app::LogFlags logf;
-  atena::OracleConfig oc;
-  uint64_t seed = 1;
-  app.add_option("--id", desk_opts.labeler_id, "Labeler id (unique per console)");
-  app.add_option("--grace", desk_opts.grace_s, "Seconds a decision waits in the outbox (undo)")
-      ->capture_default_str();
-  app.add_option("--journal", desk_opts.journal_path,
-                 "Decision journal (default: atena-console-<id>.journal)");
-  app.add_flag("--print-keys", print_keys, "Print the key list as a Markdown table and exit");
-  app.add_flag("--scripted", scripted,
-               "Answer from ground truth without a terminal (needs --world or real data)");
-  atena::app::AddDataFlags(app, &data);
-  app.add_option("--flip-rate", oc.flip_rate, "--scripted: probability of a wrong label")
-      ->capture_default_str();
-  app.add_option("--latency-mean", oc.latency_mean_s, "--scripted: mean answer delay in seconds")
-      ->capture_default_str();
-  app.add_option("--seed", seed, "--scripted: experiment seed")->capture_default_str();
-  atena::app::AddDdsFlags(app, &ddsf);
-  atena::app::AddLogFlags(app, &logf);
-  CLI11_PARSE(app, argc, argv);
-  if (print_keys) {
+  app::SignalStop signals;  // first: before any thread
+  ConsoleFlags f;
+  f.desk.labeler_id = "console-" + std::to_string(::getpid());
+  if (auto rc = ParseFlags(argc, argv, &f)) return *rc;
+  if (f.print_keys) {
     PrintKeys();
-    return 0;
+    return app::kExitOk;
   }
-  if (logf.file.empty() && !scripted) logf.file = "atena-console-" + desk_opts.labeler_id + ".log";
-  auto st = atena::app::SetupLogging("console", logf.level, logf.file);
-  if (!st.ok()) return Fail(st.message());
-  if (desk_opts.journal_path.empty())
-    desk_opts.journal_path = "atena-console-" + desk_opts.labeler_id + ".journal";
-  st = atena::console::ValidateDeskOptions(desk_opts);
-  if (!st.ok()) return Fail(st.message());
+  if (atena::Status st = CompleteFlags(&f); !st.ok()) return Fail(st);
+  if (atena::Status st = app::SetupLogging("console", f.log.level, f.log.file); !st.ok()) return Fail(st);
 
   // The map needs the scans' connectivity; the labeler never needs (or sees) the episodes' goals.
   std::optional<atena::Dataset> ds;
-  if (!data.world.empty() || !data.connectivity.empty()) {
-    auto loaded = atena::app::LoadData(data);
-    if (!loaded.ok()) return Fail(loaded.message());
+  if (!f.data.world.empty() || !f.data.connectivity.empty()) {
+    auto loaded = app::LoadData(f.data);
+    if (!loaded.ok()) return Fail(loaded.status());
     ds = std::move(loaded).value();
-  } else if (scripted) {
-    return Fail("--scripted needs the dataset (--world DIR, or --connectivity with --train/--val)");
   }
 
-  auto nopt = atena::app::ResolveDds(ddsf, "atena-console " + desk_opts.labeler_id);
-  if (!nopt.ok()) return Fail(nopt.message());
+  auto nopt = app::ResolveDds(f.dds, "atena-console " + f.desk.labeler_id);
+  if (!nopt.ok()) return Fail(nopt.status());
   auto node = atena::dds::Node::Create(*nopt);
-  if (!node.ok()) return Fail(node.message());
+  if (!node.ok()) return Fail(node.status());
   auto rr = atena::dds::DdsReader<atena::LabelRequestMsg>::Create(node->get());
   auto lw = atena::dds::DdsWriter<atena::LabelMsg>::Create(node->get());
   auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
   auto sr = atena::dds::DdsReader<atena::StatusMsg>::Create(node->get());
   for (const atena::Status& s : {rr.status(), lw.status(), sw.status(), sr.status()})
-    if (!s.ok()) return Fail(s.message());
+    if (!s.ok()) return Fail(s);
+  const atena::OraclePorts ports{*rr, *lw, *sw};
 
-  if (scripted) {
-    oc.seed = atena::SeedsFor(seed).oracle;
-    atena::OracleServiceOptions oo;
-    oo.labeler_id = desk_opts.labeler_id;
-    auto run =
-        atena::RunScriptedOracle(*ds, data.split, oc, oo, atena::OraclePorts{*rr, *lw, *sw}, signals.flag());
-    if (!run.ok()) return Fail(run.message());
-    const atena::OracleStats s = *run;
-    std::printf("%s: %ld requests, %ld answered\n", oo.labeler_id.c_str(), s.requests, s.answered);
-    return 0;
-  }
-
-  auto desk = atena::console::LabelDesk::Open(desk_opts, Clock::now());
-  if (!desk.ok()) return Fail(desk.message());
-  for (const auto& w : (*desk)->warnings()) spdlog::warn("journal: {}", w);
-
-  atena::console::ViewState view;
-  atena::console::SystemView sys;
-  sys.domain = nopt->domain_id;
-  if (!(*desk)->warnings().empty()) view.message = "journal: " + (*desk)->warnings().front();
-  std::map<std::string, Clock::time_point> learner_seen;
-  Clock::time_point last_status{};
-  {
-    atena::console::Screen screen;
-    bool quit = false;
-    while (!quit && !signals.flag().load()) {
-      const auto now = Clock::now();
-      while (auto r = (*rr)->TryTake())
-        if (r->ok() && !r->value().disposed) (*desk)->OnRequest(r->value().value, now);
-      while (auto s = (*sr)->TryTake()) {
-        if (!s->ok() || s->value().disposed || s->value().value.role != "learner") continue;
-        const auto& m = s->value().value;
-        learner_seen[m.id] = now;
-        sys.model_version = m.model_version;
-        sys.human_share = m.counter("human_share", -1);
-      }
-      sys.learners.clear();
-      for (const auto& [id, t] : learner_seen)
-        if (now - t < std::chrono::seconds(5)) sys.learners.push_back(id);
-      for (atena::LabelMsg l : (*desk)->Due(now)) {
-        l.decided_unix_ms = atena::UnixMs();
-        atena::Status w = (*lw)->Write(l);
-        if (w.ok()) w = (*desk)->MarkSent({l.agent_id, l.episode_uid}, now);
-        if (!w.ok()) view.message = "not sent yet: " + w.message();
-      }
-      if (now - last_status > std::chrono::seconds(1)) {
-        last_status = now;
-        atena::StatusMsg s;
-        s.id = desk_opts.labeler_id;
-        s.role = "console";
-        s.health = "ok";
-        s.counters = {{"queue", static_cast<double>((*desk)->Queue().size())},
-                      {"pending", static_cast<double>((*desk)->pending())},
-                      {"labeled", static_cast<double>((*desk)->labeled())}};
-        s.unix_ms = atena::UnixMs();
-        (void)(*sw)->Write(s);
-      }
-      const auto queue = (*desk)->Queue();
-      if (view.selected >= queue.size()) view.selected = queue.empty() ? 0 : queue.size() - 1;
-      if (view.mode == atena::console::Mode::kDetail && queue.empty())
-        view.mode = atena::console::Mode::kQueue;
-      screen.Draw(**desk, view, sys, ds ? &ds->graphs : nullptr);
-
-      const int key = screen.ReadKey(100);
-      if (key < 0) continue;
-      if (view.mode == atena::console::Mode::kConfirmQuit) {
-        if (key == 'y' || key == 'Y') quit = true;
-        view.mode = atena::console::Mode::kQueue;
-        continue;
-      }
-      const atena::console::Binding* b = atena::console::Lookup(key);
-      if (b == nullptr) continue;  // KEY_RESIZE and unbound keys: just redraw
-      using atena::console::Action;
-      const atena::console::QueuedRequest* sel =
-          view.selected < queue.size() ? queue[view.selected] : nullptr;
-      const atena::console::Key sel_key =
-          sel ? atena::console::Key{sel->request.agent_id, sel->request.episode_uid} : atena::console::Key{};
-      view.message.clear();
-      switch (b->action) {
-        case Action::kSuccess:
-        case Action::kFailure: {
-          if (sel == nullptr || view.mode == atena::console::Mode::kHelp) break;
-          const bool success = b->action == Action::kSuccess;
-          atena::Status d = (*desk)->Decide(sel_key, success, Clock::now());
-          view.message =
-              d.ok() ? sel->request.instr_id + (success ? ": success" : ": failure") + " (pending, u undoes)"
-                     : d.message();
-          view.mode = atena::console::Mode::kQueue;
-          break;
-        }
-        case Action::kSkip:
-          if (sel != nullptr) {
-            atena::Status d = (*desk)->Skip(sel_key);
-            view.message = d.ok() ? sel->request.instr_id + ": skipped" : d.message();
-          }
-          break;
-        case Action::kUndo: {
-          auto u = (*desk)->Undo(Clock::now());
-          view.message = u.ok() ? "undone: back in the queue" : u.message();
-          break;
-        }
-        case Action::kDown:
-          if (view.selected + 1 < queue.size()) ++view.selected;
-          break;
-        case Action::kUp:
-          if (view.selected > 0) --view.selected;
-          break;
-        case Action::kOpen:
-          if (sel != nullptr) view.mode = atena::console::Mode::kDetail;
-          break;
-        case Action::kBack:
-          view.mode = atena::console::Mode::kQueue;
-          break;
-        case Action::kHelp:
-          view.mode = view.mode == atena::console::Mode::kHelp ? atena::console::Mode::kQueue
-                                                               : atena::console::Mode::kHelp;
-          break;
-        case Action::kQuit:
-          if ((*desk)->pending() > 0)
-            view.mode = atena::console::Mode::kConfirmQuit;
-          else
-            quit = true;
-          break;
-      }
-    }
-  }
-  spdlog::info("{}: labeled {} this session, {} pending at exit", desk_opts.labeler_id, (*desk)->labeled(),
-               (*desk)->pending());
-  return 0;
+  if (f.scripted) return RunScripted(f, *ds, ports, signals.flag());
+  return RunInteractive(f, ds ? &*ds : nullptr, nopt->domain_id, ports, *sr, signals.flag());
 }
