@@ -15,4 +15,8 @@ atena_add_lib(atena_console_ui ROOT oracle_console DEPS atena_oracle_console GLO
 target_link_libraries(atena_console_ui PRIVATE ${CURSES_LIBRARIES})
 target_include_directories(atena_console_ui PRIVATE ${CURSES_INCLUDE_DIRS})
 
-atena_add_mains(${CMAKE_CURRENT_SOURCE_DIR} atena_console_ui atena_oracle_console atena_app)
+# Two mains with different needs: only the interactive console links the ncurses front end.
+add_executable(atena-console ${CMAKE_CURRENT_SOURCE_DIR}/atena_console.cc)
+target_link_libraries(atena-console PRIVATE atena_console_ui atena_oracle_console atena_app atena_warnings)
+add_executable(atena-oracle ${CMAKE_CURRENT_SOURCE_DIR}/atena_oracle.cc)
+target_link_libraries(atena-oracle PRIVATE atena_oracle_console atena_app atena_warnings)
