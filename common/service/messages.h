@@ -16,6 +16,17 @@ namespace atena {
 // Wire schema version carried by every sample (see idl/atena.idl).
 inline constexpr uint32_t kWireSchemaVersion = 1;
 
+// StatusMsg::role of each process kind: peers filter heartbeats by it (the learner re-sends
+// weights to lagging agents, the console shows the learners it hears).
+inline constexpr char kRoleAgent[] = "agent";
+inline constexpr char kRoleLearner[] = "learner";
+inline constexpr char kRoleOracle[] = "oracle";
+inline constexpr char kRoleConsole[] = "console";
+
+// The model every agent follows unless the learner runs one model per agent (then the agent's
+// own id names its model).
+inline constexpr char kSharedModelId[] = "shared";
+
 struct TrajectoryMsg {
   std::string agent_id;  // key
   std::string model_id;
