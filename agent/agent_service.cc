@@ -6,6 +6,8 @@
 #include <random>
 #include <thread>
 
+#include "common/service/retry.h"
+
 namespace atena {
 
 namespace {
@@ -32,7 +34,11 @@ Status ValidateAgentOptions(const AgentOptions& o) {
 
 AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentPorts& ports,
                            const AgentOptions& options)
-    : core_(core), graphs_(graphs), ports_(ports), options_(options) {
+    : core_(core),
+      graphs_(graphs),
+      ports_(ports),
+      options_(options),
+      heartbeat_(options.agent_id, kRoleAgent, options.status_period_s, ports.status) {
   // Episode uids must not repeat across runs of the same agent id (a restarted agent must not be
   // mistaken for its predecessor): a random 32-bit run id above a 32-bit sequence number.
   uid_base_ = static_cast<uint64_t>(std::random_device{}()) << 32;
@@ -104,23 +110,13 @@ void AgentService::DrainAcks() {
 }
 
 void AgentService::PublishStatus(const std::string& health, bool force) {
-  if (ports_.status == nullptr) return;
-  const auto now = Clock::now();
-  if (!force && now - last_status_ < Seconds(options_.status_period_s)) return;
-  last_status_ = now;
-  StatusMsg s;
-  s.id = options_.agent_id;
-  s.role = "agent";
-  s.health = health;
-  s.detail = options_.sync ? "sync" : "async";
-  s.model_id = options_.model_id;
-  s.model_version = core_->version();
-  s.counters = {{"episodes", static_cast<double>(stats_.episodes)},
-                {"weights_applied", static_cast<double>(stats_.weights_applied)},
-                {"weights_rejected", static_cast<double>(stats_.weights_rejected)},
-                {"sync_timeouts", static_cast<double>(stats_.sync_timeouts)}};
-  s.unix_ms = UnixMs();
-  (void)ports_.status->Write(s);  // best effort: a heartbeat lost is replaced by the next
+  heartbeat_.Beat(Clock::now(), health, options_.sync ? "sync" : "async",
+                  {options_.model_id, core_->version()},
+                  {{"episodes", static_cast<double>(stats_.episodes)},
+                   {"weights_applied", static_cast<double>(stats_.weights_applied)},
+                   {"weights_rejected", static_cast<double>(stats_.weights_rejected)},
+                   {"sync_timeouts", static_cast<double>(stats_.sync_timeouts)}},
+                  force);
 }
 
 Status AgentService::Publish(const TrajectoryMsg& m, const std::atomic<bool>& stop) {
@@ -136,24 +132,20 @@ Status AgentService::Publish(const TrajectoryMsg& m, const std::atomic<bool>& st
     return Status::Ok();
   }
   while (!backlog_.empty()) {
-    ATENA_RETURN_IF_ERROR(WriteWithRetry(backlog_.front(), stop));
+    ATENA_RETURN_IF_ERROR(Write(backlog_.front(), stop));
     backlog_.pop_front();
   }
-  return WriteWithRetry(m, stop);
+  return Write(m, stop);
 }
 
-Status AgentService::WriteWithRetry(const TrajectoryMsg& m, const std::atomic<bool>& stop) {
-  const auto deadline = Clock::now() + Seconds(options_.publish_timeout_s);
-  for (;;) {
-    Status st = ports_.trajectories->Write(m);
-    if (st.ok()) return st;
-    // KEEP_ALL: the writer's history is full because the learner is behind or gone. Keep the
-    // sample (nothing lost) and retry; navigation is paused only while the buffer is full.
-    ++stats_.publish_retries;
-    if (stop.load() || Clock::now() > deadline) return st;
-    spdlog::warn("{}: trajectory {} not queued yet ({}); retrying", options_.agent_id, m.traj.instr_id,
-                 st.message());
-  }
+Status AgentService::Write(const TrajectoryMsg& m, const std::atomic<bool>& stop) {
+  // KEEP_ALL: the writer's history is full because the learner is behind or gone. Keep the
+  // sample (nothing lost) and retry; navigation is paused only while the buffer is full.
+  RetryOptions ro;
+  ro.timeout_s = options_.publish_timeout_s;
+  ro.stop = &stop;
+  ro.what = options_.agent_id + ": trajectory " + m.traj.instr_id;
+  return WriteWithRetry(ports_.trajectories, m, ro, &stats_.publish_retries);
 }
 
 bool AgentService::AwaitUpdate(uint64_t uid, const std::atomic<bool>& stop) {
@@ -253,7 +245,7 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
          Clock::now() < drain_deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   if (!backlog_.empty() && ports_.trajectories->matched() > 0) {
-    while (!backlog_.empty() && WriteWithRetry(backlog_.front(), stop).ok()) backlog_.pop_front();
+    while (!backlog_.empty() && Write(backlog_.front(), stop).ok()) backlog_.pop_front();
   }
   stats_.backlog_left = static_cast<long>(backlog_.size());
   // Deleting the writer drops what the learner has not acknowledged yet (a busy learner's reader

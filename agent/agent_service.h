@@ -16,6 +16,7 @@
 #include "common/data/predictions.h"
 #include "common/nav/roles.h"
 #include "common/service/channel.h"
+#include "common/service/heartbeat.h"
 #include "common/service/messages.h"
 #include "common/service/wakeup.h"
 
@@ -32,8 +33,8 @@ struct AgentPorts {
 
 struct AgentOptions {
   std::string agent_id = "agent-1";
-  std::string model_id = "shared";  // followed until the learner's acks name another
-  std::string dataset = "r2r";      // "r2r" | "reverie", carried in every trajectory
+  std::string model_id = kSharedModelId;  // followed until the learner's acks name another
+  std::string dataset = "r2r";            // "r2r" | "reverie", carried in every trajectory
   bool sync = true;
   double sync_timeout_s = 60;     // per wait (ack, then weights); on expiry: counted, go on
   double status_period_s = 1.0;   // heartbeat
@@ -55,9 +56,8 @@ struct AgentStats {
   long versions_skipped = 0;  // async: versions superseded before the agent looked
   long acks = 0, sync_timeouts = 0, publish_retries = 0;
   long backlogged = 0, backlog_dropped = 0, backlog_left = 0;  // held while no learner was matched
-  uint64_t initial_version = 0;
-  bool unacknowledged = false;  // exited before the learner acknowledged every trajectory // weights version
-                                // of the first episode
+  uint64_t initial_version = 0;                                // weights version of the first episode
+  bool unacknowledged = false;  // exited before the learner acknowledged every trajectory
   uint64_t version = 0;
   std::vector<double> nav_ms;     // per episode
   std::vector<double> wait_ms;    // sync: time blocked per episode (0 in async)
@@ -86,7 +86,7 @@ class AgentService {
   void DrainAcks();
   void PublishStatus(const std::string& health, bool force);
   Status Publish(const TrajectoryMsg& m, const std::atomic<bool>& stop);
-  Status WriteWithRetry(const TrajectoryMsg& m, const std::atomic<bool>& stop);
+  Status Write(const TrajectoryMsg& m, const std::atomic<bool>& stop);
   // Waits for the ack of `uid` (and then its weights); false on timeout or stop.
   bool AwaitUpdate(uint64_t uid, const std::atomic<bool>& stop);
 
@@ -101,7 +101,7 @@ class AgentService {
   uint64_t acked_uid_ = 0;
   bool acked_ = false;
   uint64_t acked_version_ = 0;
-  std::chrono::steady_clock::time_point last_status_{};
+  Heartbeat heartbeat_;
   TrajectoryMsg msg_;
   std::deque<TrajectoryMsg> backlog_;
   std::map<std::string, WeightsMsg> other_weights_;

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/service/retry.h"
 #include "learner/validate.h"
 
 namespace atena {
@@ -11,17 +12,8 @@ using Clock = std::chrono::steady_clock;
 Clock::duration Seconds(double s) {
   return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
 }
-constexpr const char* kSharedModel = "shared";
-
-// KEEP_ALL writers block (up to their max_blocking_time) and fail when readers are behind; acks
-// and label requests must not be lost, so they are retried for a while before giving up.
-template <typename T>
-Status WriteReliably(Writer<T>* w, const T& m, double seconds = 10) {
-  const auto deadline = Clock::now() + Seconds(seconds);
-  Status st = w->Write(m);
-  while (!st.ok() && Clock::now() < deadline) st = w->Write(m);
-  return st;
-}
+// How long an ack or label request is retried while its KEEP_ALL writer is full (readers behind).
+constexpr double kReliableWriteTimeoutS = 10;
 }  // namespace
 
 Status ValidateLearnerOptions(const LearnerOptions& o) {
@@ -43,7 +35,7 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(const model::Poli
   ATENA_RETURN_IF_ERROR(adapt::ValidateSamplingConfig(sampling));
   if (!ports.trajectories || !ports.labels || !ports.requests || !ports.weights || !ports.acks)
     return Status::Error("learner: a required channel endpoint is missing");
-  std::unique_ptr<LearnerService> s(new LearnerService());
+  std::unique_ptr<LearnerService> s(new LearnerService(options, ports.status));
   s->base_ = ClonePolicy(base);
   s->adapt_ = adapt;
   s->sampling_ = sampling;
@@ -54,7 +46,7 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(const model::Poli
     if (!m.ok()) return m.status();
     // Publish version 0 so that agents started with another base notice the difference only by
     // name/shape errors, and late agents always find a current instance.
-    s->PublishWeights(*m, kSharedModel);
+    s->PublishWeights(*m, kSharedModelId);
   }
   auto poke = [p = s.get()] { p->wake_.Poke(); };
   s->ports_.trajectories->SetNotify(poke);
@@ -70,12 +62,28 @@ LearnerService::~LearnerService() {
   if (ports_.peers) ports_.peers->SetNotify({});
 }
 
+LearnerService::LearnerService(const LearnerOptions& options, Writer<StatusMsg>* status)
+    : heartbeat_(options.learner_id, kRoleLearner, options.status_period_s, status) {}
+
+template <typename T>
+Status LearnerService::WriteReliably(Writer<T>* w, const T& m, const std::string& what) {
+  RetryOptions ro;
+  ro.timeout_s = kReliableWriteTimeoutS;
+  ro.stop = stop_;
+  ro.what = options_.learner_id + ": " + what;
+  return WriteWithRetry(w, m, ro);
+}
+
 double LearnerService::NowMs() const {
   return std::chrono::duration<double, std::milli>(Clock::now() - start_).count();
 }
 
+std::string LearnerService::ModelIdFor(const std::string& agent_id) const {
+  return options_.model_per_agent ? agent_id : kSharedModelId;
+}
+
 Result<LearnerService::Model*> LearnerService::ModelFor(const std::string& agent_id) {
-  const std::string id = options_.model_per_agent ? agent_id : kSharedModel;
+  const std::string id = ModelIdFor(agent_id);
   auto it = models_.find(id);
   if (it != models_.end()) return &it->second;
   auto core = LearnerCore::Create(*base_, adapt_, sampling_);
@@ -90,11 +98,11 @@ Result<LearnerService::Model*> LearnerService::ModelFor(const std::string& agent
 Status LearnerService::ResumeShared(const LearnerState& state) {
   if (options_.model_per_agent)
     return Status::InvalidArgument("resuming is supported for the shared model only");
-  Model& m = models_.at(kSharedModel);
+  Model& m = models_.at(kSharedModelId);
   ATENA_RETURN_IF_ERROR(RestoreMethodState(state, m.core->method_params()));
   m.core->ResumeAt(state.weights_version);
   m.seen = static_cast<int>(state.episodes_routed);
-  PublishWeights(&m, kSharedModel);
+  PublishWeights(&m, kSharedModelId);
   return Status::Ok();
 }
 
@@ -137,22 +145,27 @@ void LearnerService::Finish(Model* m, const std::string& model_id, const Traject
   const auto t0 = Clock::now();
   const adapt::UpdateResult r = m->core->Apply(t.traj, label);
   if (r.updated) PublishWeights(m, model_id);
+  Acknowledge(t, model_id, m->core->version(), r.updated, route);
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  if (r.updated) ++stats_.updates;
+  stats_.adapt_ms_total += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  stats_.last_ms = NowMs();
+}
+
+void LearnerService::Acknowledge(const TrajectoryMsg& t, const std::string& model_id,
+                                 uint64_t weights_version, bool updated, AckRoute route) {
   AckMsg ack;
   ack.agent_id = t.agent_id;
   ack.episode_uid = t.episode_uid;
   ack.model_id = model_id;
-  ack.weights_version = m->core->version();
-  ack.updated = r.updated;
+  ack.weights_version = weights_version;
+  ack.updated = updated;
   ack.route = route;
-  Status st = WriteReliably(ports_.acks, ack);
+  Status st = WriteReliably(ports_.acks, ack, "ack of " + t.traj.instr_id + " for " + t.agent_id);
+  if (st.ok()) return;
+  spdlog::error("learner: ack for {} episode {} failed: {}", t.agent_id, t.traj.instr_id, st.message());
   std::lock_guard<std::mutex> lock(stats_mu_);
-  if (!st.ok()) {
-    ++stats_.publish_errors;
-    spdlog::error("learner: ack for {} episode {} failed: {}", t.agent_id, t.traj.instr_id, st.message());
-  }
-  if (r.updated) ++stats_.updates;
-  stats_.adapt_ms_total += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-  stats_.last_ms = NowMs();
+  ++stats_.publish_errors;
 }
 
 void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
@@ -171,17 +184,14 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
       std::lock_guard<std::mutex> lock(stats_mu_);
       ++stats_.rejected;
     }
-    AckMsg ack;  // so that a sync agent does not wait for an update that will never come
-    ack.agent_id = t.agent_id;
-    ack.episode_uid = t.episode_uid;
-    ack.model_id = options_.model_per_agent ? t.agent_id : kSharedModel;
-    auto known = models_.find(ack.model_id);
-    ack.weights_version = known == models_.end() ? 0 : known->second.core->version();
-    (void)WriteReliably(ports_.acks, ack);
+    const std::string model_id = ModelIdFor(t.agent_id);
+    auto known = models_.find(model_id);
+    Acknowledge(t, model_id, known == models_.end() ? 0 : known->second.core->version(), false,
+                AckRoute::kNone);
     return;
   }
   Model* m = *mr;
-  const std::string model_id = options_.model_per_agent ? t.agent_id : kSharedModel;
+  const std::string model_id = ModelIdFor(t.agent_id);
   const int index = m->seen++;
   if (!m->core->WantsHuman(t.traj, index)) {
     {
@@ -205,7 +215,7 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
   req.pred_obj_id = t.traj.pred_obj_id;
   req.policy_version = t.traj.policy_version;
   req.requested_unix_ms = UnixMs();
-  Status st = WriteReliably(ports_.requests, req);
+  Status st = WriteReliably(ports_.requests, req, "label request of " + req.instr_id);
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
     ++stats_.human_requested;
@@ -251,7 +261,7 @@ void LearnerService::CloseRequest(const std::string& agent_id, uint64_t uid, con
   closed.open = false;
   closed.closed_by = by;
   closed.learner_id = options_.learner_id;
-  Status st = WriteReliably(ports_.requests, closed);
+  Status st = WriteReliably(ports_.requests, closed, "closing the label request of " + agent_id);
   if (!st.ok()) {
     spdlog::warn("learner: closing the label request of {} episode {} failed: {}", agent_id, uid,
                  st.message());
@@ -280,12 +290,7 @@ void LearnerService::ExpireHuman(Clock::time_point now) {
     if (options_.timeout_to_self) {
       Finish(*mr, p.model_id, p.traj, std::nullopt, AckRoute::kSelf);
     } else {
-      AckMsg ack;
-      ack.agent_id = p.traj.agent_id;
-      ack.episode_uid = p.traj.episode_uid;
-      ack.model_id = p.model_id;
-      ack.weights_version = (*mr)->core->version();
-      (void)WriteReliably(ports_.acks, ack);
+      Acknowledge(p.traj, p.model_id, (*mr)->core->version(), false, AckRoute::kNone);
       std::lock_guard<std::mutex> lock(stats_mu_);
       stats_.last_ms = NowMs();
     }
@@ -293,7 +298,7 @@ void LearnerService::ExpireHuman(Clock::time_point now) {
 }
 
 void LearnerService::HandlePeer(const StatusMsg& s) {
-  if (s.role != "agent") return;
+  if (s.role != kRoleAgent) return;
   auto it = models_.find(s.model_id);
   if (it == models_.end()) return;
   Model& m = it->second;
@@ -307,31 +312,27 @@ void LearnerService::HandlePeer(const StatusMsg& s) {
 }
 
 void LearnerService::PublishStatus(bool force) {
-  if (ports_.status == nullptr) return;
   const auto now = Clock::now();
-  if (!force && now - last_status_ < Seconds(options_.status_period_s)) return;
-  last_status_ = now;
+  if (!force && !heartbeat_.Due(now)) return;  // the counters below take the stats lock
   const LearnerStats st = stats();
-  StatusMsg s;
-  s.id = options_.learner_id;
-  s.role = "learner";
-  s.health = "ok";
-  s.detail =
-      std::string(adapt::MethodName(adapt_.method)) + (options_.model_per_agent ? ", model per agent" : "");
-  s.model_id = options_.model_per_agent ? "" : kSharedModel;
-  s.model_version = options_.model_per_agent || models_.empty() ? 0 : models_.begin()->second.core->version();
-  s.counters = {{"received", static_cast<double>(st.received)},
-                {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
-                {"self_labeled", static_cast<double>(st.self_labeled)},
-                {"human_requested", static_cast<double>(st.human_requested)},
-                {"human_answered", static_cast<double>(st.human_answered)},
-                {"pending_human", static_cast<double>(pending_.size())},
-                {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
-                {"updates", static_cast<double>(st.updates)},
-                {"human_share", st.human_share()},
-                {"models", static_cast<double>(models_.size())}};
-  s.unix_ms = UnixMs();
-  (void)ports_.status->Write(s);
+  ModelRef model;  // none with a model per agent: each agent's heartbeat says which version it runs
+  if (!options_.model_per_agent)
+    model = {kSharedModelId, models_.empty() ? 0 : models_.begin()->second.core->version()};
+  heartbeat_.Beat(
+      now, "ok",
+      std::string(adapt::MethodName(adapt_.method)) + (options_.model_per_agent ? ", model per agent" : ""),
+      model,
+      {{"received", static_cast<double>(st.received)},
+       {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
+       {"self_labeled", static_cast<double>(st.self_labeled)},
+       {"human_requested", static_cast<double>(st.human_requested)},
+       {"human_answered", static_cast<double>(st.human_answered)},
+       {"pending_human", static_cast<double>(pending_.size())},
+       {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
+       {"updates", static_cast<double>(st.updates)},
+       {"human_share", st.human_share()},
+       {"models", static_cast<double>(models_.size())}},
+      true);
 }
 
 void LearnerService::Poll() {
@@ -365,6 +366,7 @@ void LearnerService::Poll() {
 }
 
 void LearnerService::Run(const std::atomic<bool>& stop) {
+  stop_ = &stop;
   PublishStatus(true);
   while (!stop.load()) {
     Poll();
@@ -376,6 +378,7 @@ void LearnerService::Run(const std::atomic<bool>& stop) {
   if (!pending_.empty())
     spdlog::warn("learner: stopping with {} episode(s) still waiting for a label", pending_.size());
   PublishStatus(true);
+  stop_ = nullptr;
 }
 
 }  // namespace atena

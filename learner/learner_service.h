@@ -17,6 +17,7 @@
 
 #include "common/nav/roles.h"
 #include "common/service/channel.h"
+#include "common/service/heartbeat.h"
 #include "common/service/messages.h"
 #include "common/service/wakeup.h"
 #include "learner/learner_state.h"
@@ -36,7 +37,7 @@ struct LearnerPorts {
 };
 
 struct LearnerOptions {
-  std::string learner_id = "learner";
+  std::string learner_id = kRoleLearner;
   bool model_per_agent = false;
   double label_timeout_s = 300;  // how long a human-routed episode waits for its Label
   bool timeout_to_self = true;   // on timeout: true = self label, false = skip the episode
@@ -111,16 +112,25 @@ class LearnerService {
   };
   using Key = std::pair<std::string, uint64_t>;
 
-  LearnerService() = default;
+  explicit LearnerService(const LearnerOptions& options, Writer<StatusMsg>* status);
   void HandleTrajectory(TrajectoryMsg&& m);
   void HandleLabel(const LabelMsg& l);
   void HandlePeer(const StatusMsg& s);
   void CloseRequest(const std::string& agent_id, uint64_t uid, const std::string& by);
   void ExpireHuman(std::chrono::steady_clock::time_point now);
+  // The model serving `agent_id`'s episodes, and its id.
   Result<Model*> ModelFor(const std::string& agent_id);
+  std::string ModelIdFor(const std::string& agent_id) const;
   // Applies the update, publishes weights if they changed, acks the agent.
   void Finish(Model* m, const std::string& model_id, const TrajectoryMsg& t, std::optional<bool> label,
               AckRoute route);
+  // Every trajectory is acknowledged once (applied, skipped or rejected), so that a sync agent
+  // never waits for an update that will not come. Failures are logged and counted.
+  void Acknowledge(const TrajectoryMsg& t, const std::string& model_id, uint64_t weights_version,
+                   bool updated, AckRoute route);
+  // Acks and label requests must not be lost: retried while a KEEP_ALL writer is full.
+  template <typename T>
+  Status WriteReliably(Writer<T>* w, const T& m, const std::string& what);
   void PublishWeights(Model* m, const std::string& model_id);
   void PublishStatus(bool force);
   double NowMs() const;
@@ -136,7 +146,8 @@ class LearnerService {
   mutable std::mutex stats_mu_;
   LearnerStats stats_;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
-  std::chrono::steady_clock::time_point last_status_{};
+  Heartbeat heartbeat_;
+  const std::atomic<bool>* stop_ = nullptr;  // Run's, so that a retried write gives up on stop
 };
 
 }  // namespace atena

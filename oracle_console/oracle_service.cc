@@ -15,7 +15,7 @@ Result<std::unique_ptr<OracleService>> OracleService::Create(const ScriptedOracl
   d.journal_path = options.journal_path;
   auto desk = console::LabelDesk::Open(d, Clock::now());
   if (!desk.ok()) return desk.status();
-  std::unique_ptr<OracleService> s(new OracleService());
+  std::unique_ptr<OracleService> s(new OracleService(options, ports.status));
   s->oracle_ = oracle;
   s->graphs_ = graphs;
   s->ports_ = ports;
@@ -25,6 +25,9 @@ Result<std::unique_ptr<OracleService>> OracleService::Create(const ScriptedOracl
   s->ports_.requests->SetNotify([p = s.get()] { p->wake_.Poke(); });
   return s;
 }
+
+OracleService::OracleService(const OracleServiceOptions& options, Writer<StatusMsg>* status)
+    : heartbeat_(options.labeler_id, kRoleOracle, options.status_period_s, status) {}
 
 OracleService::~OracleService() {
   if (ports_.requests) ports_.requests->SetNotify({});  // the reader outlives the service
@@ -59,20 +62,13 @@ void OracleService::Schedule(const console::QueuedRequest& q, Clock::time_point 
 }
 
 void OracleService::PublishStatus(bool force) {
-  if (ports_.status == nullptr) return;
   const auto now = Clock::now();
-  if (!force && now - last_status_ < std::chrono::duration<double>(options_.status_period_s)) return;
-  last_status_ = now;
-  StatusMsg s;
-  s.id = options_.labeler_id;
-  s.role = "oracle";
-  s.health = "ok";
-  s.detail = "scripted";
-  s.counters = {{"requests", static_cast<double>(stats_.requests)},
-                {"answered", static_cast<double>(stats_.answered)},
-                {"queue", static_cast<double>(desk_->Queue().size())}};
-  s.unix_ms = UnixMs();
-  (void)ports_.status->Write(s);
+  if (!force && !heartbeat_.Due(now)) return;  // Queue() below builds a list
+  heartbeat_.Beat(now, "ok", "scripted", {},
+                  {{"requests", static_cast<double>(stats_.requests)},
+                   {"answered", static_cast<double>(stats_.answered)},
+                   {"queue", static_cast<double>(desk_->Queue().size())}},
+                  true);
 }
 
 void OracleService::Poll() {

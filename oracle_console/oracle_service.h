@@ -14,6 +14,7 @@
 #include "common/nav/dataset.h"
 #include "common/nav/oracle.h"
 #include "common/service/channel.h"
+#include "common/service/heartbeat.h"
 #include "common/service/messages.h"
 #include "common/service/wakeup.h"
 #include "oracle_console/label_desk.h"
@@ -29,7 +30,7 @@ struct OraclePorts {
 };
 
 struct OracleServiceOptions {
-  std::string labeler_id = "oracle";
+  std::string labeler_id = kRoleOracle;
   double status_period_s = 1.0;
   std::string journal_path;  // "" = none
 };
@@ -50,7 +51,7 @@ class OracleService {
   OracleStats stats() const { return stats_; }
 
  private:
-  OracleService() = default;
+  explicit OracleService(const OracleServiceOptions& options, Writer<StatusMsg>* status);
   void Schedule(const console::QueuedRequest& q, console::Clock::time_point now);
   void PublishStatus(bool force);
 
@@ -66,7 +67,7 @@ class OracleService {
     console::Clock::time_point at;
   };
   std::map<console::Key, Planned> planned_;  // decided by the script, waiting out its latency
-  std::chrono::steady_clock::time_point last_status_{};
+  Heartbeat heartbeat_;
 };
 
 // The scripted oracle's whole run (atena-oracle, atena-console --scripted): ground truth from

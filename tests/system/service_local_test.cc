@@ -233,7 +233,7 @@ TEST_F(ServiceLocalTest, ModelPerAgentAdaptsEachAgentOnlyWithItsOwnEpisodes) {
   EXPECT_EQ(acks_b, n);
   ASSERT_NE((*learner)->model("a"), nullptr);
   ASSERT_NE((*learner)->model("b"), nullptr);
-  EXPECT_EQ((*learner)->model("shared"), nullptr);
+  EXPECT_EQ((*learner)->model(kSharedModelId), nullptr);
 
   const LearnerStats ls = (*learner)->stats();
   const uint64_t va = a.stats().version, vb = b.stats().version;
@@ -329,7 +329,7 @@ TEST_F(ServiceLocalTest, TrajectoryOfTheWrongFeatureWidthIsRejectedAndAckedNotAp
   EXPECT_EQ(ls.rejected, 1);
   EXPECT_EQ(ls.updates, 0);
   EXPECT_EQ(ls.self_labeled + ls.human_requested, 0);  // never routed
-  EXPECT_EQ((*learner)->model("shared")->version(), 0u);
+  EXPECT_EQ((*learner)->model(kSharedModelId)->version(), 0u);
   EXPECT_TRUE(TakeAll(weights_tap).empty());
   auto acks = TakeAll(ack_tap);  // a sync agent must not wait for an update that never comes
   ASSERT_EQ(acks.size(), 1u);
@@ -346,7 +346,7 @@ TEST_F(ServiceLocalTest, TrajectoryOfTheWrongFeatureWidthIsRejectedAndAckedNotAp
   ls = (*learner)->stats();
   EXPECT_EQ(ls.rejected, 1);
   EXPECT_EQ(ls.updates, 1);
-  EXPECT_EQ((*learner)->model("shared")->version(), 1u);
+  EXPECT_EQ((*learner)->model(kSharedModelId)->version(), 1u);
   acks = TakeAll(ack_tap);
   ASSERT_EQ(acks.size(), 1u);
   EXPECT_TRUE(acks[0].updated);
