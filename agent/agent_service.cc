@@ -23,7 +23,6 @@ Clock::duration Seconds(double s) {
 Status ValidateAgentOptions(const AgentOptions& o) {
   if (o.agent_id.empty()) return Status::Error("agent id must not be empty");
   if (o.model_id.empty()) return Status::Error("model id must not be empty");
-  if (o.dataset != "r2r" && o.dataset != "reverie") return Status::Error("dataset must be r2r or reverie");
   if (!(o.sync_timeout_s > 0)) return Status::Error("sync timeout must be > 0 seconds");
   if (!(o.status_period_s > 0)) return Status::Error("status period must be > 0 seconds");
   if (!(o.publish_timeout_s > 0)) return Status::Error("publish timeout must be > 0 seconds");

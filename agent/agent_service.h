@@ -34,7 +34,7 @@ struct AgentPorts {
 struct AgentOptions {
   std::string agent_id = "agent-1";
   std::string model_id = kSharedModelId;  // followed until the learner's acks name another
-  std::string dataset = "r2r";            // "r2r" | "reverie", carried in every trajectory
+  Task dataset = Task::kR2R;              // carried in every trajectory
   bool sync = true;
   double sync_timeout_s = 60;     // per wait (ack, then weights); on expiry: counted, go on
   double status_period_s = 1.0;   // heartbeat

@@ -34,7 +34,7 @@ void ToWire(const TrajectoryMsg& m, wire::Trajectory* out) {
   out->model_id(m.model_id);
   out->episode_uid(m.episode_uid);
   out->episode_index(m.episode_index);
-  out->dataset(m.dataset);
+  out->dataset(TaskName(m.dataset));
   out->instr_id(t.instr_id);
   out->scan(t.scan);
   out->instruction(m.instruction);
@@ -72,7 +72,8 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w) {
   auto bad = [&](const std::string& what) { return Status::Error(who + ": " + what); };
   if (w.agent_id().empty()) return bad("empty agent_id");
   if (w.instr_id().empty()) return bad("empty instr_id");
-  if (w.dataset() != "r2r" && w.dataset() != "reverie") return bad("unknown dataset '" + w.dataset() + "'");
+  const Result<Task> dataset = ParseTask(w.dataset());
+  if (!dataset.ok()) return bad("dataset: " + dataset.message());
   if (w.steps().empty()) return bad("no steps");
   if (w.steps().size() > kMaxSteps) return bad(std::to_string(w.steps().size()) + " steps (max 1024)");
   if (w.tokens().empty() || w.tokens().size() > kMaxTokens) return bad("bad token count");
@@ -84,7 +85,7 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w) {
   m.model_id = w.model_id();
   m.episode_uid = w.episode_uid();
   m.episode_index = w.episode_index();
-  m.dataset = w.dataset();
+  m.dataset = *dataset;
   m.instruction = w.instruction();
   m.path_ids = w.path();
   m.sent_ns = w.sent_ns();
@@ -146,7 +147,7 @@ void ToWire(const LabelRequestMsg& m, wire::LabelRequest* out) {
   out->open(m.open);
   out->closed_by(m.closed_by);
   out->learner_id(m.learner_id);
-  out->dataset(m.dataset);
+  out->dataset(TaskName(m.dataset));
   out->instr_id(m.instr_id);
   out->scan(m.scan);
   out->instruction(m.instruction);
@@ -174,8 +175,10 @@ Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w) {
     return Status::Error(who + ": too many steps");
   if (!AllFinite(w.step_confidence()) || !std::isfinite(w.mean_entropy()))
     return Status::Error(who + ": non-finite values");
+  const Result<Task> dataset = ParseTask(w.dataset());
+  if (!dataset.ok()) return Status::Error(who + ": dataset: " + dataset.message());
   m.learner_id = w.learner_id();
-  m.dataset = w.dataset();
+  m.dataset = *dataset;
   m.instr_id = w.instr_id();
   m.scan = w.scan();
   m.instruction = w.instruction();

@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/data/episodes.h"
 #include "common/model/trajectory.h"
 #include "common/nav/roles.h"
 
@@ -32,7 +33,7 @@ struct TrajectoryMsg {
   std::string model_id;
   uint64_t episode_uid = 0;
   uint64_t episode_index = 0;
-  std::string dataset;  // "r2r" | "reverie"
+  Task dataset = Task::kR2R;  // on the wire as TaskName() (common/dds/convert.cc)
   std::string instruction;
   std::vector<std::string> path_ids;  // viewpoint ids of traj.path
   // Per step, the viewpoint id of each candidate ("" for STOP); traj.steps[i].cand_vp is not sent.
@@ -47,7 +48,7 @@ struct LabelRequestMsg {
   bool open = true;          // false: answered (closed_by = labeler id) or timed out ("timeout")
   std::string closed_by;
   std::string learner_id;
-  std::string dataset;
+  Task dataset = Task::kR2R;
   std::string instr_id;
   std::string scan;
   std::string instruction;

@@ -51,7 +51,7 @@ struct Env {
       TrajectoryMsg m;
       m.agent_id = "agent-1";
       m.model_id = "shared";
-      m.dataset = "r2r";
+      m.dataset = Task::kR2R;
       m.instruction = ep.instruction;
       const NavGraph* g = ds.graphs.find(ep.scan);
       for (int v : t->path) m.path_ids.push_back(g->id(v));

@@ -1,6 +1,6 @@
 // The Fast DDS channel: samples cross participants, disposals arrive as key-only notices, bad
-// samples are rejected with a reason, and the node loads the project's QoS profiles. Each test
-// uses its own domain id so that ctest can run suites in parallel.
+// samples are rejected with a reason (and counted), and the node loads the project's QoS
+// profiles. Each test uses its own domain id so that ctest can run suites in parallel.
 #include "common/dds/dds_channel.h"
 
 #include <gtest/gtest.h>
@@ -44,6 +44,59 @@ void AwaitMatch(W* w, R* r) {
   ASSERT_GT(r->matched(), 0);
 }
 
+// Writes wire samples as they are (what a buggy or hostile peer could send).
+template <typename T>
+class RawWriter {
+ public:
+  using W = typename dds::WireOf<T>::Type;
+  explicit RawWriter(dds::Node* node) : node_(node) {
+    auto topic = node->GetTopic(dds::WireOf<T>::kTopic, std::make_unique<typename dds::WireOf<T>::PubSub>());
+    EXPECT_TRUE(topic.ok()) << topic.message();
+    if (topic.ok())
+      writer_ = node->publisher()->create_datawriter_with_profile(
+          *topic, std::string(dds::WireOf<T>::kProfile) + "_writer");
+    EXPECT_NE(writer_, nullptr);
+  }
+  ~RawWriter() {
+    if (writer_) node_->publisher()->delete_datawriter(writer_);
+  }
+  bool Write(W& w) {
+    return writer_ != nullptr && writer_->write(&w, eprosima::fastrtps::rtps::InstanceHandle_t()) ==
+                                     eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+  }
+  int matched() const {
+    eprosima::fastdds::dds::PublicationMatchedStatus st;
+    if (writer_) writer_->get_publication_matched_status(st);
+    return st.current_count;
+  }
+
+ private:
+  dds::Node* node_;
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+};
+
+// The smallest trajectory FromWire accepts: one step, two candidates.
+TrajectoryMsg SmallTrajectory(uint64_t uid, Task task) {
+  TrajectoryMsg m;
+  m.agent_id = "agent-a";
+  m.model_id = kSharedModelId;
+  m.episode_uid = uid;
+  m.dataset = task;
+  m.path_ids = {"v0", "v1"};
+  m.candidate_ids = {{"v1", ""}};
+  m.traj.instr_id = "e" + std::to_string(uid);
+  m.traj.scan = "s";
+  m.traj.tokens = {1, 2, 3};
+  StepRecord st;
+  st.features = RowMatrixXf::Constant(2, 3, 0.5f);
+  st.probs = Eigen::VectorXf::Constant(2, 0.5f);
+  st.entropy = 0.69f;
+  st.state = Eigen::VectorXf::Zero(4);
+  st.action = 0;
+  m.traj.steps = {st};
+  return m;
+}
+
 LabelRequestMsg Request(uint64_t uid) {
   LabelRequestMsg m;
   m.agent_id = "agent-a";
@@ -81,6 +134,63 @@ TEST(DdsChannel, LabelRequestsOpenAndCloseAcrossParticipants) {
     EXPECT_EQ(gone[0].value.closed_by, "console-b");
     EXPECT_EQ(gone[0].value.episode_uid, uid);
   }
+}
+
+// The dataset is a Task in the domain structs and a name on the wire: both tasks survive the
+// round trip, and a name that is neither is refused at decoding, counted like any bad sample.
+TEST(DdsChannel, DatasetTravelsAsItsNameAndAnUnknownNameIsRejected) {
+  auto a = MakeNode(kDomainBase + 1, "writer");
+  auto b = MakeNode(kDomainBase + 1, "reader");
+  ASSERT_TRUE(a && b);
+  auto w = dds::DdsWriter<TrajectoryMsg>::Create(a.get());
+  auto r = dds::DdsReader<TrajectoryMsg>::Create(b.get());
+  ASSERT_TRUE(w.ok()) << w.message();
+  ASSERT_TRUE(r.ok()) << r.message();
+  RawWriter<TrajectoryMsg> raw(a.get());
+  AwaitMatch(*w, *r);
+  for (int i = 0; i < 500 && raw.matched() == 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_GT(raw.matched(), 0);
+
+  for (Task task : {Task::kR2R, Task::kReverie}) {
+    ASSERT_TRUE((*w)->Write(SmallTrajectory(1, task)).ok());
+    auto got = TakeFor<TrajectoryMsg>(*r, 1, 5.0);
+    ASSERT_EQ(got.size(), 1u) << TaskName(task);
+    EXPECT_EQ(got[0].value.dataset, task);
+  }
+  EXPECT_EQ((*r)->rejected(), 0);
+
+  wire::Trajectory bad;
+  dds::ToWire(SmallTrajectory(2, Task::kReverie), &bad);
+  EXPECT_EQ(bad.dataset(), "reverie");
+  bad.dataset("soon");
+  ASSERT_TRUE(raw.Write(bad));
+  std::optional<Result<Received<TrajectoryMsg>>> taken;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (!(taken = (*r)->TryTake()) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_TRUE(taken.has_value());
+  ASSERT_FALSE(taken->ok());
+  EXPECT_NE(taken->message().find("unknown task 'soon'"), std::string::npos) << taken->message();
+  EXPECT_EQ((*r)->rejected(), 1);
+}
+
+// Label requests carry the dataset too (the console shows the object only for REVERIE); a closing
+// notice carries only the key, so its dataset is not checked.
+TEST(DdsChannel, LabelRequestWithAnUnknownDatasetIsRejected) {
+  wire::LabelRequest w;
+  LabelRequestMsg m = Request(7);
+  m.dataset = Task::kReverie;
+  dds::ToWire(m, &w);
+  auto back = dds::FromWire(w);
+  ASSERT_TRUE(back.ok()) << back.message();
+  EXPECT_EQ(back->dataset, Task::kReverie);
+  w.dataset("");
+  auto bad = dds::FromWire(w);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("dataset"), std::string::npos) << bad.message();
+  w.open(false);
+  EXPECT_TRUE(dds::FromWire(w).ok());
 }
 
 }  // namespace

@@ -286,7 +286,7 @@ TEST_F(ServiceProcessTest, MalformedSamplesAreRejectedAndCounted) {
   TrajectoryMsg msg;
   msg.agent_id = "injector";
   msg.model_id = "shared";
-  msg.dataset = "r2r";
+  msg.dataset = Task::kR2R;
   msg.traj = *traj;
   for (int v : traj->path) msg.path_ids.push_back(ds->graphs.find(ep.scan)->id(v));
   wire::Trajectory good;
