@@ -50,7 +50,7 @@ struct Env {
       if (!t.ok()) std::abort();
       TrajectoryMsg m;
       m.agent_id = "agent-1";
-      m.model_id = "shared";
+      m.model_id = kSharedModelId;
       m.dataset = Task::kR2R;
       m.instruction = ep.instruction;
       const NavGraph* g = ds.graphs.find(ep.scan);
@@ -66,7 +66,7 @@ struct Env {
     auto learner = LearnerCore::Create(*policy, ac, adapt::SamplingConfig());
     if (!learner.ok()) std::abort();
     (*learner)->ExportWeights(&weights.weights);
-    weights.model_id = "shared";
+    weights.model_id = kSharedModelId;
     weights.checksum = WeightsChecksum(weights.weights);
   }
   ~Env() { std::filesystem::remove_all(dir); }

@@ -285,7 +285,7 @@ TEST_F(ServiceProcessTest, MalformedSamplesAreRejectedAndCounted) {
   ASSERT_TRUE(traj.ok());
   TrajectoryMsg msg;
   msg.agent_id = "injector";
-  msg.model_id = "shared";
+  msg.model_id = kSharedModelId;
   msg.dataset = Task::kR2R;
   msg.traj = *traj;
   for (int v : traj->path) msg.path_ids.push_back(ds->graphs.find(ep.scan)->id(v));
