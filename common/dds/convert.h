@@ -5,55 +5,57 @@
 #pragma once
 
 #include "common/core/status.h"
+#include "common/dds/key_locked_type.h"
 #include "common/service/messages.h"
 #include "idl/atena.h"
 #include "idl/atenaPubSubTypes.h"
 
 namespace atena::dds {
 
-// Per message type: its wire type, type support, topic and QoS profile base name (the XML holds
-// <profile>_writer and <profile>_reader).
+// Per message type: its wire type, type support (the generated one, with getKey serialised: see
+// key_locked_type.h), topic and QoS profile base name (the XML holds <profile>_writer and
+// <profile>_reader).
 template <typename T>
 struct WireOf;
 template <>
 struct WireOf<TrajectoryMsg> {
   using Type = wire::Trajectory;
-  using PubSub = wire::TrajectoryPubSubType;
+  using PubSub = KeyLocked<wire::TrajectoryPubSubType>;
   static constexpr const char* kTopic = "atena/trajectory";
   static constexpr const char* kProfile = "atena_trajectory";
 };
 template <>
 struct WireOf<LabelRequestMsg> {
   using Type = wire::LabelRequest;
-  using PubSub = wire::LabelRequestPubSubType;
+  using PubSub = KeyLocked<wire::LabelRequestPubSubType>;
   static constexpr const char* kTopic = "atena/label_request";
   static constexpr const char* kProfile = "atena_label_request";
 };
 template <>
 struct WireOf<LabelMsg> {
   using Type = wire::Label;
-  using PubSub = wire::LabelPubSubType;
+  using PubSub = KeyLocked<wire::LabelPubSubType>;
   static constexpr const char* kTopic = "atena/label";
   static constexpr const char* kProfile = "atena_label";
 };
 template <>
 struct WireOf<WeightsMsg> {
   using Type = wire::Weights;
-  using PubSub = wire::WeightsPubSubType;
+  using PubSub = KeyLocked<wire::WeightsPubSubType>;
   static constexpr const char* kTopic = "atena/weights";
   static constexpr const char* kProfile = "atena_weights";
 };
 template <>
 struct WireOf<AckMsg> {
   using Type = wire::EpisodeAck;
-  using PubSub = wire::EpisodeAckPubSubType;
+  using PubSub = KeyLocked<wire::EpisodeAckPubSubType>;
   static constexpr const char* kTopic = "atena/ack";
   static constexpr const char* kProfile = "atena_ack";
 };
 template <>
 struct WireOf<StatusMsg> {
   using Type = wire::Status;
-  using PubSub = wire::StatusPubSubType;
+  using PubSub = KeyLocked<wire::StatusPubSubType>;
   static constexpr const char* kTopic = "atena/status";
   static constexpr const char* kProfile = "atena_status";
 };

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <thread>
 
 namespace atena {
@@ -134,6 +135,37 @@ TEST(DdsChannel, LabelRequestsOpenAndCloseAcrossParticipants) {
     EXPECT_EQ(gone[0].value.closed_by, "console-b");
     EXPECT_EQ(gone[0].value.episode_uid, uid);
   }
+}
+
+// Fast DDS computes instance keys with the topic's one type object, from the writer's thread and
+// from the receive thread at once; the generated getKey keeps its key buffer and MD5 state in that
+// object. Two threads keying different instances on one shared type object must each get the
+// handle a private type object gives.
+template <typename PubSub>
+int WrongKeysUnderConcurrency(int rounds) {
+  PubSub shared, reference;
+  wire::Status a, b;
+  a.id("agent-with-a-long-identifier-a");
+  b.id("learner-with-a-long-identifier-b");
+  eprosima::fastrtps::rtps::InstanceHandle_t want_a, want_b;
+  reference.getKey(&a, &want_a, true);
+  reference.getKey(&b, &want_b, true);
+  std::atomic<int> wrong{0};
+  auto hammer = [&](wire::Status* s, const eprosima::fastrtps::rtps::InstanceHandle_t& want) {
+    for (int i = 0; i < rounds; ++i) {
+      eprosima::fastrtps::rtps::InstanceHandle_t got;
+      shared.getKey(s, &got, true);
+      if (!(got == want)) ++wrong;
+    }
+  };
+  std::thread ta(hammer, &a, std::cref(want_a)), tb(hammer, &b, std::cref(want_b));
+  ta.join();
+  tb.join();
+  return wrong.load();
+}
+
+TEST(DdsChannel, ConcurrentKeyingOnTheSharedTypeGivesEveryInstanceItsOwnHandle) {
+  EXPECT_EQ(WrongKeysUnderConcurrency<dds::WireOf<StatusMsg>::PubSub>(100000), 0);
 }
 
 // The dataset is a Task in the domain structs and a name on the wire: both tasks survive the
