@@ -34,7 +34,7 @@ class Heartbeat {
   // counters between beats.
   bool Due(Clock::time_point now) const;
   // Publishes {id, role, health, detail, model, counters, wall clock} if `force` or Due(now).
-  // Returns whether a Status was written.
+  // Returns whether it published (the write itself is best effort: its error is not reported).
   bool Beat(Clock::time_point now, const std::string& health, const std::string& detail,
             const ModelRef& model, StatusCounters counters, bool force = false);
 
