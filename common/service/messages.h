@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/data/episodes.h"
 #include "common/model/trajectory.h"
 #include "common/nav/roles.h"
 
@@ -16,12 +17,23 @@ namespace atena {
 // Wire schema version carried by every sample (see idl/atena.idl).
 inline constexpr uint32_t kWireSchemaVersion = 1;
 
+// StatusMsg::role of each process kind: peers filter heartbeats by it (the learner re-sends
+// weights to lagging agents, the console shows the learners it hears).
+inline constexpr char kRoleAgent[] = "agent";
+inline constexpr char kRoleLearner[] = "learner";
+inline constexpr char kRoleOracle[] = "oracle";
+inline constexpr char kRoleConsole[] = "console";
+
+// The model every agent follows unless the learner runs one model per agent (then the agent's
+// own id names its model).
+inline constexpr char kSharedModelId[] = "shared";
+
 struct TrajectoryMsg {
   std::string agent_id;  // key
   std::string model_id;
   uint64_t episode_uid = 0;
   uint64_t episode_index = 0;
-  std::string dataset;  // "r2r" | "reverie"
+  Task dataset = Task::kR2R;  // on the wire as TaskName() (common/dds/convert.cc)
   std::string instruction;
   std::vector<std::string> path_ids;  // viewpoint ids of traj.path
   // Per step, the viewpoint id of each candidate ("" for STOP); traj.steps[i].cand_vp is not sent.
@@ -36,7 +48,7 @@ struct LabelRequestMsg {
   bool open = true;          // false: answered (closed_by = labeler id) or timed out ("timeout")
   std::string closed_by;
   std::string learner_id;
-  std::string dataset;
+  Task dataset = Task::kR2R;
   std::string instr_id;
   std::string scan;
   std::string instruction;
