@@ -15,7 +15,12 @@ Clock::duration Seconds(double s) {
 
 ConsoleApp::ConsoleApp(const ConsoleAppOptions& options, LabelDesk* desk, const OraclePorts& ports,
                        Reader<StatusMsg>* learner_status, Display* display)
-    : options_(options), desk_(desk), ports_(ports), learner_status_(learner_status), display_(display) {
+    : options_(options),
+      desk_(desk),
+      ports_(ports),
+      learner_status_(learner_status),
+      display_(display),
+      heartbeat_(desk->options().labeler_id, kRoleConsole, options.status_period_s, ports.status) {
   sys_.domain = options_.domain;
   if (!desk_->warnings().empty()) view_.message = "journal: " + desk_->warnings().front();
 }
@@ -25,7 +30,7 @@ void ConsoleApp::TakeSamples(Clock::time_point now) {
     if (r->ok() && !r->value().disposed) desk_->OnRequest(r->value().value, now);
   if (learner_status_ != nullptr) {
     while (auto s = learner_status_->TryTake()) {
-      if (!s->ok() || s->value().disposed || s->value().value.role != "learner") continue;
+      if (!s->ok() || s->value().disposed || s->value().value.role != kRoleLearner) continue;
       const StatusMsg& m = s->value().value;
       learner_seen_[m.id] = now;
       sys_.model_version = m.model_version;
@@ -47,19 +52,12 @@ void ConsoleApp::SendDue(Clock::time_point now) {
   }
 }
 
-void ConsoleApp::Heartbeat(Clock::time_point now) {
-  if (ports_.status == nullptr) return;
-  if (last_status_ && now - *last_status_ < Seconds(options_.status_period_s)) return;
-  last_status_ = now;
-  StatusMsg s;
-  s.id = desk_->options().labeler_id;
-  s.role = "console";
-  s.health = "ok";
-  s.counters = {{"queue", static_cast<double>(desk_->Queue().size())},
-                {"pending", static_cast<double>(desk_->pending())},
-                {"labeled", static_cast<double>(desk_->labeled())}};
-  s.unix_ms = UnixMs();
-  (void)ports_.status->Write(s);  // a missed heartbeat is made up by the next one
+void ConsoleApp::Beat(Clock::time_point now) {
+  if (!heartbeat_.Due(now)) return;
+  heartbeat_.Beat(now, "ok", "", {},
+                  {{"queue", static_cast<double>(desk_->Queue().size())},
+                   {"pending", static_cast<double>(desk_->pending())},
+                   {"labeled", static_cast<double>(desk_->labeled())}});
 }
 
 // The queue changes under the cursor (requests closed elsewhere, decisions taken): keep the
@@ -135,7 +133,7 @@ ConsoleExit ConsoleApp::Run(const std::atomic<bool>* also_stop) {
     const auto now = Now();
     TakeSamples(now);
     SendDue(now);
-    Heartbeat(now);
+    Beat(now);
     FitView();
     display_->Draw(*desk_, view_, sys_, options_.graphs);
     const int key = display_->ReadKey(options_.key_timeout_ms);

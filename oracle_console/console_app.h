@@ -15,6 +15,7 @@
 
 #include "common/graph/graph_set.h"
 #include "common/service/channel.h"
+#include "common/service/heartbeat.h"
 #include "common/service/messages.h"
 #include "oracle_console/display.h"
 #include "oracle_console/label_desk.h"
@@ -56,7 +57,7 @@ class ConsoleApp {
   Clock::time_point Now() const { return options_.clock ? options_.clock() : Clock::now(); }
   void TakeSamples(Clock::time_point now);
   void SendDue(Clock::time_point now);
-  void Heartbeat(Clock::time_point now);
+  void Beat(Clock::time_point now);
   void FitView();
   // Applies one key; true when it ends the run.
   bool OnKey(int key);
@@ -70,7 +71,7 @@ class ConsoleApp {
   ViewState view_;
   SystemView sys_;
   std::map<std::string, Clock::time_point> learner_seen_;
-  std::optional<Clock::time_point> last_status_;
+  atena::Heartbeat heartbeat_;
 };
 
 }  // namespace atena::console

@@ -144,7 +144,7 @@ void Screen::DrawDetail(const QueuedRequest& q, const GraphSet* graphs, int top,
     conf += buf;
   }
   mvprintw(y++, 1, "%.*s", width, conf.c_str());
-  if (r.dataset == "reverie")
+  if (r.dataset == Task::kReverie)
     mvprintw(y++, 1, "object picked: %s", r.pred_obj_id < 0 ? "none" : std::to_string(r.pred_obj_id).c_str());
   // Top-down map of the scan's floor the agent stopped on: · viewpoints, S start, E stop, * path.
   const NavGraph* g = graphs ? graphs->find(r.scan) : nullptr;
