@@ -19,17 +19,24 @@ add_library(atena_proto STATIC ${ATENA_PROTOS})
 target_link_libraries(atena_proto PUBLIC protobuf::libprotobuf)
 file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/gen)
 target_include_directories(atena_proto PUBLIC ${PROJECT_BINARY_DIR}/gen)
-protobuf_generate(TARGET atena_proto LANGUAGE cpp IMPORT_DIRS ${PROJECT_SOURCE_DIR}
+# config.proto extends google/protobuf/descriptor.proto (its range options): protoc needs the
+# protobuf headers' directory on its import path.
+protobuf_generate(TARGET atena_proto LANGUAGE cpp IMPORT_DIRS ${PROJECT_SOURCE_DIR} ${Protobuf_INCLUDE_DIRS}
   PROTOC_OUT_DIR ${PROJECT_BINARY_DIR}/gen)
 atena_add_lib(atena_ckpt ROOT common DEPS atena_model atena_proto atena_data GLOBS checkpoint/*.cc)
+
+# The deployment configuration: the text-proto file, its range validator, the flags over it, the
+# state directory and the conversion into the shared option structs.
+atena_add_lib(atena_config ROOT common DEPS atena_proto atena_nav CLI11::CLI11 GLOBS config/*.cc)
+target_compile_definitions(atena_config PRIVATE ATENA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The channel seam (Writer/Reader, messages, in-process implementation); no DDS here.
 atena_add_lib(atena_service ROOT common DEPS atena_nav spdlog::spdlog GLOBS service/*.cc)
 # Fast DDS implementation of the channel seam, and the participant it runs on.
 atena_add_lib(atena_dds ROOT common DEPS atena_service atena_idl spdlog::spdlog GLOBS dds/*.cc)
 target_compile_definitions(atena_dds PRIVATE ATENA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-# What the process mains share: signal handling, logging, the common flags.
-atena_add_lib(atena_app ROOT common DEPS atena_dds atena_ckpt atena_world CLI11::CLI11 spdlog::spdlog
+# What the process mains share: signal handling, logging, the command line and exit codes.
+atena_add_lib(atena_app ROOT common DEPS atena_config atena_dds atena_ckpt atena_world CLI11::CLI11 spdlog::spdlog
   GLOBS app/*.cc)
 
 # The offline tools: atena-world, atena-eval, atena-predict, atena-pretrain, atena-bench.

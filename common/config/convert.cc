@@ -1,0 +1,129 @@
+#include "common/config/convert.h"
+
+#include "common/config/fields.h"
+#include "common/nav/experiment.h"
+
+namespace atena::config {
+
+adapt::Method ToMethod(proto::Method m) {
+  switch (m) {
+    case proto::BASE:
+      return adapt::Method::kBase;
+    case proto::TENT:
+      return adapt::Method::kTent;
+    case proto::FSTTA:
+      return adapt::Method::kFstta;
+    case proto::TENT_AL:
+      return adapt::Method::kTentAl;
+    case proto::FSTTA_AL:
+      return adapt::Method::kFsttaAl;
+    case proto::MEO_AL:
+      return adapt::Method::kMeoAl;
+    case proto::ATENA:
+      return adapt::Method::kAtena;
+  }
+  return adapt::Method::kBase;  // unreachable: every value is handled (-Wswitch)
+}
+
+Task ToTask(proto::Data::Task t) {
+  switch (t) {
+    case proto::Data::R2R:
+      return Task::kR2R;
+    case proto::Data::REVERIE:
+      return Task::kReverie;
+  }
+  return Task::kR2R;
+}
+
+namespace {
+adapt::Sampling ToSamplingKind(proto::Sampling::Kind k) {
+  switch (k) {
+    case proto::Sampling::UNCERTAINTY:
+      return adapt::Sampling::kUncertainty;
+    case proto::Sampling::RANDOM:
+      return adapt::Sampling::kRandom;
+    case proto::Sampling::CONSECUTIVE:
+      return adapt::Sampling::kConsecutive;
+    case proto::Sampling::ALL:
+      return adapt::Sampling::kAll;
+    case proto::Sampling::NONE:
+      return adapt::Sampling::kNone;
+  }
+  return adapt::Sampling::kNone;
+}
+}  // namespace
+
+adapt::AdaptConfig ToAdaptConfig(const proto::Adaptation& a) {
+  adapt::AdaptConfig c;
+  c.method = ToMethod(a.method());
+  c.lambda = a.lambda();
+  c.gamma = a.gamma();
+  c.lr_human = a.lr_human();
+  c.lr_self = a.lr_self();
+  c.weight_decay = a.weight_decay();
+  c.persistent_optimizer = a.persistent_optimizer();
+  c.group = FlagName(proto::Adaptation::Group_descriptor()->FindValueByNumber(a.group()));
+  c.detach_state = a.detach_state();
+  c.head_seed = a.head_seed();
+  c.tent_lr = a.tent_lr();
+  c.fstta_fast_steps = a.fstta_fast_steps();
+  c.fstta_slow_episodes = a.fstta_slow_episodes();
+  c.fstta_slow_lr = a.fstta_slow_lr();
+  c.fstta_ema = a.fstta_ema();
+  c.fstta_lr_clamp_lo = a.fstta_lr_clamp_lo();
+  c.fstta_lr_clamp_hi = a.fstta_lr_clamp_hi();
+  return c;
+}
+
+adapt::SamplingConfig ToSamplingConfig(const proto::Sampling& s, uint64_t seed) {
+  adapt::SamplingConfig c;
+  c.kind = ToSamplingKind(s.kind());
+  c.delta = s.delta();
+  c.fraction = s.fraction();
+  c.total_episodes = s.expected_episodes();
+  c.seed = SeedsFor(seed).sampling;
+  return c;
+}
+
+OracleConfig ToOracleConfig(const proto::Oracle& o, uint64_t seed) {
+  OracleConfig c;
+  c.flip_rate = o.flip_rate();
+  c.latency_mean_s = o.latency_mean_s();
+  c.latency_max_s = o.latency_max_s();
+  c.seed = SeedsFor(seed).oracle;
+  return c;
+}
+
+Result<DatasetSpec> ToDatasetSpec(const proto::Data& d) {
+  const Task task = ToTask(d.task());
+  DatasetSpec spec;
+  if (!d.world().empty()) {
+    if (!d.connectivity().empty())
+      return Status::InvalidArgument(
+          "give data.world (--world) or data.connectivity (--connectivity), not both");
+    spec = WorldSpec(d.world(), task, {d.split() == "holdout" ? "train" : d.split()});
+  } else {
+    if (d.connectivity().empty())
+      return Status::InvalidArgument(
+          "no dataset: give --world DIR (data.world), or --connectivity with --train/--val");
+    spec.task = task;
+    spec.connectivity_dir = d.connectivity();
+    if (!d.train().empty()) spec.split_files["train"] = d.train();
+    if (!d.val().empty()) spec.split_files["val_seen"] = d.val();
+    spec.bbox = d.bbox();
+  }
+  spec.holdout_scans = d.holdout_scans();
+  return spec;
+}
+
+Result<Dataset> LoadData(const proto::Data& d) {
+  auto spec = ToDatasetSpec(d);
+  if (!spec.ok()) return spec.status();
+  auto ds = LoadDataset(*spec);
+  if (!ds.ok()) return ds.status();
+  if (ds->split(d.split()) == nullptr)
+    return Status::NotFound("no split '" + d.split() + "' in the dataset (data.split, --split)");
+  return ds;
+}
+
+}  // namespace atena::config
