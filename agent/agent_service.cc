@@ -19,14 +19,15 @@ Clock::duration Seconds(double s) {
 }  // namespace
 
 Status ValidateAgentOptions(const AgentOptions& o) {
-  if (o.agent_id.empty()) return Status::Error("agent id must not be empty");
-  if (o.model_id.empty()) return Status::Error("model id must not be empty");
-  if (o.dataset != "r2r" && o.dataset != "reverie") return Status::Error("dataset must be r2r or reverie");
-  if (!(o.sync_timeout_s > 0)) return Status::Error("sync timeout must be > 0 seconds");
-  if (!(o.status_period_s > 0)) return Status::Error("status period must be > 0 seconds");
-  if (!(o.publish_timeout_s > 0)) return Status::Error("publish timeout must be > 0 seconds");
-  if (o.max_backlog < 0) return Status::Error("max backlog must be >= 0");
-  if (!(o.drain_timeout_s >= 0)) return Status::Error("drain timeout must be >= 0 seconds");
+  if (o.agent_id.empty()) return Status::InvalidArgument("agent id must not be empty");
+  if (o.model_id.empty()) return Status::InvalidArgument("model id must not be empty");
+  if (o.dataset != "r2r" && o.dataset != "reverie")
+    return Status::InvalidArgument("dataset must be r2r or reverie");
+  if (!(o.sync_timeout_s > 0)) return Status::InvalidArgument("sync timeout must be > 0 seconds");
+  if (!(o.status_period_s > 0)) return Status::InvalidArgument("status period must be > 0 seconds");
+  if (!(o.publish_timeout_s > 0)) return Status::InvalidArgument("publish timeout must be > 0 seconds");
+  if (o.max_backlog < 0) return Status::InvalidArgument("max backlog must be >= 0");
+  if (!(o.drain_timeout_s >= 0)) return Status::InvalidArgument("drain timeout must be >= 0 seconds");
   return Status::Ok();
 }
 

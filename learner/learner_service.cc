@@ -25,11 +25,11 @@ Status WriteReliably(Writer<T>* w, const T& m, double seconds = 10) {
 }  // namespace
 
 Status ValidateLearnerOptions(const LearnerOptions& o) {
-  if (o.learner_id.empty()) return Status::Error("learner id must not be empty");
-  if (!(o.label_timeout_s > 0)) return Status::Error("label timeout must be > 0 seconds");
-  if (!(o.status_period_s > 0)) return Status::Error("status period must be > 0 seconds");
-  if (!(o.republish_after_s > 0)) return Status::Error("republish delay must be > 0 seconds");
-  if (o.exit_after < 0) return Status::Error("exit-after must be >= 0");
+  if (o.learner_id.empty()) return Status::InvalidArgument("learner id must not be empty");
+  if (!(o.label_timeout_s > 0)) return Status::InvalidArgument("label timeout must be > 0 seconds");
+  if (!(o.status_period_s > 0)) return Status::InvalidArgument("status period must be > 0 seconds");
+  if (!(o.republish_after_s > 0)) return Status::InvalidArgument("republish delay must be > 0 seconds");
+  if (o.exit_after < 0) return Status::InvalidArgument("exit-after must be >= 0");
   return Status::Ok();
 }
 

@@ -19,11 +19,11 @@ uint64_t WallMs() {
 }  // namespace
 
 Status ValidateDeskOptions(const DeskOptions& o) {
-  if (o.labeler_id.empty()) return Status::Error("desk options: labeler_id is empty");
+  if (o.labeler_id.empty()) return Status::InvalidArgument("desk options: labeler_id is empty");
   if (!std::isfinite(o.grace_s) || o.grace_s < 0 || o.grace_s > 3600)
-    return Status::Error("desk options: grace_s must be in [0, 3600] seconds, got " +
-                         std::to_string(o.grace_s));
-  if (o.history < 1) return Status::Error("desk options: history must be at least 1");
+    return Status::InvalidArgument("desk options: grace_s must be in [0, 3600] seconds, got " +
+                                   std::to_string(o.grace_s));
+  if (o.history < 1) return Status::InvalidArgument("desk options: history must be at least 1");
   return Status::Ok();
 }
 

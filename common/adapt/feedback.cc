@@ -33,10 +33,12 @@ const char* SamplingName(Sampling s) {
 }
 
 Status ValidateSamplingConfig(const SamplingConfig& c) {
-  if (!(c.fraction >= 0 && c.fraction <= 1)) return Status::Error("sampling fraction must be in [0, 1]");
-  if (!std::isfinite(c.delta) || c.delta < 0) return Status::Error("delta must be a finite number >= 0");
+  if (!(c.fraction >= 0 && c.fraction <= 1))
+    return Status::InvalidArgument("sampling fraction must be in [0, 1]");
+  if (!std::isfinite(c.delta) || c.delta < 0)
+    return Status::InvalidArgument("delta must be a finite number >= 0");
   if (c.kind == Sampling::kConsecutive && c.total_episodes <= 0)
-    return Status::Error("consecutive sampling needs the stream length");
+    return Status::InvalidArgument("consecutive sampling needs the stream length");
   return Status::Ok();
 }
 

@@ -9,7 +9,8 @@ namespace atena::app {
 Status SetupLogging(const std::string& process, const std::string& level, const std::string& file) {
   const auto lvl = spdlog::level::from_str(level);
   if (lvl == spdlog::level::off && level != "off")
-    return Status::Error("--log-level '" + level + "' is not one of trace, debug, info, warn, error, off");
+    return Status::InvalidArgument("--log-level '" + level +
+                                   "' is not one of trace, debug, info, warn, error, off");
   try {
     std::shared_ptr<spdlog::logger> logger;
     if (file.empty())
@@ -21,7 +22,7 @@ Status SetupLogging(const std::string& process, const std::string& level, const 
     logger->set_pattern("%Y-%m-%d %H:%M:%S.%e [%n] %l: %v");
     spdlog::set_default_logger(logger);
   } catch (const spdlog::spdlog_ex& e) {
-    return Status::Error("cannot open log file " + file + ": " + e.what());
+    return Status::IoError("cannot open log file " + file + ": " + e.what());
   }
   return Status::Ok();
 }

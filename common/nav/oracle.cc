@@ -8,10 +8,11 @@
 namespace atena {
 
 Status ValidateOracleConfig(const OracleConfig& c) {
-  if (!(c.flip_rate >= 0 && c.flip_rate <= 1)) return Status::Error("oracle flip rate must be in [0, 1]");
+  if (!(c.flip_rate >= 0 && c.flip_rate <= 1))
+    return Status::InvalidArgument("oracle flip rate must be in [0, 1]");
   if (!(c.latency_mean_s >= 0) || !std::isfinite(c.latency_mean_s))
-    return Status::Error("oracle latency must be a finite number >= 0");
-  if (!(c.latency_max_s >= 0)) return Status::Error("oracle latency cap must be >= 0");
+    return Status::InvalidArgument("oracle latency must be a finite number >= 0");
+  if (!(c.latency_max_s >= 0)) return Status::InvalidArgument("oracle latency cap must be >= 0");
   return Status::Ok();
 }
 
