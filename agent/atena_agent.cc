@@ -8,96 +8,101 @@
 #include <iostream>
 #include <thread>
 
+#include "agent/agent_config.h"
 #include "agent/agent_service.h"
+#include "common/app/exit_codes.h"
 #include "common/app/logging.h"
 #include "common/app/percentiles.h"
 #include "common/app/process_flags.h"
 #include "common/app/signals.h"
+#include "common/config/config_flags.h"
+#include "common/config/convert.h"
+#include "common/config/state_dir.h"
 #include "common/core/json_file.h"
 #include "common/dds/dds_channel.h"
 #include "common/metrics/evaluator.h"
 #include "common/nav/experiment.h"
 
 namespace {
-int Fail(const std::string& m) {
-  std::cerr << "atena-agent: " << m << "\n";
-  return 1;
-}
+
+int Fail(const atena::Status& s) { return atena::app::Fail("atena-agent", s); }
+
+using atena::config::FlagTable;
+const FlagTable kAgentFlags = atena::config::Concat(
+    {{{"--checkpoint", "agent.checkpoint", "Pre-trained policy (atena-pretrain); required"}},
+     atena::config::DataFlagRows(),
+     {{"--seed", "seed", "Experiment seed: the episode order (as atena-bench --seeds)"},
+      {"--max-episodes", "agent.max_episodes", "Stream only the first N of the shuffled split (0 = all)"},
+      {"--max-steps", "agent.max_steps", "Step limit per episode"},
+      {"--mode", "agent.mode", "sync waits for each update (the paper's protocol); async never waits"},
+      {"--id", "agent.id", "Agent id (unique per running agent)"},
+      {"--model", "agent.model", "Weights instance to follow until the learner names one"},
+      {"--sync-timeout", "agent.sync_timeout_s", "Sync mode: seconds to wait for an update, then go on"},
+      {"--wait-learner", "agent.wait_learner_s",
+       "Seconds to wait for a learner before the first episode (sync: required; async: then start anyway)"},
+      {"--max-backlog", "agent.max_backlog", "Trajectories held while no learner is matched"},
+      {"--drain-timeout", "agent.drain_timeout_s",
+       "After the last episode: seconds to wait for a learner to take held trajectories"},
+      {"--predictions", "agent.predictions", "Write the predictions (atena-eval format)"},
+      {"--summary", "agent.summary",
+       "Write metrics, counters and latencies as JSON (empty: <state-dir>/atena-agent-<id>.summary.json)"}},
+     atena::config::DdsFlagRows(),
+     atena::config::LogFlagRows()});
+
 }  // namespace
 
 int main(int argc, char** argv) {
   atena::app::SignalStop signals;  // first: before any thread
   CLI::App app{"ATENA agent: navigates episodes and streams trajectories to the learner over DDS"};
-  std::string checkpoint, mode = "sync", predictions_out, summary_out;
-  atena::AgentOptions ao;
-  atena::app::DataFlags data;
-  atena::app::DdsFlags ddsf;
-  atena::app::LogFlags logf;
-  uint64_t seed = 1;
-  int max_episodes = 0, max_steps = atena::kMaxEpisodeSteps;
-  double wait_learner_s = 30;
-  app.add_option("--checkpoint", checkpoint, "Pre-trained policy (atena-pretrain)")->required();
-  atena::app::AddDataFlags(app, &data);
-  app.add_option("--seed", seed, "Experiment seed: the episode order (as atena-bench --seeds)")
-      ->capture_default_str();
-  app.add_option("--max-episodes", max_episodes, "Stream only the first N of the shuffled split (0 = all)")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--max-steps", max_steps, "Step limit per episode")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 200));
-  app.add_option("--mode", mode, "sync | async")->capture_default_str();
-  app.add_option("--id", ao.agent_id, "Agent id (unique per running agent)")->capture_default_str();
-  app.add_option("--model", ao.model_id, "Weights instance to follow until the learner names one")
-      ->capture_default_str();
-  app.add_option("--sync-timeout", ao.sync_timeout_s, "Sync mode: seconds to wait for an update, then go on")
-      ->capture_default_str();
-  app.add_option(
-         "--wait-learner", wait_learner_s,
-         "Seconds to wait for a learner before the first episode (sync: required; async: then start anyway)")
-      ->capture_default_str();
-  app.add_option("--max-backlog", ao.max_backlog, "Trajectories held while no learner is matched")
-      ->capture_default_str();
-  app.add_option("--drain-timeout", ao.drain_timeout_s,
-                 "After the last episode: seconds to wait for a learner to take held trajectories")
-      ->capture_default_str();
-  app.add_option("--predictions", predictions_out, "Write the predictions (atena-eval format)");
-  app.add_option("--summary", summary_out, "Write metrics, counters and latencies as JSON");
-  atena::app::AddDdsFlags(app, &ddsf);
-  atena::app::AddLogFlags(app, &logf);
-  CLI11_PARSE(app, argc, argv);
+  atena::config::ConfigFlags flags;
+  if (auto st = flags.Register(app, kAgentFlags); !st.ok()) return Fail(st);
+  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
+  auto cfg = flags.Resolve();
+  if (!cfg.ok()) return Fail(cfg.status());
+  const atena::proto::Agent& ac = cfg->agent();
+  const atena::AgentOptions ao = atena::ToAgentOptions(ac, cfg->data());
+  if (auto st = atena::ValidateAgentOptions(ao); !st.ok()) return Fail(st);
+  if (auto spec = atena::config::ToDatasetSpec(cfg->data()); !spec.ok()) return Fail(spec.status());
+  if (flags.print_config())
+    return atena::app::PrintConfig("atena-agent", *cfg, {"data", "dds", "log", "agent"});
+  const std::string& checkpoint = ac.checkpoint();
+  if (checkpoint.empty())
+    return Fail(atena::Status::InvalidArgument("no checkpoint: give --checkpoint or agent.checkpoint"));
+  if (auto st = atena::config::CreateStateDir(cfg->state_dir()); !st.ok()) return Fail(st);
+  const std::string& split_name = cfg->data().split();
+  const std::string mode = ao.sync ? "sync" : "async";
+  const double wait_learner_s = ac.wait_learner_s();
+  const std::string summary_out = atena::config::PathOrDefault(
+      ac.summary(), cfg->state_dir(), "atena-agent-" + ao.agent_id + ".summary.json");
+  const std::string& predictions_out = ac.predictions();
 
-  auto st = atena::app::SetupLogging("agent", logf.level, logf.file);
-  if (!st.ok()) return Fail(st.message());
-  if (mode != "sync" && mode != "async") return Fail("--mode must be sync or async, not '" + mode + "'");
-  ao.sync = mode == "sync";
-  ao.dataset = data.task;
-  st = atena::ValidateAgentOptions(ao);
-  if (!st.ok()) return Fail(st.message());
-  if (!(wait_learner_s >= 0)) return Fail("--wait-learner must be >= 0");
+  auto st = atena::app::SetupLogging("agent", cfg->log());
+  if (!st.ok()) return Fail(st);
 
   auto loaded = atena::LoadCheckpoint(checkpoint);
-  if (!loaded.ok()) return Fail(loaded.message());
-  auto ds = atena::app::LoadData(data);
-  if (!ds.ok()) return Fail(ds.message());
-  const atena::EpisodeSet& split = *ds->split(data.split);
+  if (!loaded.ok()) return Fail(loaded.status());
+  auto ds = atena::config::LoadData(cfg->data());
+  if (!ds.ok()) return Fail(ds.status());
+  const atena::EpisodeSet& split = *ds->split(split_name);
   atena::ObservationEncoder enc(ds->objects_or_null(), loaded->meta.visual_dim);
-  if (auto fit = atena::app::CheckEncoderFits(enc, *loaded); !fit.ok()) return Fail(fit.message());
+  if (auto fit = atena::app::CheckEncoderFits(enc, *loaded); !fit.ok()) return Fail(fit);
   atena::NavContext ctx{&enc, &loaded->tokenizer};
   std::vector<const atena::Episode*> episodes;
-  for (int i : atena::EpisodeOrder(split.episodes.size(), atena::SeedsFor(seed).order, max_episodes))
+  for (int i :
+       atena::EpisodeOrder(split.episodes.size(), atena::SeedsFor(cfg->seed()).order, ac.max_episodes()))
     episodes.push_back(&split.episodes[i]);
-  if (episodes.empty()) return Fail("split '" + data.split + "' has no episodes");
+  if (episodes.empty()) return Fail(atena::Status::NotFound("split '" + split_name + "' has no episodes"));
 
-  auto nopt = atena::app::ResolveDds(ddsf, "atena-agent " + ao.agent_id);
-  if (!nopt.ok()) return Fail(nopt.message());
+  auto nopt = atena::app::ToNodeOptions(cfg->dds(), "atena-agent " + ao.agent_id);
+  if (!nopt.ok()) return Fail(nopt.status());
   auto node = atena::dds::Node::Create(*nopt);
-  if (!node.ok()) return Fail(node.message());
+  if (!node.ok()) return Fail(node.status());
   auto tw = atena::dds::DdsWriter<atena::TrajectoryMsg>::Create(node->get());
   auto wr = atena::dds::DdsReader<atena::WeightsMsg>::Create(node->get());
   auto ar = atena::dds::DdsReader<atena::AckMsg>::Create(node->get());
   auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
   for (const atena::Status& s : {tw.status(), wr.status(), ar.status(), sw.status()})
-    if (!s.ok()) return Fail(s.message());
+    if (!s.ok()) return Fail(s);
 
   // A learner is there when it reads our trajectories and its acks reach us.
   const auto t_wait = std::chrono::steady_clock::now();
@@ -109,20 +114,21 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   if ((*tw)->matched() == 0) {
     if (ao.sync)
-      return Fail("no learner appeared within " + std::to_string(wait_learner_s) + " s (sync mode)");
+      return Fail(atena::Status::Unavailable("no learner appeared within " + std::to_string(wait_learner_s) +
+                                             " s (sync mode)"));
     spdlog::warn("no learner yet; navigating anyway (async): trajectories wait in the writer's history");
   }
 
-  atena::AgentCore core(*loaded->policy, ctx, &ds->graphs, max_steps);
+  atena::AgentCore core(*loaded->policy, ctx, &ds->graphs, ac.max_steps());
   atena::AgentPorts ports{*tw, *wr, *ar, *sw};
   atena::AgentService agent(&core, &ds->graphs, ports, ao);
   if ((*tw)->matched() > 0) agent.AwaitInitialWeights(2.0, signals.flag());
   spdlog::info("{}: {} episodes of {} ({}), starting at weights v{}", ao.agent_id, episodes.size(),
-               data.split, mode, core.version());
+               split_name, mode, core.version());
   const auto t0 = std::chrono::steady_clock::now();
   auto preds = agent.Run(episodes, signals.flag());
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!preds.ok()) return Fail(preds.message());
+  if (!preds.ok()) return Fail(preds.status());
   const atena::AgentStats& s = agent.stats();
 
   nlohmann::json out;
@@ -149,7 +155,7 @@ int main(int argc, char** argv) {
   out["update_ms"] = atena::app::LatencyJson(s.update_ms);
   if (!preds->empty()) {
     auto eval = atena::Evaluate(ds->graphs, split, *preds, ds->objects_or_null());
-    if (!eval.ok()) return Fail(eval.message());
+    if (!eval.ok()) return Fail(eval.status());
     out["metrics"] = atena::EvalResultToJson(*eval, false);
     const auto& m = eval->mean;
     std::printf("%s: %ld episodes  SR %.2f  SPL %.2f  NE %.2f  weights v%lu  updates applied %ld\n",
@@ -158,11 +164,9 @@ int main(int argc, char** argv) {
   }
   if (!predictions_out.empty()) {
     st = atena::WriteJsonFile(predictions_out, atena::PredictionsToJson(*preds), 2);
-    if (!st.ok()) return Fail(st.message());
+    if (!st.ok()) return Fail(st);
   }
-  if (!summary_out.empty()) {
-    st = atena::WriteJsonFile(summary_out, out, 2);
-    if (!st.ok()) return Fail(st.message());
-  }
-  return 0;
+  st = atena::WriteJsonFile(summary_out, out, 2);
+  if (!st.ok()) return Fail(st);
+  return atena::app::kExitOk;
 }

@@ -7,76 +7,82 @@
 #include <optional>
 #include <thread>
 
+#include "common/app/exit_codes.h"
 #include "common/app/logging.h"
 #include "common/app/process_flags.h"
 #include "common/app/signals.h"
+#include "common/config/config_flags.h"
+#include "common/config/convert.h"
+#include "common/config/state_dir.h"
 #include "common/core/json_file.h"
 #include "common/dds/dds_channel.h"
 #include "common/nav/experiment.h"
+#include "learner/learner_config.h"
 #include "learner/learner_service.h"
 #include "learner/learner_state.h"
 
 namespace {
-int Fail(const std::string& m) {
-  std::cerr << "atena-learner: " << m << "\n";
-  return 1;
-}
+
+int Fail(const atena::Status& s) { return atena::app::Fail("atena-learner", s); }
+int Fail(const std::string& m) { return Fail(atena::Status::Error(m)); }
+
+using atena::config::FlagTable;
+const FlagTable kLearnerFlags = atena::config::Concat(
+    {{{"--checkpoint", "learner.checkpoint", "Pre-trained policy (the agents' checkpoint); required"},
+      {"--method", "learner.adaptation.method", "Adaptation method"}},
+     atena::config::AdaptFlagRows(),
+     {{"--sampling", "learner.sampling.kind", "Which episodes go to a person"},
+      {"--fraction", "learner.sampling.fraction", "random/consecutive share of episodes"},
+      {"--expected-episodes", "learner.sampling.expected_episodes", "consecutive: length of the stream"},
+      {"--seed", "seed", "Experiment seed (as atena-bench --seeds): seeds the feedback sampler"},
+      {"--id", "learner.id", "Learner id"},
+      {"--model-per-agent", "learner.model_per_agent", "One model per agent instead of one shared model"},
+      {"--label-timeout", "learner.label_timeout_s", "Seconds a human-routed episode waits for its label"},
+      {"--on-timeout", "learner.on_timeout", "What a timed-out episode does"},
+      {"--summary", "learner.summary",
+       "Write the counters and throughput as JSON on exit (empty: "
+       "<state-dir>/atena-learner-<id>.summary.json)"},
+      {"--exit-after", "learner.exit_after",
+       "Exit once this many trajectories are finished (0 = run until SIGINT/SIGTERM)"},
+      {"--state", "learner.state_file",
+       "Shared model: resume from this file when it exists, save the adapted policy there on exit"}},
+     atena::config::DdsFlagRows(),
+     atena::config::LogFlagRows()});
+
 }  // namespace
 
 int main(int argc, char** argv) {
   atena::app::SignalStop signals;  // first: before any thread
   CLI::App app{"ATENA learner: test-time adaptation service over DDS"};
-  std::string checkpoint, method = "atena", sampling_name = "uncertainty", on_timeout = "self", summary_out,
-                          state_file;
-  atena::adapt::AdaptConfig ac;
-  atena::adapt::SamplingConfig sc;
-  atena::LearnerOptions lo;
-  atena::app::DdsFlags ddsf;
-  atena::app::LogFlags logf;
-  uint64_t seed = 1;
-  app.add_option("--checkpoint", checkpoint, "Pre-trained policy (the agents' checkpoint)")->required();
-  app.add_option("--method", method, "base | tent | fstta | tent-al | fstta-al | meo-al | atena")
-      ->capture_default_str();
-  atena::app::AddAdaptFlags(app, &ac);
-  app.add_option("--sampling", sampling_name, "uncertainty | random | consecutive | all | none")
-      ->capture_default_str();
-  app.add_option("--fraction", sc.fraction, "random/consecutive share of episodes")->capture_default_str();
-  app.add_option("--expected-episodes", sc.total_episodes, "consecutive: length of the stream")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--seed", seed, "Experiment seed (as atena-bench --seeds): seeds the feedback sampler")
-      ->capture_default_str();
-  app.add_option("--id", lo.learner_id, "Learner id")->capture_default_str();
-  app.add_flag("--model-per-agent", lo.model_per_agent, "One model per agent instead of one shared model");
-  app.add_option("--label-timeout", lo.label_timeout_s, "Seconds a human-routed episode waits for its label")
-      ->capture_default_str();
-  app.add_option("--on-timeout", on_timeout, "self (use the self label) | skip (no update)")
-      ->capture_default_str();
-  app.add_option("--summary", summary_out, "Write the counters and throughput as JSON on exit");
-  app.add_option("--exit-after", lo.exit_after,
-                 "Exit once this many trajectories are finished (0 = run until SIGINT/SIGTERM)")
-      ->capture_default_str();
-  app.add_option("--state", state_file,
-                 "Shared model: resume from this file when it exists, save the adapted policy there on exit");
-  atena::app::AddDdsFlags(app, &ddsf);
-  atena::app::AddLogFlags(app, &logf);
-  CLI11_PARSE(app, argc, argv);
+  atena::config::ConfigFlags flags;
+  if (auto st = flags.Register(app, kLearnerFlags); !st.ok()) return Fail(st);
+  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
+  auto cfg = flags.Resolve();
+  if (!cfg.ok()) return Fail(cfg.status());
+  const atena::proto::Learner& lc = cfg->learner();
+  const atena::adapt::AdaptConfig ac = atena::config::ToAdaptConfig(lc.adaptation());
+  const atena::adapt::SamplingConfig sc = atena::config::ToSamplingConfig(lc.sampling(), cfg->seed());
+  const atena::LearnerOptions lo = atena::ToLearnerOptions(lc);
+  for (const atena::Status& s : {atena::adapt::ValidateAdaptConfig(ac),
+                                 atena::adapt::ValidateSamplingConfig(sc), atena::ValidateLearnerOptions(lo)})
+    if (!s.ok()) return Fail(s);
+  const std::string& checkpoint = lc.checkpoint();
+  const std::string& state_file = lc.state_file();
+  if (!state_file.empty() && lo.model_per_agent)
+    return Fail(atena::Status::InvalidArgument("--state works with the shared model only"));
+  if (flags.print_config()) return atena::app::PrintConfig("atena-learner", *cfg, {"dds", "log", "learner"});
+  if (checkpoint.empty())
+    return Fail(atena::Status::InvalidArgument("no checkpoint: give --checkpoint or learner.checkpoint"));
+  if (auto st = atena::config::CreateStateDir(cfg->state_dir()); !st.ok()) return Fail(st);
+  const std::string summary_out = atena::config::PathOrDefault(
+      lc.summary(), cfg->state_dir(), "atena-learner-" + lo.learner_id + ".summary.json");
+  const std::string method = atena::adapt::MethodName(ac.method);
 
-  auto st = atena::app::SetupLogging("learner", logf.level, logf.file);
-  if (!st.ok()) return Fail(st.message());
-  auto m = atena::adapt::ParseMethod(method);
-  if (!m.ok()) return Fail("--method: " + m.message());
-  ac.method = *m;
-  auto sk = atena::adapt::ParseSampling(sampling_name);
-  if (!sk.ok()) return Fail("--sampling: " + sk.message());
-  sc.kind = *sk;
-  sc.delta = ac.delta;
-  sc.seed = atena::SeedsFor(seed).sampling;
-  if (on_timeout != "self" && on_timeout != "skip") return Fail("--on-timeout must be self or skip");
-  lo.timeout_to_self = on_timeout == "self";
+  auto st = atena::app::SetupLogging("learner", cfg->log());
+  if (!st.ok()) return Fail(st);
 
-  if (!state_file.empty() && lo.model_per_agent) return Fail("--state works with the shared model only");
   auto loaded = atena::LoadCheckpoint(checkpoint);
-  if (!loaded.ok()) return Fail(loaded.message());
+  if (!loaded.ok()) return Fail(loaded.status());
   std::optional<atena::LearnerState> resume;
   if (!state_file.empty() && std::filesystem::exists(state_file)) {
     auto state = atena::LoadLearnerState(state_file);
@@ -85,10 +91,10 @@ int main(int argc, char** argv) {
     if (!st.ok()) return Fail(st.message());
     resume = std::move(state).value();
   }
-  auto nopt = atena::app::ResolveDds(ddsf, "atena-learner " + lo.learner_id);
-  if (!nopt.ok()) return Fail(nopt.message());
+  auto nopt = atena::app::ToNodeOptions(cfg->dds(), "atena-learner " + lo.learner_id);
+  if (!nopt.ok()) return Fail(nopt.status());
   auto node = atena::dds::Node::Create(*nopt);
-  if (!node.ok()) return Fail(node.message());
+  if (!node.ok()) return Fail(node.status());
   auto tr = atena::dds::DdsReader<atena::TrajectoryMsg>::Create(node->get());
   auto lr = atena::dds::DdsReader<atena::LabelMsg>::Create(node->get());
   auto rw = atena::dds::DdsWriter<atena::LabelRequestMsg>::Create(node->get());
@@ -98,11 +104,11 @@ int main(int argc, char** argv) {
   auto pr = atena::dds::DdsReader<atena::StatusMsg>::Create(node->get());
   for (const atena::Status& s :
        {tr.status(), lr.status(), rw.status(), ww.status(), aw.status(), sw.status(), pr.status()})
-    if (!s.ok()) return Fail(s.message());
+    if (!s.ok()) return Fail(s);
   atena::LearnerPorts ports{*tr, *lr, *rw, *ww, *aw, *sw, *pr};
   auto learner =
       atena::LearnerService::Create(resume ? *resume->policy.policy : *loaded->policy, ac, sc, ports, lo);
-  if (!learner.ok()) return Fail(learner.message());
+  if (!learner.ok()) return Fail(learner.status());
   if (resume) {
     st = (*learner)->ResumeShared(*resume);
     if (!st.ok()) return Fail(st.message());
@@ -151,9 +157,7 @@ int main(int argc, char** argv) {
       "%ld updates, %.1f episodes/s\n",
       lo.learner_id.c_str(), s.received, s.rejected + s.decode_rejected, s.self_labeled, s.human_requested,
       s.human_answered, s.timeouts_self + s.timeouts_skipped, s.updates, s.episodes_per_s());
-  if (!summary_out.empty()) {
-    st = atena::WriteJsonFile(summary_out, out, 2);
-    if (!st.ok()) return Fail(st.message());
-  }
-  return 0;
+  st = atena::WriteJsonFile(summary_out, out, 2);
+  if (!st.ok()) return Fail(st);
+  return atena::app::kExitOk;
 }

@@ -4,80 +4,87 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "common/app/exit_codes.h"
 #include "common/app/logging.h"
 #include "common/app/process_flags.h"
 #include "common/app/signals.h"
+#include "common/config/config_flags.h"
+#include "common/config/convert.h"
+#include "common/config/state_dir.h"
 #include "common/core/json_file.h"
 #include "common/dds/dds_channel.h"
 #include "common/nav/experiment.h"
+#include "oracle_console/oracle_config.h"
 #include "oracle_console/oracle_service.h"
 
 namespace {
-int Fail(const std::string& m) {
-  std::cerr << "atena-oracle: " << m << "\n";
-  return 1;
-}
+
+int Fail(const atena::Status& s) { return atena::app::Fail("atena-oracle", s); }
+
+using atena::config::FlagTable;
+const FlagTable kOracleFlags = atena::config::Concat(
+    {atena::config::DataFlagRows(),
+     {{"--flip-rate", "oracle.flip_rate", "Probability that an answer is the wrong label"},
+      {"--latency-mean", "oracle.latency_mean_s",
+       "Mean answer delay in seconds (exponential; 0 = immediate)"},
+      {"--latency-max", "oracle.latency_max_s", "Cap on the answer delay in seconds"},
+      {"--seed", "seed", "Experiment seed (as atena-bench --seeds): seeds flips and delays"},
+      {"--id", "oracle.id", "Labeler id"},
+      {"--summary", "oracle.summary",
+       "Write the counters as JSON on exit (empty: <state-dir>/atena-oracle-<id>.summary.json)"},
+      {"--journal", "oracle.journal",
+       "Decision journal: unsent answers are sent after a restart (empty: none)"}},
+     atena::config::DdsFlagRows(),
+     atena::config::LogFlagRows()});
+
 }  // namespace
 
 int main(int argc, char** argv) {
   atena::app::SignalStop signals;  // first: before any thread
   CLI::App app{"ATENA scripted oracle: answers label requests from ground truth over DDS"};
-  atena::app::DataFlags data;
-  atena::app::DdsFlags ddsf;
-  atena::app::LogFlags logf;
-  atena::OracleConfig oc;
-  atena::OracleServiceOptions oo;
-  uint64_t seed = 1;
-  std::string summary_out;
-  atena::app::AddDataFlags(app, &data);
-  app.add_option("--flip-rate", oc.flip_rate, "Probability that an answer is the wrong label")
-      ->capture_default_str();
-  app.add_option("--latency-mean", oc.latency_mean_s,
-                 "Mean answer delay in seconds (exponential; 0 = immediate)")
-      ->capture_default_str();
-  app.add_option("--latency-max", oc.latency_max_s, "Cap on the answer delay in seconds")
-      ->capture_default_str();
-  app.add_option("--seed", seed, "Experiment seed (as atena-bench --seeds): seeds flips and delays")
-      ->capture_default_str();
-  app.add_option("--id", oo.labeler_id, "Labeler id")->capture_default_str();
-  app.add_option("--summary", summary_out, "Write the counters as JSON on exit");
-  atena::app::AddDdsFlags(app, &ddsf);
-  atena::app::AddLogFlags(app, &logf);
-  CLI11_PARSE(app, argc, argv);
+  atena::config::ConfigFlags flags;
+  if (auto st = flags.Register(app, kOracleFlags); !st.ok()) return Fail(st);
+  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
+  auto cfg = flags.Resolve();
+  if (!cfg.ok()) return Fail(cfg.status());
+  const atena::OracleConfig oc = atena::config::ToOracleConfig(cfg->oracle(), cfg->seed());
+  const atena::OracleServiceOptions oo = atena::ToOracleServiceOptions(cfg->oracle());
+  if (auto st = atena::ValidateOracleConfig(oc); !st.ok()) return Fail(st);
+  if (auto spec = atena::config::ToDatasetSpec(cfg->data()); !spec.ok()) return Fail(spec.status());
+  if (flags.print_config())
+    return atena::app::PrintConfig("atena-oracle", *cfg, {"data", "dds", "log", "oracle"});
+  if (auto st = atena::config::CreateStateDir(cfg->state_dir()); !st.ok()) return Fail(st);
+  const std::string summary_out = atena::config::PathOrDefault(
+      cfg->oracle().summary(), cfg->state_dir(), "atena-oracle-" + oo.labeler_id + ".summary.json");
 
-  auto st = atena::app::SetupLogging("oracle", logf.level, logf.file);
-  if (!st.ok()) return Fail(st.message());
-  oc.seed = atena::SeedsFor(seed).oracle;
-  st = atena::ValidateOracleConfig(oc);
-  if (!st.ok()) return Fail(st.message());
-  auto ds = atena::app::LoadData(data);
-  if (!ds.ok()) return Fail(ds.message());
+  auto st = atena::app::SetupLogging("oracle", cfg->log());
+  if (!st.ok()) return Fail(st);
+  auto ds = atena::config::LoadData(cfg->data());
+  if (!ds.ok()) return Fail(ds.status());
 
-  auto nopt = atena::app::ResolveDds(ddsf, "atena-oracle " + oo.labeler_id);
-  if (!nopt.ok()) return Fail(nopt.message());
+  auto nopt = atena::app::ToNodeOptions(cfg->dds(), "atena-oracle " + oo.labeler_id);
+  if (!nopt.ok()) return Fail(nopt.status());
   auto node = atena::dds::Node::Create(*nopt);
-  if (!node.ok()) return Fail(node.message());
+  if (!node.ok()) return Fail(node.status());
   auto rr = atena::dds::DdsReader<atena::LabelRequestMsg>::Create(node->get());
   auto lw = atena::dds::DdsWriter<atena::LabelMsg>::Create(node->get());
   auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
   for (const atena::Status& s : {rr.status(), lw.status(), sw.status()})
-    if (!s.ok()) return Fail(s.message());
-  auto run =
-      atena::RunScriptedOracle(*ds, data.split, oc, oo, atena::OraclePorts{*rr, *lw, *sw}, signals.flag());
-  if (!run.ok()) return Fail(run.message());
+    if (!s.ok()) return Fail(s);
+  auto run = atena::RunScriptedOracle(*ds, cfg->data().split(), oc, oo, atena::OraclePorts{*rr, *lw, *sw},
+                                      signals.flag());
+  if (!run.ok()) return Fail(run.status());
   const atena::OracleStats s = *run;
   std::printf("%s: %ld requests, %ld answered (%ld flipped), %ld withdrawn, %ld unanswerable\n",
               oo.labeler_id.c_str(), s.requests, s.answered, s.flipped, s.withdrawn, s.unknown);
-  if (!summary_out.empty()) {
-    st = atena::WriteJsonFile(summary_out,
-                              {{"requests", s.requests},
-                               {"answered", s.answered},
-                               {"flipped", s.flipped},
-                               {"withdrawn", s.withdrawn},
-                               {"unknown", s.unknown},
-                               {"rejected", s.rejected + (*rr)->rejected()}},
-                              2);
-    if (!st.ok()) return Fail(st.message());
-  }
-  return 0;
+  st = atena::WriteJsonFile(summary_out,
+                            {{"requests", s.requests},
+                             {"answered", s.answered},
+                             {"flipped", s.flipped},
+                             {"withdrawn", s.withdrawn},
+                             {"unknown", s.unknown},
+                             {"rejected", s.rejected + (*rr)->rejected()}},
+                            2);
+  if (!st.ok()) return Fail(st);
+  return atena::app::kExitOk;
 }

@@ -57,22 +57,21 @@ const char* RouteName(Route r) { return r == Route::kHuman ? "human" : r == Rout
 
 Status ValidateAdaptConfig(const AdaptConfig& c) {
   auto finite_nonneg = [](double v) { return std::isfinite(v) && v >= 0; };
-  if (!(c.lambda >= 0 && c.lambda <= 1)) return Status::Error("lambda must be in [0, 1]");
-  if (!finite_nonneg(c.delta)) return Status::Error("delta must be a finite number >= 0");
-  if (!finite_nonneg(c.gamma)) return Status::Error("gamma must be a finite number >= 0");
+  if (!(c.lambda >= 0 && c.lambda <= 1)) return Status::InvalidArgument("lambda must be in [0, 1]");
+  if (!finite_nonneg(c.gamma)) return Status::InvalidArgument("gamma must be a finite number >= 0");
   for (auto [v, n] : {std::pair{c.lr_human, "lr_human"},
                       {c.lr_self, "lr_self"},
                       {c.tent_lr, "tent_lr"},
                       {c.weight_decay, "weight_decay"},
                       {c.fstta_slow_lr, "fstta_slow_lr"}})
-    if (!finite_nonneg(v) || v > 1) return Status::Error(std::string(n) + " must be in [0, 1]");
+    if (!finite_nonneg(v) || v > 1) return Status::InvalidArgument(std::string(n) + " must be in [0, 1]");
   if (c.group != "all" && c.group != "norm" && c.group != "head" && c.group != "body")
-    return Status::Error("group must be all, norm, head or body (got '" + c.group + "')");
+    return Status::InvalidArgument("group must be all, norm, head or body (got '" + c.group + "')");
   if (c.fstta_fast_steps < 1 || c.fstta_slow_episodes < 1)
-    return Status::Error("fstta_fast_steps and fstta_slow_episodes must be >= 1");
-  if (!(c.fstta_ema >= 0 && c.fstta_ema < 1)) return Status::Error("fstta_ema must be in [0, 1)");
+    return Status::InvalidArgument("fstta_fast_steps and fstta_slow_episodes must be >= 1");
+  if (!(c.fstta_ema >= 0 && c.fstta_ema < 1)) return Status::InvalidArgument("fstta_ema must be in [0, 1)");
   if (!(c.fstta_lr_clamp_lo > 0 && c.fstta_lr_clamp_lo <= c.fstta_lr_clamp_hi))
-    return Status::Error("fstta step-size clamp must satisfy 0 < lo <= hi");
+    return Status::InvalidArgument("fstta step-size clamp must satisfy 0 < lo <= hi");
   return Status::Ok();
 }
 

@@ -34,8 +34,8 @@ bool UsesFeedback(Method m);
 struct AdaptConfig {
   Method method = Method::kAtena;
   // MEO / SAL (defaults: the authors' REVERIE settings).
+  // (δ, the uncertainty threshold, is the feedback sampler's: SamplingConfig::delta.)
   double lambda = 0.5;     // mixture weight of onehot(argmax) in q_mix
-  double delta = 0.1;      // mean-entropy threshold: above → human (used by the sampler)
   double gamma = 0.25;     // weight of the self-prediction BCE
   double lr_human = 5e-6;  // AdamW lr on human-labeled episodes
   double lr_self = 1e-7;   // AdamW lr on self-labeled episodes

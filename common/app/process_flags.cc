@@ -1,6 +1,63 @@
 #include "common/app/process_flags.h"
 
+#include <iostream>
+
+#include "common/app/exit_codes.h"
+#include "common/app/logging.h"
+#include "common/config/config_file.h"
+#include "common/config/convert.h"
+#include "common/config/fields.h"
+
 namespace atena::app {
+
+std::optional<int> ParseCommandLine(CLI::App& app, int argc, char** argv) {
+  app.footer(kExitCodeHelp);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help and --version arrive as "errors" with exit code 0; CLI11 prints what each needs.
+    return app.exit(e) == 0 ? kExitOk : kExitUsage;
+  }
+  return std::nullopt;
+}
+
+int Fail(const std::string& process, const Status& s) {
+  std::cerr << process << ": " << s.message() << "\n";
+  return ExitCodeFor(s);
+}
+
+int PrintConfig(const std::string& process, const proto::Deployment& d,
+                const std::vector<std::string>& sections) {
+  proto::Deployment out = d;
+  config::KeepSections(&out, sections);
+  std::cout << "# " << process << ": effective configuration (schema: common/proto/config.proto)\n"
+            << config::ConfigText(out);
+  return kExitOk;
+}
+
+Result<dds::NodeOptions> ToNodeOptions(const proto::Dds& d, const std::string& name) {
+  auto domain = dds::ResolveDomain(d.domain());
+  if (!domain.ok()) return Status::InvalidArgument(domain.message());
+  dds::NodeOptions o;
+  o.domain_id = *domain;
+  o.profiles_file = d.profiles_file();
+  o.participant_profile = config::FlagName(proto::Dds::Profile_descriptor()->FindValueByNumber(d.profile()));
+  o.discovery_server = d.discovery_server();
+  o.name = name;
+  return o;
+}
+
+Status SetupLogging(const std::string& process, const proto::Log& log, const std::string& default_file) {
+  const std::string level = config::FlagName(proto::Log::Level_descriptor()->FindValueByNumber(log.level()));
+  return SetupLogging(process, level, log.file().empty() ? default_file : log.file());
+}
+
+Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& policy) {
+  if (enc.feature_dim() == policy.policy->config().candidate_dim) return Status::Ok();
+  return Status::InvalidArgument("checkpoint expects candidate features of width " +
+                                 std::to_string(policy.policy->config().candidate_dim) + ", the data gives " +
+                                 std::to_string(enc.feature_dim()));
+}
 
 void AddDdsFlags(CLI::App& app, DdsFlags* f) {
   app.add_option("--domain", f->domain, "DDS domain id 0..232 (default: $ATENA_DOMAIN_ID, else 0)");
@@ -39,45 +96,19 @@ void AddDataFlags(CLI::App& app, DataFlags* f) {
 }
 
 Result<Dataset> LoadData(const DataFlags& f) {
-  auto task = ParseTask(f.task);
-  if (!task.ok()) return task.status();
-  DatasetSpec spec;
-  if (!f.world.empty()) {
-    if (!f.connectivity.empty()) return Status::Error("give --world or --connectivity, not both");
-    spec = WorldSpec(f.world, *task, {f.split == "holdout" ? "train" : f.split});
-  } else {
-    if (f.connectivity.empty())
-      return Status::Error("give --world DIR, or --connectivity with --train/--val");
-    spec.task = *task;
-    spec.connectivity_dir = f.connectivity;
-    if (!f.train.empty()) spec.split_files["train"] = f.train;
-    if (!f.val.empty()) spec.split_files["val_seen"] = f.val;
-    spec.bbox = f.bbox;
-  }
-  spec.holdout_scans = f.holdout;
-  auto ds = LoadDataset(spec);
-  if (!ds.ok()) return ds.status();
-  if (ds->split(f.split) == nullptr) return Status::Error("no split '" + f.split + "' in the dataset");
-  return ds;
-}
-
-void AddAdaptFlags(CLI::App& app, adapt::AdaptConfig* ac) {
-  app.add_option("--lambda", ac->lambda, "MEO mixture weight λ")->capture_default_str();
-  app.add_option("--delta", ac->delta, "Uncertainty threshold δ on mean entropy")->capture_default_str();
-  app.add_option("--gamma", ac->gamma, "SAL BCE weight γ")->capture_default_str();
-  app.add_option("--lr-human", ac->lr_human, "AdamW lr, human-labeled episodes")->capture_default_str();
-  app.add_option("--lr-self", ac->lr_self, "AdamW lr, self-labeled episodes")->capture_default_str();
-  app.add_option("--tent-lr", ac->tent_lr, "TENT/FSTTA lr")->capture_default_str();
-  app.add_option("--group", ac->group, "Parameter group MEO/SAL adapt: all | norm | head | body")
-      ->capture_default_str();
-  app.add_flag("--persistent-optimizer", ac->persistent_optimizer, "Keep one AdamW across episodes");
-}
-
-Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& policy) {
-  if (enc.feature_dim() == policy.policy->config().candidate_dim) return Status::Ok();
-  return Status::Error("checkpoint expects candidate features of width " +
-                       std::to_string(policy.policy->config().candidate_dim) + ", the data gives " +
-                       std::to_string(enc.feature_dim()));
+  proto::Data d;
+  const auto* task = proto::Data::Task_descriptor()->FindValueByName(f.task == "reverie" ? "REVERIE" : "R2R");
+  if (f.task != "r2r" && f.task != "reverie")
+    return Status::InvalidArgument("--task '" + f.task + "' is not r2r or reverie");
+  d.set_task(static_cast<proto::Data::Task>(task->number()));
+  d.set_world(f.world);
+  d.set_connectivity(f.connectivity);
+  d.set_train(f.train);
+  d.set_val(f.val);
+  d.set_bbox(f.bbox);
+  d.set_split(f.split);
+  d.set_holdout_scans(f.holdout);
+  return config::LoadData(d);
 }
 
 void AddLogFlags(CLI::App& app, LogFlags* f) {

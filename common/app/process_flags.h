@@ -1,21 +1,44 @@
-// Flags every process shares: the DDS node (domain, profiles, multi-host discovery server), the
-// dataset (embedded world or real R2R/REVERIE files) and logging. Defaults are documented in the
-// flags' help text and in the README.
+// What every process main shares around its configuration: parsing the command line under the
+// exit convention (common/app/exit_codes.h), failing with the right exit code, --print-config,
+// and turning the configuration's DDS and log sections into a node and a logger.
 #pragma once
 
 #include <CLI/CLI.hpp>
-#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
-#include "common/adapt/adapter.h"
 #include "common/checkpoint/checkpoint.h"
+#include "common/core/status.h"
 #include "common/dds/node.h"
 #include "common/nav/dataset.h"
 #include "common/nav/observation.h"
+#include "proto/config.pb.h"
 
 namespace atena::app {
 
+// Parses argv; --help ends with the exit convention. Returns the code to exit with now (0 after
+// --help, kExitUsage after a parse error, which CLI11 has printed), or nullopt to go on.
+std::optional<int> ParseCommandLine(CLI::App& app, int argc, char** argv);
+
+// Prints "<process>: <message>" to stderr; returns ExitCodeFor(s).
+int Fail(const std::string& process, const Status& s);
+
+// Prints `d` reduced to the top-level `sections` a process uses, as text proto; returns 0.
+int PrintConfig(const std::string& process, const proto::Deployment& d,
+                const std::vector<std::string>& sections);
+
+// The node a process runs on (domain: dds.domain, else $ATENA_DOMAIN_ID, else 0).
+Result<dds::NodeOptions> ToNodeOptions(const proto::Dds& d, const std::string& name);
+
+// Logs to `log.file`, else to `default_file` when given, else to stderr.
+Status SetupLogging(const std::string& process, const proto::Log& log, const std::string& default_file = "");
+
+// Errors (InvalidArgument) when the checkpoint's candidate-feature width differs from what the
+// data produces.
+Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& policy);
+
+// Legacy flags of atena-console until it reads the configuration (then these go).
 struct DdsFlags {
   int domain = -1;  // -1: $ATENA_DOMAIN_ID, else 0
   std::string profiles_file;
@@ -33,11 +56,6 @@ struct DataFlags {
 };
 void AddDataFlags(CLI::App& app, DataFlags* f);
 Result<Dataset> LoadData(const DataFlags& f);
-
-// The adaptation hyperparameters atena-bench and atena-learner share (defaults: AdaptConfig's).
-void AddAdaptFlags(CLI::App& app, adapt::AdaptConfig* ac);
-// Errors when the checkpoint's candidate-feature width differs from what the data produces.
-Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& policy);
 
 struct LogFlags {
   std::string level = "info";

@@ -13,8 +13,11 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "common/app/exit_codes.h"
 #include "common/app/process_flags.h"
 #include "common/checkpoint/checkpoint.h"
+#include "common/config/config_flags.h"
+#include "common/config/convert.h"
 #include "common/core/json_file.h"
 #include "common/nav/experiment.h"
 #include "common/nav/progress.h"
@@ -27,35 +30,32 @@ using atena::ExperimentResult;
 struct Job {
   std::string label;  // row name: method plus the varied setting
   ExperimentConfig cfg;
-  int seed = 0;
+  uint64_t seed = 0;
   ExperimentResult result;
   std::string error;
 };
 
-int Fail(const std::string& m) {
-  std::cerr << "atena-bench: " << m << "\n";
-  return 1;
-}
+int Fail(const atena::Status& s) { return atena::app::Fail("atena-bench", s); }
 
-std::vector<double> ParseList(const std::string& s, std::string* err) {
-  std::vector<double> out;
-  size_t pos = 0;
-  while (pos < s.size()) {
-    size_t end = s.find(',', pos);
-    if (end == std::string::npos) end = s.size();
-    const std::string item = s.substr(pos, end - pos);
-    try {
-      size_t used = 0;
-      out.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (...) {
-      *err = "'" + item + "' is not a number";
-      return {};
-    }
-    pos = end + 1;
-  }
-  return out;
-}
+using atena::config::FlagTable;
+const FlagTable kBenchFlags = atena::config::Concat(
+    {{{"--checkpoint", "learner.checkpoint", "Pre-trained policy (atena-pretrain); required"}},
+     atena::config::DataFlagRows(),
+     {{"--methods", "bench.methods", "Methods, one row each (empty: all)"},
+      {"--seed", "seed", "Experiment seed S: the default --seeds are S, S+1, S+2"},
+      {"--seeds", "bench.seeds", "Experiment seeds, one run each (empty: S, S+1, S+2 of --seed)"},
+      {"--max-episodes", "bench.max_episodes", "Stream only the first N of the shuffled split (0 = all)"},
+      {"--threads", "bench.threads", "Runs in parallel"}},
+     atena::config::AdaptFlagRows(),
+     {{"--sampling", "learner.sampling.kind", "Which episodes go to the oracle"},
+      {"--fraction", "learner.sampling.fraction", "random/consecutive share of episodes"},
+      {"--compare-sampling", "bench.compare_sampling",
+       "atena with uncertainty, random and consecutive sampling at the uncertainty run's fraction"},
+      {"--flip-rate", "oracle.flip_rate", "Oracle label-noise rate"},
+      {"--sweep-lambda", "bench.sweep_lambda", "λ values, one row each"},
+      {"--sweep-delta", "bench.sweep_delta", "δ values, one row each"},
+      {"--json", "bench.json", "Write every run and the summary as JSON"},
+      {"--csv", "bench.csv", "Write one CSV row per run"}}});
 
 // Metric values of one result, keyed as in atena-eval plus the run statistics.
 nlohmann::json Row(const ExperimentResult& r, atena::Task task) {
@@ -90,117 +90,43 @@ nlohmann::json Row(const ExperimentResult& r, atena::Task task) {
 
 int main(int argc, char** argv) {
   CLI::App app{"ATENA experiment runner: test-time adaptation methods on a stream of episodes"};
-  std::string world, connectivity, train_file, val_file, bbox, checkpoint, task_name = "r2r";
-  std::string split = "val_unseen", methods_arg = "base,tent,fstta,tent-al,fstta-al,meo-al,atena";
-  std::string seeds_arg = "1,2,3", sweep_lambda, sweep_delta, out_json, out_csv,
-              sampling_name = "uncertainty";
-  int holdout = 0, threads = 2, max_episodes = 0;
-  bool compare_sampling = false;
-  atena::adapt::AdaptConfig ac;
-  atena::OracleConfig oc;
-  double fraction = 0.5;
-  app.add_option("--checkpoint", checkpoint, "Pre-trained policy (atena-pretrain)")->required();
-  app.add_option("--world", world, "Embedded-world directory");
-  app.add_option("--connectivity", connectivity, "Real data: connectivity directory");
-  app.add_option("--train", train_file,
-                 "Real data: train file (with --holdout-scans: the held-out scans are the test split)");
-  app.add_option("--val", val_file, "Real data: val_seen file");
-  app.add_option("--bbox", bbox, "Object boxes (BBox dir or BBoxes.json)");
-  app.add_option("--holdout-scans", holdout,
-                 "Real data: held-out train scans (same seed as atena-pretrain's)")
-      ->capture_default_str();
-  app.add_option("--task", task_name, "r2r | reverie")->capture_default_str();
-  app.add_option("--split", split, "Split to stream (val_unseen, val_seen, holdout)")->capture_default_str();
-  app.add_option("--methods", methods_arg, "Comma-separated methods")->capture_default_str();
-  app.add_option("--seeds", seeds_arg, "Comma-separated episode-order seeds")->capture_default_str();
-  app.add_option("--max-episodes", max_episodes, "Stream only the first N of the shuffled split (0 = all)")
-      ->capture_default_str();
-  app.add_option("--threads", threads, "Runs in parallel")->capture_default_str()->check(CLI::Range(1, 64));
-  atena::app::AddAdaptFlags(app, &ac);
-  app.add_option("--sampling", sampling_name, "uncertainty | random | consecutive | all | none")
-      ->capture_default_str();
-  app.add_option("--fraction", fraction, "random/consecutive share of episodes")->capture_default_str();
-  app.add_flag("--compare-sampling", compare_sampling,
-               "atena with uncertainty, random and consecutive sampling at the uncertainty run's fraction");
-  app.add_option("--flip-rate", oc.flip_rate, "Oracle label-noise rate")->capture_default_str();
-  app.add_option("--sweep-lambda", sweep_lambda, "Comma-separated λ values (one row each)");
-  app.add_option("--sweep-delta", sweep_delta, "Comma-separated δ values (one row each)");
-  app.add_option("--json", out_json, "Write every run and the summary as JSON");
-  app.add_option("--csv", out_csv, "Write one CSV row per run");
-  CLI11_PARSE(app, argc, argv);
+  atena::config::ConfigFlags flags;
+  if (auto st = flags.Register(app, kBenchFlags); !st.ok()) return Fail(st);
+  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
+  auto cfg = flags.Resolve();
+  if (!cfg.ok()) return Fail(cfg.status());
+  atena::proto::Bench& bc = *cfg->mutable_bench();
+  // The effective lists: empty means every method, and the deployment seed's three runs.
+  if (bc.methods().empty())
+    for (int i = 0; i < atena::proto::Method_descriptor()->value_count(); ++i)
+      bc.add_methods(
+          static_cast<atena::proto::Method>(atena::proto::Method_descriptor()->value(i)->number()));
+  if (bc.seeds().empty())
+    for (uint64_t k = 0; k < 3; ++k) bc.add_seeds(cfg->seed() + k);
 
-  auto task = atena::ParseTask(task_name);
-  if (!task.ok()) return Fail(task.message());
-  auto sampling = atena::adapt::ParseSampling(sampling_name);
-  if (!sampling.ok()) return Fail(sampling.message());
-  std::string err;
-  std::vector<double> seeds = ParseList(seeds_arg, &err);
-  if (!err.empty() || seeds.empty()) return Fail("--seeds: " + (err.empty() ? "empty" : err));
-  for (double sd : seeds)
-    if (sd < 0 || sd != std::floor(sd) || sd > 1e15)
-      return Fail("--seeds: " + std::to_string(sd) + " is not a whole number >= 0");
-  std::vector<atena::adapt::Method> methods;
-  for (size_t pos = 0; pos < methods_arg.size();) {
-    size_t end = methods_arg.find(',', pos);
-    if (end == std::string::npos) end = methods_arg.size();
-    auto m = atena::adapt::ParseMethod(methods_arg.substr(pos, end - pos));
-    if (!m.ok()) return Fail("--methods: " + m.message());
-    methods.push_back(*m);
-    pos = end + 1;
-  }
-
-  auto loaded = atena::LoadCheckpoint(checkpoint);
-  if (!loaded.ok()) return Fail(loaded.message());
-  atena::DatasetSpec spec;
-  if (!world.empty()) {
-    spec = atena::WorldSpec(world, *task, {split == "holdout" ? "train" : split});
-  } else {
-    if (connectivity.empty()) return Fail("give --world DIR, or --connectivity with --train/--val");
-    spec.task = *task;
-    spec.connectivity_dir = connectivity;
-    if (!train_file.empty()) spec.split_files["train"] = train_file;
-    if (!val_file.empty()) spec.split_files["val_seen"] = val_file;
-    spec.bbox = bbox;
-  }
-  spec.holdout_scans = holdout;
-  auto ds = atena::LoadDataset(spec);
-  if (!ds.ok()) return Fail(ds.message());
-  const atena::EpisodeSet* episodes = ds->split(split);
-  if (episodes == nullptr) return Fail("no split '" + split + "' in the dataset");
-  atena::ObservationEncoder enc(ds->objects_or_null(), loaded->meta.visual_dim);
-  if (auto fit = atena::app::CheckEncoderFits(enc, *loaded); !fit.ok()) return Fail(fit.message());
-  atena::NavContext ctx{&enc, &loaded->tokenizer};
-
+  const atena::Task task = atena::config::ToTask(cfg->data().task());
   ExperimentConfig base_cfg;
-  base_cfg.adapt = ac;
-  base_cfg.oracle = oc;
-  base_cfg.max_episodes = max_episodes;
-  base_cfg.sampling.kind = *sampling;
-  base_cfg.sampling.delta = ac.delta;
-  base_cfg.sampling.fraction = fraction;
-  auto st = atena::adapt::ValidateAdaptConfig(ac);
-  if (!st.ok()) return Fail(st.message());
+  base_cfg.adapt = atena::config::ToAdaptConfig(cfg->learner().adaptation());
+  base_cfg.sampling = atena::config::ToSamplingConfig(cfg->learner().sampling(), cfg->seed());
+  base_cfg.oracle = atena::config::ToOracleConfig(cfg->oracle(), cfg->seed());
+  base_cfg.max_episodes = bc.max_episodes();
+  base_cfg.max_steps = cfg->agent().max_steps();
 
   // Row variants: methods × (λ sweep | δ sweep | single).
   std::vector<std::pair<std::string, ExperimentConfig>> variants;
-  std::vector<double> lambdas = sweep_lambda.empty() ? std::vector<double>{} : ParseList(sweep_lambda, &err);
-  if (!err.empty()) return Fail("--sweep-lambda: " + err);
-  std::vector<double> deltas = sweep_delta.empty() ? std::vector<double>{} : ParseList(sweep_delta, &err);
-  if (!err.empty()) return Fail("--sweep-delta: " + err);
-  for (auto m : methods) {
+  for (int mi : bc.methods()) {
     ExperimentConfig c = base_cfg;
-    c.adapt.method = m;
-    const std::string name = atena::adapt::MethodName(m);
-    if (!lambdas.empty()) {
-      for (double l : lambdas) {
+    c.adapt.method = atena::config::ToMethod(static_cast<atena::proto::Method>(mi));
+    const std::string name = atena::adapt::MethodName(c.adapt.method);
+    if (!bc.sweep_lambda().empty()) {
+      for (double l : bc.sweep_lambda()) {
         ExperimentConfig v = c;
         v.adapt.lambda = l;
         variants.emplace_back(name + " λ=" + std::to_string(l).substr(0, 4), v);
       }
-    } else if (!deltas.empty()) {
-      for (double d : deltas) {
+    } else if (!bc.sweep_delta().empty()) {
+      for (double d : bc.sweep_delta()) {
         ExperimentConfig v = c;
-        v.adapt.delta = d;
         v.sampling.delta = d;
         variants.emplace_back(name + " δ=" + std::to_string(d).substr(0, 5), v);
       }
@@ -208,10 +134,28 @@ int main(int argc, char** argv) {
       variants.emplace_back(name, c);
     }
   }
-  for (auto& [label, c] : variants) {
-    auto s = atena::adapt::ValidateAdaptConfig(c.adapt);
-    if (!s.ok()) return Fail(label + ": " + s.message());
-  }
+  for (auto& [label, c] : variants)
+    for (const atena::Status& s :
+         {atena::adapt::ValidateAdaptConfig(c.adapt), atena::adapt::ValidateSamplingConfig(c.sampling),
+          atena::ValidateOracleConfig(c.oracle)})
+      if (!s.ok()) return Fail(s.WithContext(label));
+  if (auto spec = atena::config::ToDatasetSpec(cfg->data()); !spec.ok()) return Fail(spec.status());
+  if (flags.print_config())
+    return atena::app::PrintConfig("atena-bench", *cfg, {"data", "learner", "agent", "oracle", "bench"});
+  const std::string& checkpoint = cfg->learner().checkpoint();
+  if (checkpoint.empty())
+    return Fail(atena::Status::InvalidArgument("no checkpoint: give --checkpoint or learner.checkpoint"));
+  const int threads = bc.threads();
+  const bool compare_sampling = bc.compare_sampling();
+
+  auto loaded = atena::LoadCheckpoint(checkpoint);
+  if (!loaded.ok()) return Fail(loaded.status());
+  auto ds = atena::config::LoadData(cfg->data());
+  if (!ds.ok()) return Fail(ds.status());
+  const atena::EpisodeSet* episodes = ds->split(cfg->data().split());
+  atena::ObservationEncoder enc(ds->objects_or_null(), loaded->meta.visual_dim);
+  if (auto fit = atena::app::CheckEncoderFits(enc, *loaded); !fit.ok()) return Fail(fit);
+  atena::NavContext ctx{&enc, &loaded->tokenizer};
 
   auto run_all = [&](std::vector<Job>& jobs) -> bool {
     std::atomic<int> next{0}, done{0};
@@ -243,12 +187,12 @@ int main(int argc, char** argv) {
   auto make_jobs = [&](const std::vector<std::pair<std::string, ExperimentConfig>>& vs) {
     std::vector<Job> jobs;
     for (const auto& [label, c] : vs)
-      for (double s : seeds) {
+      for (uint64_t s : bc.seeds()) {
         Job j;
         j.label = label;
         j.cfg = c;
-        j.seed = static_cast<int>(s);
-        const atena::ExperimentSeeds seeds_s = atena::SeedsFor(static_cast<uint64_t>(s));
+        j.seed = s;
+        const atena::ExperimentSeeds seeds_s = atena::SeedsFor(s);
         j.cfg.order_seed = seeds_s.order;
         j.cfg.oracle.seed = seeds_s.oracle;
         j.cfg.sampling.seed = seeds_s.sampling;
@@ -258,7 +202,7 @@ int main(int argc, char** argv) {
   };
 
   std::vector<Job> jobs = make_jobs(variants);
-  if (!run_all(jobs)) return 1;
+  if (!run_all(jobs)) return atena::app::kExitRuntime;
   if (compare_sampling) {
     // Match random and consecutive to the uncertainty run's share of human-labeled episodes.
     double frac = 0;
@@ -266,7 +210,8 @@ int main(int argc, char** argv) {
     for (const auto& j : jobs)
       if (j.cfg.adapt.method == atena::adapt::Method::kAtena)
         frac += j.result.active_episodes_pct() / 100.0, ++count;
-    if (count == 0) return Fail("--compare-sampling needs atena among --methods");
+    if (count == 0)
+      return Fail(atena::Status::InvalidArgument("--compare-sampling needs atena among --methods"));
     frac /= count;
     std::vector<std::pair<std::string, ExperimentConfig>> extra;
     for (auto kind : {atena::adapt::Sampling::kRandom, atena::adapt::Sampling::kConsecutive}) {
@@ -277,7 +222,7 @@ int main(int argc, char** argv) {
       extra.emplace_back(std::string("atena ") + atena::adapt::SamplingName(kind), c);
     }
     auto more = make_jobs(extra);
-    if (!run_all(more)) return 1;
+    if (!run_all(more)) return atena::app::kExitRuntime;
     jobs.insert(jobs.end(), more.begin(), more.end());
   }
 
@@ -285,7 +230,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> labels;
   for (const auto& j : jobs)
     if (std::find(labels.begin(), labels.end(), j.label) == labels.end()) labels.push_back(j.label);
-  const bool rev = *task == atena::Task::kReverie;
+  const bool rev = task == atena::Task::kReverie;
   std::vector<std::string> cols = {"tl", "ne", "sr", "osr", "spl"};
   if (rev) cols = {"tl", "sr", "osr", "spl", "rgs", "rgspl"};
   for (const char* c : {"active_episodes_pct", "active_steps_pct", "self_acc_all", "nav_ms", "adapt_ms"})
@@ -305,7 +250,7 @@ int main(int argc, char** argv) {
     for (const auto& c : cols) {
       std::vector<double> v;
       for (const auto& j : jobs)
-        if (j.label == label) v.push_back(Row(j.result, *task)[c].get<double>());
+        if (j.label == label) v.push_back(Row(j.result, task)[c].get<double>());
       double mean = 0, var = 0;
       for (double x : v) mean += x;
       mean /= v.size();
@@ -319,37 +264,37 @@ int main(int argc, char** argv) {
     std::printf("\n");
     summary.push_back(s);
   }
-  if (!out_json.empty()) {
+  if (!bc.json().empty()) {
     nlohmann::json all;
-    all["task"] = task_name;
-    all["split"] = split;
+    all["task"] = atena::TaskName(task);
+    all["split"] = cfg->data().split();
     all["checkpoint"] = checkpoint;
     all["summary"] = summary;
     nlohmann::json runs = nlohmann::json::array();
     for (const auto& j : jobs) {
-      nlohmann::json r = Row(j.result, *task);
+      nlohmann::json r = Row(j.result, task);
       r["label"] = j.label;
       r["seed"] = j.seed;
       r["lambda"] = j.cfg.adapt.lambda;
-      r["delta"] = j.cfg.adapt.delta;
+      r["delta"] = j.cfg.sampling.delta;
       runs.push_back(r);
     }
     all["runs"] = runs;
-    auto w = atena::WriteJsonFile(out_json, all, 2);
-    if (!w.ok()) return Fail(w.message());
+    auto w = atena::WriteJsonFile(bc.json(), all, 2);
+    if (!w.ok()) return Fail(w);
   }
-  if (!out_csv.empty()) {
-    std::ofstream csv(out_csv);
-    if (!csv) return Fail(out_csv + ": cannot create");
+  if (!bc.csv().empty()) {
+    std::ofstream csv(bc.csv());
+    if (!csv) return Fail(atena::Status::IoError(bc.csv() + ": cannot create"));
     csv << "label,seed";
     for (const auto& c : cols) csv << "," << c;
     csv << "\n";
     for (const auto& j : jobs) {
-      auto r = Row(j.result, *task);
+      auto r = Row(j.result, task);
       csv << '"' << j.label << "\"," << j.seed;
       for (const auto& c : cols) csv << "," << r[c].get<double>();
       csv << "\n";
     }
   }
-  return 0;
+  return atena::app::kExitOk;
 }

@@ -117,7 +117,7 @@ class ServiceLocalTest : public ::testing::Test {
     std::vector<float> h;
     for (const Episode* ep : Stream(seed, n)) h.push_back(probe.Navigate(*ep)->mean_entropy());
     std::nth_element(h.begin(), h.begin() + n / 2, h.end());
-    cfg.adapt.delta = cfg.sampling.delta = h[n / 2];
+    cfg.sampling.delta = h[n / 2];
     const ExperimentSeeds s = SeedsFor(seed);
     cfg.order_seed = s.order;
     cfg.oracle.seed = s.oracle;
