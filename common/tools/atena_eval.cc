@@ -1,10 +1,12 @@
 // atena-eval: scores a predictions file with the DUET metrics and prints one JSON object.
-// Exit codes: 0 scored, 1 bad data (message on stderr), 2 bad usage.
+// Exit codes: 0 scored, 1 bad data (message on stderr), 2 bad usage (common/app/exit_codes.h).
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "common/app/exit_codes.h"
+#include "common/app/process_flags.h"
 #include "common/metrics/eval_files.h"
 #include "common/metrics/evaluator.h"
 
@@ -22,30 +24,25 @@ int main(int argc, char** argv) {
   app.add_option("--bbox", files.bbox, "REVERIE object boxes: BBox directory or BBoxes.json");
   app.add_flag("--per-episode", per_episode, "Add an 'episodes' array with every prediction's scores");
   app.add_flag("--line", line, "Print one aligned text line (metric value ...) instead of JSON");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    // CLI11's own exit codes (100+) would blur the contract; every usage error is 2.
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
   files.task = *atena::ParseTask(task);
   if (files.task == atena::Task::kReverie && files.bbox.empty()) {
-    std::cerr << "atena-eval: --task reverie needs --bbox\n";
-    return 2;
+    return atena::app::Fail("atena-eval", atena::Status::InvalidArgument("--task reverie needs --bbox"));
   }
 
   auto result = atena::EvaluateFiles(files);
+  // Whatever the files hold is data: a bad file is a data error (1) whatever its status code.
   if (!result.ok()) {
-    std::cerr << "atena-eval: " << result.message() << "\n";
-    return 1;
+    atena::app::Fail("atena-eval", result.status());
+    return atena::app::kExitRuntime;
   }
   const nlohmann::json j = atena::EvalResultToJson(*result, per_episode);
   if (line) {
     for (const char* m : {"sr", "spl", "ne", "tl", "osr", "ndtw", "rgs", "rgspl"})
       if (j.contains(m)) std::printf("%s %6.2f  ", m, j[m].get<double>());
     std::printf("(%d episodes)\n", j["count"].get<int>());
-    return 0;
+    return atena::app::kExitOk;
   }
   std::cout << j.dump() << "\n";
-  return 0;
+  return atena::app::kExitOk;
 }

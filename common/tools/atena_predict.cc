@@ -5,6 +5,8 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "common/app/exit_codes.h"
+#include "common/app/process_flags.h"
 #include "common/baselines/reference_agents.h"
 #include "common/core/json_file.h"
 
@@ -24,16 +26,13 @@ int main(int argc, char** argv) {
   app.add_option("--seed", opt.seed, "Random-walk seed")->capture_default_str();
   app.add_option("--min-steps", opt.min_steps, "Fewest random-walk moves")->capture_default_str();
   app.add_option("--max-steps", opt.max_steps, "Most random-walk moves")->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
 
-  auto fail = [](const atena::Status& st) {
-    std::cerr << "atena-predict: " << st.message() << "\n";
-    return 1;
-  };
+  auto fail = [](const atena::Status& st) { return atena::app::Fail("atena-predict", st); };
   auto agent = atena::ParseReferenceAgent(agent_name);
-  if (!agent.ok()) return fail(agent.status());
+  if (!agent.ok()) return fail(atena::Status::InvalidArgument("--agent: " + agent.message()));
   auto task = atena::ParseTask(task_name);
-  if (!task.ok()) return fail(task.status());
+  if (!task.ok()) return fail(atena::Status::InvalidArgument("--task: " + task.message()));
   auto eps = atena::LoadEpisodes(episodes_path, *task);
   if (!eps.ok()) return fail(eps.status());
   std::vector<std::string> scans;
@@ -51,5 +50,5 @@ int main(int argc, char** argv) {
   auto st = atena::WriteJsonFile(out, atena::PredictionsToJson(*preds));
   if (!st.ok()) return fail(st);
   std::cerr << "atena-predict: wrote " << preds->size() << " predictions to " << out << "\n";
-  return 0;
+  return atena::app::kExitOk;
 }

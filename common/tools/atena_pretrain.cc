@@ -5,6 +5,8 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "common/app/exit_codes.h"
+#include "common/app/process_flags.h"
 #include "common/checkpoint/checkpoint.h"
 #include "common/nav/dataset.h"
 #include "common/nav/policy_eval.h"
@@ -13,10 +15,8 @@
 
 namespace {
 
-int Fail(const std::string& msg) {
-  std::cerr << "atena-pretrain: " << msg << "\n";
-  return 1;
-}
+int Fail(const atena::Status& s) { return atena::app::Fail("atena-pretrain", s); }
+int Usage(const std::string& m) { return Fail(atena::Status::InvalidArgument(m)); }
 
 }  // namespace
 
@@ -70,19 +70,19 @@ int main(int argc, char** argv) {
   app.add_option("--seed", opt.seed, "Seed (initialisation, order, sampling)")->capture_default_str();
   app.add_option("--val-episodes", val_episodes, "Validate on the first N episodes only (0 = all)")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
   if (dim % heads != 0)
-    return Fail("--heads " + std::to_string(heads) + " does not divide --dim " + std::to_string(dim));
+    return Usage("--heads " + std::to_string(heads) + " does not divide --dim " + std::to_string(dim));
 
   auto task = atena::ParseTask(task_name);
-  if (!task.ok()) return Fail(task.message());
+  if (!task.ok()) return Usage("--task: " + task.message());
   atena::DatasetSpec spec;
   std::string val_split = "val_seen";
   if (!world.empty()) {
     spec = atena::WorldSpec(world, *task, {"train", "val_seen", "val_unseen"});
   } else {
     if (connectivity.empty() || train_file.empty() || val_file.empty())
-      return Fail("give --world DIR, or --connectivity, --train and --val for real data");
+      return Usage("give --world DIR, or --connectivity, --train and --val for real data");
     spec.task = *task;
     spec.connectivity_dir = connectivity;
     spec.split_files = {{"train", train_file}, {"val_seen", val_file}};
@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
   spec.holdout_scans = holdout;
   spec.holdout_seed = opt.seed;
   auto ds = atena::LoadDataset(spec);
-  if (!ds.ok()) return Fail(ds.message());
+  if (!ds.ok()) return Fail(ds.status());
   const atena::EpisodeSet& train = *ds->split("train");
   std::vector<std::string> texts;
   for (const auto& e : train.episodes) texts.push_back(e.instruction);
@@ -137,7 +137,7 @@ int main(int argc, char** argv) {
     for (const auto& [name, set] : ds->splits) {
       if (name == "train") continue;
       auto r = atena::EvaluatePolicy(policy, ctx, ds->graphs, set, ds->objects_or_null(), eo);
-      if (!r.ok()) return Fail(r.message());
+      if (!r.ok()) return Fail(r.status());
       row[name] = {{"sr", r->mean.sr}, {"spl", r->mean.spl}, {"ne", r->mean.ne}, {"count", r->count}};
       char buf[160];
       std::snprintf(buf, sizeof buf, "  %s SR %.1f SPL %.1f", name.c_str(), r->mean.sr, r->mean.spl);
@@ -150,7 +150,7 @@ int main(int argc, char** argv) {
         meta.notes =
             "epoch " + std::to_string(e + 1) + ", " + val_split + " SR " + std::to_string(r->mean.sr);
         auto saved = atena::SaveCheckpoint(out, policy, tok, meta);
-        if (!saved.ok()) return Fail(saved.message());
+        if (!saved.ok()) return Fail(saved);
         row["saved"] = true;
       }
     }
@@ -160,5 +160,5 @@ int main(int argc, char** argv) {
   }
   std::cout << log.dump(2) << "\n";
   std::cerr << "atena-pretrain: best " << val_split << " SR " << best_sr << ", checkpoint " << out << "\n";
-  return 0;
+  return atena::app::kExitOk;
 }

@@ -1,11 +1,14 @@
 // atena-world: writes the embedded synthetic VLN world (houses, R2R and REVERIE episodes, object
 // boxes) in the real dataset formats, deterministically for a seed.
-// Exit codes: 0 written, 1 generation or write failure (message on stderr), 2 bad usage.
+// Exit codes: 0 written, 1 generation or write failure (message on stderr), 2 bad usage
+// (common/app/exit_codes.h).
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
 
+#include "common/app/exit_codes.h"
+#include "common/app/process_flags.h"
 #include "common/world/dataset_writer.h"
 #include "common/world/world_generator.h"
 #include "common/world/world_options.h"
@@ -76,40 +79,36 @@ int main(int argc, char** argv) {
   app.add_flag("--overwrite", overwrite, "Replace a dataset already in --out (only its dataset entries)");
   app.add_flag("--no-meta", no_meta, "Do not write DIR/meta/");
   app.add_flag("--quiet", quiet, "Print nothing on success");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
   o.write_meta = !no_meta;
   if (auto st = aw::ParseShiftKnobs(shifts, &o.shift); !st.ok()) {
     std::cerr << "atena-world: " << st.message() << "\n";
-    return 2;
+    return atena::app::kExitUsage;
   }
   if (auto st = aw::Validate(o); !st.ok()) {
     std::cerr << "atena-world: " << st.message() << "\n";
-    return 2;
+    return atena::app::kExitUsage;
   }
   if (threads < 0) {
     std::cerr << "atena-world: --threads must be >= 0, got " << threads << "\n";
-    return 2;
+    return atena::app::kExitUsage;
   }
 
   if (auto st = aw::CheckOutputDir(out, overwrite); !st.ok()) {
     std::cerr << "atena-world: " << st.message() << "\n";
-    return 1;
+    return atena::app::kExitRuntime;
   }
   const auto t0 = std::chrono::steady_clock::now();
   auto world = aw::GenerateWorld(o, threads);
   if (!world.ok()) {
     std::cerr << "atena-world: " << world.message() << "\n";
-    return 1;
+    return atena::app::kExitRuntime;
   }
   if (auto st = aw::WriteWorld(*world, out, overwrite); !st.ok()) {
     std::cerr << "atena-world: " << st.message() << "\n";
-    return 1;
+    return atena::app::kExitRuntime;
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!quiet) PrintSummary(*world, out, seconds);
-  return 0;
+  return atena::app::kExitOk;
 }
