@@ -6,7 +6,8 @@
 #      agents, each streaming the same number of episodes;
 #   3. bytes per Weights message (tensor payload) per parameter group.
 # Usage: deploy/bench-service.sh [episodes per agent, default 500]
-# Needs build/bin and $ATENA_DATA_DIR/{world,r2r.ckpt} (deploy/quickstart.sh makes them).
+# Needs build/bin and $ATENA_DATA_DIR/{world,r2r.ckpt} (deploy/quickstart.sh makes them). Every
+# process runs the R2R recipe, deploy/config/r2r.textproto; the flags below set what each step varies.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 n="${1:-500}"
@@ -14,16 +15,16 @@ data="${ATENA_DATA_DIR:-data}"
 bin=build/bin
 export ATENA_DATA_DIR="$data"
 export ATENA_DOMAIN_ID="${ATENA_DOMAIN_ID:-77}"
+export ATENA_STATE_DIR="${ATENA_STATE_DIR:-$data/state}"
 out="$data/bench_service"
 mkdir -p "$out"
 source deploy/service-lib.sh
-common=(--checkpoint "$data/r2r.ckpt")
-method=(--delta 0.3 --lambda 0.75 --gamma 0.1)
+common=(--config deploy/config/r2r.textproto --checkpoint "$data/r2r.ckpt")
 field() { grep -o "\"$2\": *[-0-9.e+]*" "$1" | head -n 1 | sed 's/.*: *//'; }
 block() { sed -n "/\"$2\"/,/}/p" "$1" | grep -o "\"$3\": *[-0-9.e+]*" | sed 's/.*: *//'; }
 
 echo "== 1. sync, self-labeled: episode end -> updated weights applied ($n episodes)"
-svc_start bench_learner "$bin/atena-learner" "${common[@]}" "${method[@]}" --sampling none \
+svc_start bench_learner "$bin/atena-learner" "${common[@]}" --sampling none \
   --summary "$out/latency_learner.json" --log-level warn
 "$bin/atena-agent" "${common[@]}" --world "$data/world" --max-episodes "$n" --mode sync \
   --summary "$out/latency_agent.json" --log-level warn > /dev/null
@@ -37,9 +38,10 @@ printf 'Weights payload: %s bytes per message (group all)\n' "$(field "$out/late
 echo "== 2. learner throughput, async agents, $n episodes each (uncertainty routing + scripted oracle)"
 for agents in 1 4 8; do
   total=$((agents * n))
-  svc_start bench_learner "$bin/atena-learner" "${common[@]}" "${method[@]}" --exit-after "$total" \
+  svc_start bench_learner "$bin/atena-learner" "${common[@]}" --exit-after "$total" \
     --summary "$out/tput_learner_$agents.json" --log-level warn
-  svc_start bench_oracle "$bin/atena-oracle" --world "$data/world" --log-level warn
+  svc_start bench_oracle "$bin/atena-oracle" --config deploy/config/r2r.textproto --world "$data/world" \
+    --log-level warn
   sleep 1
   pids=()
   for i in $(seq "$agents"); do
@@ -59,7 +61,7 @@ done
 
 echo "== 3. Weights payload per adapted group (one self-labeled episode each)"
 for group in all body head norm; do
-  svc_start bench_learner "$bin/atena-learner" "${common[@]}" "${method[@]}" --sampling none --group "$group" \
+  svc_start bench_learner "$bin/atena-learner" "${common[@]}" --sampling none --group "$group" \
     --summary "$out/size_$group.json" --log-level warn
   "$bin/atena-agent" "${common[@]}" --world "$data/world" --max-episodes 20 --mode sync --log-level warn > /dev/null
   svc_stop bench_learner

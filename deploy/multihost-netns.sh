@@ -29,13 +29,14 @@ ip -n atena_b addr add 10.77.0.2/24 dev atena_vb
 for ns in atena_a atena_b; do ip -n "$ns" link set lo up; done
 ip -n atena_a link set atena_va up
 ip -n atena_b link set atena_vb up
-mh=(--dds-profile atena_multihost --discovery-server 10.77.0.1:11811 --log-level warn)
+# The R2R recipe for every process, with the multi-host participant.
+mh=(--config "$PWD/deploy/config/r2r.textproto" --dds-profile atena_multihost --discovery-server 10.77.0.1:11811
+  --log-level warn)
 logs="$data/logs"
 mkdir -p "$logs"
 ip netns exec atena_a fastdds discovery -i 0 -l 10.77.0.1 -p 11811 > "$logs/netns_discovery.log" 2>&1 &
 sleep 1
-ip netns exec atena_a "$bin/atena-learner" --checkpoint "$data/r2r.ckpt" --delta 0.3 --lambda 0.75 --gamma 0.1 \
-  "${mh[@]}" > "$logs/netns_learner.log" 2>&1 &
+ip netns exec atena_a "$bin/atena-learner" --checkpoint "$data/r2r.ckpt" "${mh[@]}" > "$logs/netns_learner.log" 2>&1 &
 ip netns exec atena_a "$bin/atena-oracle" --world "$data/world" "${mh[@]}" > "$logs/netns_oracle.log" 2>&1 &
 ip netns exec atena_b "$bin/atena-agent" --checkpoint "$data/r2r.ckpt" --world "$data/world" --max-episodes "$n" \
   "${mh[@]}" --summary "$data/netns_agent.json"

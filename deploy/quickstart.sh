@@ -5,6 +5,8 @@
 # processes over Fast DDS (loopback only) — on the unseen houses, once with the base policy
 # (no adaptation) and once with ATENA, and print the comparison. Every process it starts is
 # stopped before it exits. Logs: $ATENA_DATA_DIR/logs. DDS domain: $ATENA_DOMAIN_ID (default 0).
+# The method's settings are deploy/config/r2r.textproto's (every process reads it with --config);
+# the data paths come from $ATENA_DATA_DIR, by flag.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./deploy/install-deps.sh
@@ -15,6 +17,8 @@ world="$data/world"
 ckpt="$data/r2r.ckpt"
 mkdir -p "$data"
 export ATENA_DATA_DIR="$data"
+export ATENA_STATE_DIR="${ATENA_STATE_DIR:-$data/state}"  # default summaries, journals, learner state
+cfg=deploy/config/r2r.textproto
 source deploy/service-lib.sh
 if [ ! -f "$world/connectivity/scans.txt" ]; then
   echo "== generating the embedded world in $world"
@@ -35,15 +39,16 @@ if [ ! -f "$ckpt" ]; then
   "$bin/atena-pretrain" --world "$world" --task r2r --epochs 8 --out "$ckpt" > "$data/pretrain_r2r.json"
 fi
 
-# One streamed run over DDS: learner (METHOD) + scripted oracle + a sync agent, seed 1.
+# One streamed run over DDS: learner (METHOD) + scripted oracle + a sync agent, with the seed,
+# split and mode of $cfg.
 run_service() {
   local method="$1"
   echo "== $method: atena-learner + atena-oracle + atena-agent over DDS (domain ${ATENA_DOMAIN_ID:-0})"
-  svc_start "learner_$method" "$bin/atena-learner" --checkpoint "$ckpt" --method "$method" --seed 1 \
-    --delta 0.3 --lambda 0.75 --gamma 0.1 --summary "$data/quickstart_learner_$method.json"
-  svc_start "oracle_$method" "$bin/atena-oracle" --world "$world" --seed 1 \
+  svc_start "learner_$method" "$bin/atena-learner" --config "$cfg" --checkpoint "$ckpt" --method "$method" \
+    --summary "$data/quickstart_learner_$method.json"
+  svc_start "oracle_$method" "$bin/atena-oracle" --config "$cfg" --world "$world" \
     --summary "$data/quickstart_oracle_$method.json"
-  "$bin/atena-agent" --checkpoint "$ckpt" --world "$world" --split val_unseen --mode sync --seed 1 \
+  "$bin/atena-agent" --config "$cfg" --checkpoint "$ckpt" --world "$world" \
     --predictions "$data/quickstart_preds_$method.json" --summary "$data/quickstart_agent_$method.json" \
     2>"$ATENA_LOG_DIR/agent_$method.log"
   svc_stop "learner_$method"
