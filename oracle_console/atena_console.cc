@@ -17,11 +17,15 @@
 #include "common/app/logging.h"
 #include "common/app/process_flags.h"
 #include "common/app/signals.h"
+#include "common/config/config_flags.h"
+#include "common/config/convert.h"
+#include "common/config/state_dir.h"
 #include "common/dds/dds_channel.h"
 #include "common/nav/experiment.h"
 #include "oracle_console/console_app.h"
 #include "oracle_console/keymap.h"
 #include "oracle_console/label_desk.h"
+#include "oracle_console/oracle_config.h"
 #include "oracle_console/oracle_service.h"
 #include "oracle_console/ui/screen.h"
 
@@ -30,61 +34,66 @@ namespace {
 namespace app = atena::app;
 namespace console = atena::console;
 
-// Everything the command line sets. A configuration file fills the same struct (flags override).
-struct ConsoleFlags {
+using atena::config::FlagTable;
+const FlagTable kConsoleFlags = atena::config::Concat(
+    {{{"--id", "console.id", "Labeler id, unique per console (empty: console-<pid>)"},
+      {"--grace", "console.grace_s", "Seconds a decision waits in the outbox (undo)"},
+      {"--journal", "console.journal", "Decision journal (empty: <state-dir>/atena-console-<id>.journal)"},
+      {"--history", "console.history", "Decisions kept visible"}},
+     atena::config::DataFlagRows(),
+     {{"--flip-rate", "oracle.flip_rate", "--scripted: probability of a wrong label"},
+      {"--latency-mean", "oracle.latency_mean_s", "--scripted: mean answer delay in seconds"},
+      {"--seed", "seed", "--scripted: experiment seed"}},
+     atena::config::DdsFlagRows(),
+     atena::config::LogFlagRows()});
+
+int Fail(const atena::Status& s) { return app::Fail("atena-console", s); }
+
+// What a run needs: the effective configuration, and what only the command line says.
+struct ConsoleRun {
+  atena::proto::Deployment cfg;
   console::DeskOptions desk;
-  bool print_keys = false, scripted = false;
-  app::DataFlags data;
-  app::DdsFlags dds;
-  app::LogFlags log;
-  atena::OracleConfig oracle;  // --scripted only
-  uint64_t seed = 1;           // --scripted only
+  bool print_keys = false, scripted = false, print_config = false;
 };
 
-// Parses the command line into `f`. Returns the exit code when the process ends here: 0 after
-// --help, 2 (usage) for anything CLI11 refuses.
-std::optional<int> ParseFlags(int argc, char** argv, ConsoleFlags* f) {
+// Parses the command line over the configuration into `r`. Returns the exit code when the
+// process ends here: 0 after --help, 2 (usage) for a bad flag or configuration.
+std::optional<int> ParseFlags(int argc, char** argv, ConsoleRun* r) {
   CLI::App cli{"ATENA oracle console: label the episodes the agent was unsure of"};
-  cli.footer(app::kExitCodeHelp);
-  cli.add_option("--id", f->desk.labeler_id, "Labeler id (unique per console)");
-  cli.add_option("--grace", f->desk.grace_s, "Seconds a decision waits in the outbox (undo)")
-      ->capture_default_str();
-  cli.add_option("--journal", f->desk.journal_path, "Decision journal (default: atena-console-<id>.journal)");
-  cli.add_flag("--print-keys", f->print_keys, "Print the key list as a Markdown table and exit");
-  cli.add_flag("--scripted", f->scripted,
+  atena::config::ConfigFlags flags;
+  if (atena::Status st = flags.Register(cli, kConsoleFlags); !st.ok()) return Fail(st);
+  cli.add_flag("--print-keys", r->print_keys, "Print the key list as a Markdown table and exit");
+  cli.add_flag("--scripted", r->scripted,
                "Answer from ground truth without a terminal (needs --world or real data)");
-  app::AddDataFlags(cli, &f->data);
-  cli.add_option("--flip-rate", f->oracle.flip_rate, "--scripted: probability of a wrong label")
-      ->capture_default_str();
-  cli.add_option("--latency-mean", f->oracle.latency_mean_s, "--scripted: mean answer delay in seconds")
-      ->capture_default_str();
-  cli.add_option("--seed", f->seed, "--scripted: experiment seed")->capture_default_str();
-  app::AddDdsFlags(cli, &f->dds);
-  app::AddLogFlags(cli, &f->log);
-  try {
-    cli.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    // CLI11's own exit codes (100+) would blur the convention: every usage error is 2.
-    return cli.exit(e) == 0 ? app::kExitOk : app::kExitUsage;
-  }
+  if (auto code = app::ParseCommandLine(cli, argc, argv)) return *code;
+  auto cfg = flags.Resolve();
+  if (!cfg.ok()) return Fail(cfg.status());
+  r->cfg = std::move(cfg).value();
+  r->print_config = flags.print_config();
   return std::nullopt;
 }
 
-// The defaults that depend on other flags, then the checks no single flag can make.
-atena::Status CompleteFlags(ConsoleFlags* f) {
-  if (f->log.file.empty() && !f->scripted) f->log.file = "atena-console-" + f->desk.labeler_id + ".log";
-  if (f->desk.journal_path.empty()) f->desk.journal_path = "atena-console-" + f->desk.labeler_id + ".journal";
-  if (atena::Status st = console::ValidateDeskOptions(f->desk); !st.ok())
-    return atena::Status::InvalidArgument(st.message());
-  if (f->scripted && f->data.world.empty() && f->data.connectivity.empty())
+// The defaults that depend on other fields (the id, the state directory), then the checks no
+// single field can make.
+atena::Status CompleteFlags(ConsoleRun* r) {
+  atena::proto::Console& c = *r->cfg.mutable_console();
+  if (c.id().empty()) c.set_id("console-" + std::to_string(::getpid()));
+  c.set_journal(
+      atena::config::PathOrDefault(c.journal(), r->cfg.state_dir(), "atena-console-" + c.id() + ".journal"));
+  // The terminal is the screen: an interactive console logs to a file.
+  if (r->cfg.log().file().empty() && !r->scripted)
+    r->cfg.mutable_log()->set_file(
+        atena::config::PathOrDefault("", r->cfg.state_dir(), "atena-console-" + c.id() + ".log"));
+  r->desk = atena::ToDeskOptions(c);
+  ATENA_RETURN_IF_ERROR(console::ValidateDeskOptions(r->desk));
+  ATENA_RETURN_IF_ERROR(
+      atena::ValidateOracleConfig(atena::config::ToOracleConfig(r->cfg.oracle(), r->cfg.seed())));
+  const bool has_data = !r->cfg.data().world().empty() || !r->cfg.data().connectivity().empty();
+  if (has_data) ATENA_RETURN_IF_ERROR(atena::config::ToDatasetSpec(r->cfg.data()).status());
+  if (r->scripted && !has_data)
     return atena::Status::InvalidArgument(
         "--scripted needs the dataset (--world DIR, or --connectivity with --train/--val)");
   return atena::Status::Ok();
-}
-
-int Fail(const atena::Status& s) {
-  std::cerr << "atena-console: " << s.message() << "\n";
-  return app::ExitCodeFor(s);
 }
 
 void PrintKeys() {
@@ -92,23 +101,21 @@ void PrintKeys() {
   for (const auto& b : console::kKeymap) std::printf("| `%s` | %s |\n", b.name, b.help);
 }
 
-int RunScripted(const ConsoleFlags& f, const atena::Dataset& ds, const atena::OraclePorts& ports,
+int RunScripted(const ConsoleRun& r, const atena::Dataset& ds, const atena::OraclePorts& ports,
                 const std::atomic<bool>& stop) {
-  atena::OracleConfig oc = f.oracle;
-  oc.seed = atena::SeedsFor(f.seed).oracle;
+  const atena::OracleConfig oc = atena::config::ToOracleConfig(r.cfg.oracle(), r.cfg.seed());
   atena::OracleServiceOptions oo;
-  oo.labeler_id = f.desk.labeler_id;
-  auto run = atena::RunScriptedOracle(ds, f.data.split, oc, oo, ports, stop);
+  oo.labeler_id = r.desk.labeler_id;
+  auto run = atena::RunScriptedOracle(ds, r.cfg.data().split(), oc, oo, ports, stop);
   if (!run.ok()) return Fail(run.status());
   const atena::OracleStats s = *run;
   std::printf("%s: %ld requests, %ld answered\n", oo.labeler_id.c_str(), s.requests, s.answered);
   return app::kExitOk;
 }
 
-int RunInteractive(const ConsoleFlags& f, const atena::Dataset* ds, int domain,
-                   const atena::OraclePorts& ports, atena::Reader<atena::StatusMsg>* learner_status,
-                   const std::atomic<bool>& stop) {
-  auto desk = console::LabelDesk::Open(f.desk, console::Clock::now());
+int RunInteractive(const ConsoleRun& r, const atena::Dataset* ds, int domain, const atena::OraclePorts& ports,
+                   atena::Reader<atena::StatusMsg>* learner_status, const std::atomic<bool>& stop) {
+  auto desk = console::LabelDesk::Open(r.desk, console::Clock::now());
   if (!desk.ok()) return Fail(desk.status());
   for (const auto& w : (*desk)->warnings()) spdlog::warn("journal: {}", w);
   console::ConsoleAppOptions o;
@@ -124,25 +131,27 @@ int RunInteractive(const ConsoleFlags& f, const atena::Dataset* ds, int domain,
 
 int main(int argc, char** argv) {
   app::SignalStop signals;  // first: before any thread
-  ConsoleFlags f;
-  f.desk.labeler_id = "console-" + std::to_string(::getpid());
-  if (auto rc = ParseFlags(argc, argv, &f)) return *rc;
-  if (f.print_keys) {
+  ConsoleRun r;
+  if (auto rc = ParseFlags(argc, argv, &r)) return *rc;
+  if (r.print_keys) {
     PrintKeys();
     return app::kExitOk;
   }
-  if (atena::Status st = CompleteFlags(&f); !st.ok()) return Fail(st);
-  if (atena::Status st = app::SetupLogging("console", f.log.level, f.log.file); !st.ok()) return Fail(st);
+  if (atena::Status st = CompleteFlags(&r); !st.ok()) return Fail(st);
+  if (r.print_config)
+    return app::PrintConfig("atena-console", r.cfg, {"data", "dds", "log", "oracle", "console"});
+  if (atena::Status st = atena::config::CreateStateDir(r.cfg.state_dir()); !st.ok()) return Fail(st);
+  if (atena::Status st = app::SetupLogging("console", r.cfg.log()); !st.ok()) return Fail(st);
 
   // The map needs the scans' connectivity; the labeler never needs (or sees) the episodes' goals.
   std::optional<atena::Dataset> ds;
-  if (!f.data.world.empty() || !f.data.connectivity.empty()) {
-    auto loaded = app::LoadData(f.data);
+  if (!r.cfg.data().world().empty() || !r.cfg.data().connectivity().empty()) {
+    auto loaded = atena::config::LoadData(r.cfg.data());
     if (!loaded.ok()) return Fail(loaded.status());
     ds = std::move(loaded).value();
   }
 
-  auto nopt = app::ResolveDds(f.dds, "atena-console " + f.desk.labeler_id);
+  auto nopt = app::ToNodeOptions(r.cfg.dds(), "atena-console " + r.desk.labeler_id);
   if (!nopt.ok()) return Fail(nopt.status());
   auto node = atena::dds::Node::Create(*nopt);
   if (!node.ok()) return Fail(node.status());
@@ -154,6 +163,6 @@ int main(int argc, char** argv) {
     if (!s.ok()) return Fail(s);
   const atena::OraclePorts ports{*rr, *lw, *sw};
 
-  if (f.scripted) return RunScripted(f, *ds, ports, signals.flag());
-  return RunInteractive(f, ds ? &*ds : nullptr, nopt->domain_id, ports, *sr, signals.flag());
+  if (r.scripted) return RunScripted(r, *ds, ports, signals.flag());
+  return RunInteractive(r, ds ? &*ds : nullptr, nopt->domain_id, ports, *sr, signals.flag());
 }

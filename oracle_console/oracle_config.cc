@@ -10,4 +10,13 @@ OracleServiceOptions ToOracleServiceOptions(const proto::Oracle& o) {
   return s;
 }
 
+console::DeskOptions ToDeskOptions(const proto::Console& c) {
+  console::DeskOptions d;
+  d.labeler_id = c.id();
+  d.grace_s = c.grace_s();
+  d.journal_path = c.journal();
+  d.history = static_cast<size_t>(c.history());
+  return d;
+}
+
 }  // namespace atena

@@ -9,5 +9,8 @@
 namespace atena {
 
 OracleServiceOptions ToOracleServiceOptions(const proto::Oracle& o);
+// The id and journal as configured: atena-console fills their defaults (console-<pid>, a journal
+// in the state directory) before converting.
+console::DeskOptions ToDeskOptions(const proto::Console& c);
 
 }  // namespace atena

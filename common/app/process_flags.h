@@ -11,7 +11,6 @@
 #include "common/checkpoint/checkpoint.h"
 #include "common/core/status.h"
 #include "common/dds/node.h"
-#include "common/nav/dataset.h"
 #include "common/nav/observation.h"
 #include "proto/config.pb.h"
 
@@ -37,30 +36,5 @@ Status SetupLogging(const std::string& process, const proto::Log& log, const std
 // Errors (InvalidArgument) when the checkpoint's candidate-feature width differs from what the
 // data produces.
 Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& policy);
-
-// Legacy flags of atena-console until it reads the configuration (then these go).
-struct DdsFlags {
-  int domain = -1;  // -1: $ATENA_DOMAIN_ID, else 0
-  std::string profiles_file;
-  std::string profile = "atena_loopback";
-  std::string discovery_server;
-};
-void AddDdsFlags(CLI::App& app, DdsFlags* f);
-Result<dds::NodeOptions> ResolveDds(const DdsFlags& f, const std::string& name);
-
-struct DataFlags {
-  std::string world, connectivity, train, val, bbox;
-  std::string task = "r2r";
-  std::string split = "val_unseen";
-  int holdout = 0;
-};
-void AddDataFlags(CLI::App& app, DataFlags* f);
-Result<Dataset> LoadData(const DataFlags& f);
-
-struct LogFlags {
-  std::string level = "info";
-  std::string file;
-};
-void AddLogFlags(CLI::App& app, LogFlags* f);
 
 }  // namespace atena::app

@@ -37,7 +37,7 @@ class ConfigProcessTest : public ::testing::Test {
 };
 
 TEST_F(ConfigProcessTest, PrintConfigReadsBackTheSameInEveryMain) {
-  for (const char* bin : {"atena-learner", "atena-agent", "atena-oracle", "atena-bench"}) {
+  for (const char* bin : {"atena-learner", "atena-agent", "atena-oracle", "atena-bench", "atena-console"}) {
     std::string first, second;
     std::vector<std::string> args{"--config", Config(), "--seed", "7", "--print-config"};
     if (std::string(bin) != "atena-learner") args.insert(args.end(), {"--world", "w"});  // a relative path
@@ -80,7 +80,10 @@ TEST_F(ConfigProcessTest, UsageErrorsExitTwoAndRuntimeErrorsOne) {
       << out;
   EXPECT_TRUE(Contains(out, dir_.file("bad.textproto") + ":3:")) << out;
   EXPECT_TRUE(Contains(out, "lamda")) << out;
-  EXPECT_EQ(Run("atena-learner", {}, &out), app::kExitUsage) << out;  // no checkpoint at all
+  EXPECT_EQ(Run("atena-console", {"--grace", "-1"}, &out), app::kExitUsage) << out;
+  EXPECT_TRUE(Contains(out, "--grace: console.grace_s: value -1 must be >= 0")) << out;
+  EXPECT_EQ(Run("atena-console", {"--scripted"}, &out), app::kExitUsage) << out;  // no dataset
+  EXPECT_EQ(Run("atena-learner", {}, &out), app::kExitUsage) << out;              // no checkpoint at all
   EXPECT_TRUE(Contains(out, "checkpoint")) << out;
 
   EXPECT_EQ(Run("atena-learner", {"--config", Config(), "--checkpoint", dir_.file("missing.ckpt")}, &out),
@@ -124,6 +127,14 @@ TEST(ConfigDefaults, RoleOptionsEqualTheSchema) {
   EXPECT_EQ(o.labeler_id, eo.labeler_id);
   EXPECT_EQ(o.status_period_s, eo.status_period_s);
   EXPECT_EQ(o.journal_path, eo.journal_path);
+
+  // The console's id and journal default to what only the main knows (its pid, the state
+  // directory): the schema leaves them empty.
+  const console::DeskOptions c = ToDeskOptions(d.console()), ec;
+  EXPECT_EQ(c.grace_s, ec.grace_s);
+  EXPECT_EQ(c.history, ec.history);
+  EXPECT_EQ(c.journal_path, ec.journal_path);
+  EXPECT_TRUE(c.labeler_id.empty());
 }
 
 }  // namespace

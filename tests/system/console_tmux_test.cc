@@ -75,9 +75,10 @@ TEST(ConsoleTmux, LabelsTypedInTheConsoleAreExactlyTheOnesApplied) {
                              dir.file("l.json"), "--log-level", "info"},
                             dir.file("l.log"), env));
   Tmux tmux("atena_console_test_" + std::to_string(::getpid()));
-  ASSERT_TRUE(tmux.Start("cd " + dir.path() + " && LANG=C.UTF-8 ATENA_DOMAIN_ID=160 " +
-                         std::string(ATENA_BIN_DIR) + "/atena-console --id console-t --grace 1 --world " +
-                         world + "; sleep 30"));
+  // Its own state directory: the journal and log must not outlive the test (nor meet another run's).
+  ASSERT_TRUE(tmux.Start("cd " + dir.path() + " && LANG=C.UTF-8 ATENA_DOMAIN_ID=160 ATENA_STATE_DIR=" +
+                         dir.file("state") + " " + std::string(ATENA_BIN_DIR) +
+                         "/atena-console --id console-t --grace 1 --world " + world + "; sleep 30"));
   ASSERT_TRUE(agent.Start("atena-agent",
                           {"--checkpoint", ckpt, "--world", world, "--id", "agent-t", "--max-episodes", "3",
                            "--summary", dir.file("a.json"), "--sync-timeout", "120"},
