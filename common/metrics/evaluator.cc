@@ -160,6 +160,12 @@ const std::vector<std::string>& MetricNames(Task task) {
   return task == Task::kR2R ? kR2R : kReverie;
 }
 
+const std::vector<std::string>& HeadlineMetricNames(Task task) {
+  static const std::vector<std::string> kR2R = {"sr", "spl", "ne", "tl", "osr", "ndtw"};
+  static const std::vector<std::string> kReverie = {"sr", "spl", "tl", "osr", "rgs", "rgspl"};
+  return task == Task::kR2R ? kR2R : kReverie;
+}
+
 Result<EvalResult> Evaluate(const GraphSet& graphs, const EpisodeSet& episodes,
                             const std::vector<Prediction>& preds, const ObjectIndex* objects) {
   const bool reverie = episodes.task == Task::kReverie;

@@ -44,6 +44,9 @@ struct EvalResult {
 // Metric keys reported for `task`: r2r → tl ne sr osr spl ndtw sdtw cls;
 // reverie → tl sr osr spl rgs rgspl.
 const std::vector<std::string>& MetricNames(Task task);
+// The subset a one-line report or a results table shows, in reading order: r2r → sr spl ne tl
+// osr ndtw; reverie → sr spl tl osr rgs rgspl (atena-eval --line, atena-bench's table).
+const std::vector<std::string>& HeadlineMetricNames(Task task);
 
 // Scores `preds` (one per instr_id, any subset of the episodes, at least one). Each trajectory
 // must start at its episode's start viewpoint and move only along edges of the scan's graph

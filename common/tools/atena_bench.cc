@@ -57,19 +57,11 @@ const FlagTable kBenchFlags = atena::config::Concat(
       {"--json", "bench.json", "Write every run and the summary as JSON"},
       {"--csv", "bench.csv", "Write one CSV row per run"}}});
 
-// Metric values of one result, keyed as in atena-eval plus the run statistics.
-nlohmann::json Row(const ExperimentResult& r, atena::Task task) {
-  nlohmann::json j;
-  const auto& m = r.eval.mean;
-  j["tl"] = m.tl;
-  j["ne"] = m.ne;
-  j["sr"] = m.sr;
-  j["osr"] = m.osr;
-  j["spl"] = m.spl;
-  if (task == atena::Task::kReverie) {
-    j["rgs"] = m.rgs;
-    j["rgspl"] = m.rgspl;
-  }
+// Metric values of one result, keyed as in atena-eval (every metric of the task), plus the run
+// statistics.
+nlohmann::json Row(const ExperimentResult& r) {
+  nlohmann::json j = atena::EvalResultToJson(r.eval, /*per_episode=*/false);
+  j.erase("count");
   j["active_episodes_pct"] = r.active_episodes_pct();
   j["active_steps_pct"] = r.active_steps_pct();
   j["self_labeled"] = r.self_episodes;
@@ -230,9 +222,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> labels;
   for (const auto& j : jobs)
     if (std::find(labels.begin(), labels.end(), j.label) == labels.end()) labels.push_back(j.label);
-  const bool rev = task == atena::Task::kReverie;
-  std::vector<std::string> cols = {"tl", "ne", "sr", "osr", "spl"};
-  if (rev) cols = {"tl", "sr", "osr", "spl", "rgs", "rgspl"};
+  std::vector<std::string> cols = atena::HeadlineMetricNames(task);
   for (const char* c : {"active_episodes_pct", "active_steps_pct", "self_acc_all", "nav_ms", "adapt_ms"})
     cols.push_back(c);
   nlohmann::json summary = nlohmann::json::array();
@@ -250,7 +240,7 @@ int main(int argc, char** argv) {
     for (const auto& c : cols) {
       std::vector<double> v;
       for (const auto& j : jobs)
-        if (j.label == label) v.push_back(Row(j.result, task)[c].get<double>());
+        if (j.label == label) v.push_back(Row(j.result)[c].get<double>());
       double mean = 0, var = 0;
       for (double x : v) mean += x;
       mean /= v.size();
@@ -272,7 +262,7 @@ int main(int argc, char** argv) {
     all["summary"] = summary;
     nlohmann::json runs = nlohmann::json::array();
     for (const auto& j : jobs) {
-      nlohmann::json r = Row(j.result, task);
+      nlohmann::json r = Row(j.result);
       r["label"] = j.label;
       r["seed"] = j.seed;
       r["lambda"] = j.cfg.adapt.lambda;
@@ -290,7 +280,7 @@ int main(int argc, char** argv) {
     for (const auto& c : cols) csv << "," << c;
     csv << "\n";
     for (const auto& j : jobs) {
-      auto r = Row(j.result, task);
+      auto r = Row(j.result);
       csv << '"' << j.label << "\"," << j.seed;
       for (const auto& c : cols) csv << "," << r[c].get<double>();
       csv << "\n";

@@ -38,8 +38,8 @@ int main(int argc, char** argv) {
   }
   const nlohmann::json j = atena::EvalResultToJson(*result, per_episode);
   if (line) {
-    for (const char* m : {"sr", "spl", "ne", "tl", "osr", "ndtw", "rgs", "rgspl"})
-      if (j.contains(m)) std::printf("%s %6.2f  ", m, j[m].get<double>());
+    for (const std::string& m : atena::HeadlineMetricNames(files.task))
+      std::printf("%s %6.2f  ", m.c_str(), j[m].get<double>());
     std::printf("(%d episodes)\n", j["count"].get<int>());
     return atena::app::kExitOk;
   }
