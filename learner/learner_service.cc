@@ -202,6 +202,7 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
     return;
   }
   LabelRequestMsg req;
+  req.slot = AcquireSlot();
   req.agent_id = t.agent_id;
   req.episode_uid = t.episode_uid;
   req.learner_id = options_.learner_id;
@@ -227,6 +228,7 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
   }
   Key key{t.agent_id, t.episode_uid};
   Pending& p = pending_[key];
+  p.slot = req.slot;
   p.model_id = model_id;
   p.deadline = st.ok() ? Clock::now() + Seconds(options_.label_timeout_s) : Clock::now();
   p.traj = std::move(t);
@@ -243,7 +245,7 @@ void LearnerService::HandleLabel(const LabelMsg& l) {
   }
   Pending p = std::move(it->second);
   pending_.erase(it);
-  CloseRequest(l.agent_id, l.episode_uid, l.labeler_id);  // consoles drop it from their queues
+  CloseRequest(p.slot, l.agent_id, l.episode_uid, l.labeler_id);  // consoles drop it from their queues
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
     ++stats_.human_answered;
@@ -254,8 +256,21 @@ void LearnerService::HandleLabel(const LabelMsg& l) {
   if (mr.ok()) Finish(*mr, p.model_id, p.traj, l.success, AckRoute::kHuman);
 }
 
-void LearnerService::CloseRequest(const std::string& agent_id, uint64_t uid, const std::string& by) {
+uint32_t LearnerService::AcquireSlot() {
+  for (uint32_t i = 0; i < slots_.size(); ++i)
+    if (!slots_[i]) {
+      slots_[i] = true;
+      return i;
+    }
+  slots_.push_back(true);
+  return static_cast<uint32_t>(slots_.size() - 1);
+}
+
+void LearnerService::CloseRequest(uint32_t slot, const std::string& agent_id, uint64_t uid,
+                                  const std::string& by) {
+  if (slot < slots_.size()) slots_[slot] = false;
   LabelRequestMsg closed;
+  closed.slot = slot;
   closed.agent_id = agent_id;
   closed.episode_uid = uid;
   closed.open = false;
@@ -278,7 +293,7 @@ void LearnerService::ExpireHuman(Clock::time_point now) {
     }
     Pending p = std::move(it->second);
     it = pending_.erase(it);
-    CloseRequest(p.traj.agent_id, p.traj.episode_uid, "timeout");
+    CloseRequest(p.slot, p.traj.agent_id, p.traj.episode_uid, "timeout");
     auto mr = ModelFor(p.traj.agent_id);
     if (!mr.ok()) continue;
     spdlog::warn("learner: no label for {} (agent {}) within {} s; {}", p.traj.traj.instr_id, p.traj.agent_id,

@@ -108,6 +108,7 @@ class LearnerService {
   struct Pending {
     TrajectoryMsg traj;
     std::string model_id;
+    uint32_t slot = 0;  // LabelRequest instance
     std::chrono::steady_clock::time_point deadline;
   };
   using Key = std::pair<std::string, uint64_t>;
@@ -116,7 +117,9 @@ class LearnerService {
   void HandleTrajectory(TrajectoryMsg&& m);
   void HandleLabel(const LabelMsg& l);
   void HandlePeer(const StatusMsg& s);
-  void CloseRequest(const std::string& agent_id, uint64_t uid, const std::string& by);
+  // The lowest free LabelRequest slot (bounded by the peak number of open requests).
+  uint32_t AcquireSlot();
+  void CloseRequest(uint32_t slot, const std::string& agent_id, uint64_t uid, const std::string& by);
   void ExpireHuman(std::chrono::steady_clock::time_point now);
   // The model serving `agent_id`'s episodes, and its id.
   Result<Model*> ModelFor(const std::string& agent_id);
@@ -143,6 +146,7 @@ class LearnerService {
   Wakeup wake_;
   std::map<std::string, Model> models_;
   std::map<Key, Pending> pending_;
+  std::vector<bool> slots_;  // LabelRequest slots in use
   mutable std::mutex stats_mu_;
   LearnerStats stats_;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();

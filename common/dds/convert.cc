@@ -142,11 +142,13 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w) {
 
 void ToWire(const LabelRequestMsg& m, wire::LabelRequest* out) {
   out->schema_version(kWireSchemaVersion);
+  out->learner_id(m.learner_id);
+  out->slot(m.slot);
   out->agent_id(m.agent_id);
   out->episode_uid(m.episode_uid);
   out->open(m.open);
   out->closed_by(m.closed_by);
-  out->learner_id(m.learner_id);
+  out->learner_epoch(m.learner_epoch);
   out->dataset(TaskName(m.dataset));
   out->instr_id(m.instr_id);
   out->scan(m.scan);
@@ -164,11 +166,15 @@ Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w) {
   const std::string who =
       "LabelRequest for '" + w.agent_id() + "' episode " + std::to_string(w.episode_uid());
   if (w.agent_id().empty()) return Status::Error(who + ": empty agent_id");
+  if (w.learner_id().empty()) return Status::Error(who + ": empty learner_id");
   LabelRequestMsg m;
   KeyFromWire(w, &m);
+  m.agent_id = w.agent_id();
+  m.episode_uid = w.episode_uid();
   m.open = w.open();
   m.closed_by = w.closed_by();
-  if (!m.open) return m;  // a closing notice carries only the key
+  m.learner_epoch = w.learner_epoch();
+  if (!m.open) return m;  // a closing notice carries only the key and the episode
   if (w.instr_id().empty()) return Status::Error(who + ": empty instr_id");
   if (w.path().empty()) return Status::Error(who + ": empty path");
   if (w.path().size() > kMaxSteps + 1 || w.step_confidence().size() > kMaxSteps)
@@ -177,7 +183,6 @@ Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w) {
     return Status::Error(who + ": non-finite values");
   const Result<Task> dataset = ParseTask(w.dataset());
   if (!dataset.ok()) return Status::Error(who + ": dataset: " + dataset.message());
-  m.learner_id = w.learner_id();
   m.dataset = *dataset;
   m.instr_id = w.instr_id();
   m.scan = w.scan();
@@ -218,6 +223,7 @@ void ToWire(const WeightsMsg& m, wire::Weights* out) {
   out->schema_version(kWireSchemaVersion);
   out->model_id(m.model_id);
   out->learner_id(m.learner_id);
+  out->epoch(m.epoch);
   out->version(m.weights.version);
   out->tensors().resize(m.weights.names.size());
   for (size_t i = 0; i < m.weights.names.size(); ++i) {
@@ -239,6 +245,7 @@ Result<WeightsMsg> FromWire(const wire::Weights& w) {
   WeightsMsg m;
   m.model_id = w.model_id();
   m.learner_id = w.learner_id();
+  m.epoch = w.epoch();
   m.weights.version = w.version();
   m.weights.names.reserve(w.tensors().size());
   m.weights.values.reserve(w.tensors().size());
@@ -262,6 +269,10 @@ void ToWire(const AckMsg& m, wire::EpisodeAck* out) {
   out->weights_version(m.weights_version);
   out->updated(m.updated);
   out->route(static_cast<uint8_t>(m.route));
+  out->pending(m.pending);
+  out->duplicate(m.duplicate);
+  out->learner_id(m.learner_id);
+  out->learner_epoch(m.learner_epoch);
 }
 
 Result<AckMsg> FromWire(const wire::EpisodeAck& w) {
@@ -274,12 +285,43 @@ Result<AckMsg> FromWire(const wire::EpisodeAck& w) {
   m.weights_version = w.weights_version();
   m.updated = w.updated();
   m.route = static_cast<AckRoute>(w.route());
+  m.pending = w.pending();
+  m.duplicate = w.duplicate();
+  m.learner_id = w.learner_id();
+  m.learner_epoch = w.learner_epoch();
+  return m;
+}
+
+void ToWire(const LabelAckMsg& m, wire::LabelAck* out) {
+  out->schema_version(kWireSchemaVersion);
+  out->labeler_id(m.labeler_id);
+  out->agent_id(m.agent_id);
+  out->episode_uid(m.episode_uid);
+  out->outcome(static_cast<uint8_t>(m.outcome));
+  out->learner_id(m.learner_id);
+  out->learner_epoch(m.learner_epoch);
+}
+
+Result<LabelAckMsg> FromWire(const wire::LabelAck& w) {
+  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "LabelAck"));
+  if (w.labeler_id().empty() || w.agent_id().empty())
+    return Status::Error("LabelAck for episode " + std::to_string(w.episode_uid()) +
+                         ": empty labeler_id or agent_id");
+  if (w.outcome() > 2) return Status::Error("LabelAck: unknown outcome " + std::to_string(w.outcome()));
+  LabelAckMsg m;
+  KeyFromWire(w, &m);
+  m.agent_id = w.agent_id();
+  m.episode_uid = w.episode_uid();
+  m.outcome = static_cast<LabelOutcome>(w.outcome());
+  m.learner_id = w.learner_id();
+  m.learner_epoch = w.learner_epoch();
   return m;
 }
 
 void ToWire(const StatusMsg& m, wire::Status* out) {
   out->schema_version(kWireSchemaVersion);
   out->id(m.id);
+  out->instance(m.instance);
   out->role(m.role);
   out->health(m.health);
   out->detail(m.detail);
@@ -298,6 +340,7 @@ Result<StatusMsg> FromWire(const wire::Status& w) {
   if (w.id().empty()) return Status::Error("Status: empty id");
   StatusMsg m;
   KeyFromWire(w, &m);
+  m.instance = w.instance();
   m.role = w.role();
   m.health = w.health();
   m.detail = w.detail();
@@ -310,12 +353,13 @@ Result<StatusMsg> FromWire(const wire::Status& w) {
 
 void KeyFromWire(const wire::Trajectory& w, TrajectoryMsg* m) { m->agent_id = w.agent_id(); }
 void KeyFromWire(const wire::LabelRequest& w, LabelRequestMsg* m) {
-  m->agent_id = w.agent_id();
-  m->episode_uid = w.episode_uid();
+  m->learner_id = w.learner_id();
+  m->slot = w.slot();
 }
 void KeyFromWire(const wire::Label& w, LabelMsg* m) { m->labeler_id = w.labeler_id(); }
 void KeyFromWire(const wire::Weights& w, WeightsMsg* m) { m->model_id = w.model_id(); }
 void KeyFromWire(const wire::EpisodeAck& w, AckMsg* m) { m->agent_id = w.agent_id(); }
 void KeyFromWire(const wire::Status& w, StatusMsg* m) { m->id = w.id(); }
+void KeyFromWire(const wire::LabelAck& w, LabelAckMsg* m) { m->labeler_id = w.labeler_id(); }
 
 }  // namespace atena::dds

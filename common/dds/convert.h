@@ -53,6 +53,13 @@ struct WireOf<AckMsg> {
   static constexpr const char* kProfile = "atena_ack";
 };
 template <>
+struct WireOf<LabelAckMsg> {
+  using Type = wire::LabelAck;
+  using PubSub = KeyLocked<wire::LabelAckPubSubType>;
+  static constexpr const char* kTopic = "atena/label_ack";
+  static constexpr const char* kProfile = "atena_label_ack";
+};
+template <>
 struct WireOf<StatusMsg> {
   using Type = wire::Status;
   using PubSub = KeyLocked<wire::StatusPubSubType>;
@@ -67,6 +74,7 @@ void ToWire(const LabelMsg& m, wire::Label* out);
 void ToWire(const WeightsMsg& m, wire::Weights* out);
 void ToWire(const AckMsg& m, wire::EpisodeAck* out);
 void ToWire(const StatusMsg& m, wire::Status* out);
+void ToWire(const LabelAckMsg& m, wire::LabelAck* out);
 
 Result<TrajectoryMsg> FromWire(const wire::Trajectory& w);
 Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w);
@@ -74,6 +82,7 @@ Result<LabelMsg> FromWire(const wire::Label& w);
 Result<WeightsMsg> FromWire(const wire::Weights& w);
 Result<AckMsg> FromWire(const wire::EpisodeAck& w);
 Result<StatusMsg> FromWire(const wire::Status& w);
+Result<LabelAckMsg> FromWire(const wire::LabelAck& w);
 
 // Key fields only (for disposed instances).
 void KeyFromWire(const wire::Trajectory& w, TrajectoryMsg* m);
@@ -82,5 +91,6 @@ void KeyFromWire(const wire::Label& w, LabelMsg* m);
 void KeyFromWire(const wire::Weights& w, WeightsMsg* m);
 void KeyFromWire(const wire::EpisodeAck& w, AckMsg* m);
 void KeyFromWire(const wire::Status& w, StatusMsg* m);
+void KeyFromWire(const wire::LabelAck& w, LabelAckMsg* m);
 
 }  // namespace atena::dds

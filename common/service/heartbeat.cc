@@ -1,6 +1,7 @@
 #include "common/service/heartbeat.h"
 
 #include <algorithm>
+#include <random>
 
 #include "common/service/wakeup.h"
 
@@ -20,6 +21,9 @@ Heartbeat::Heartbeat(std::string id, std::string role, double period_s, Writer<S
     : writer_(writer), period_(Period(period_s)) {
   msg_.id = std::move(id);
   msg_.role = std::move(role);
+  // Tells this process's own heartbeats from those of another process started with the same id.
+  std::random_device rd;
+  msg_.instance = (static_cast<uint64_t>(rd()) << 32) | rd();
 }
 
 bool Heartbeat::Due(Clock::time_point now) const {

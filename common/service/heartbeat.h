@@ -37,6 +37,8 @@ class Heartbeat {
   // Returns whether it published (the write itself is best effort: its error is not reported).
   bool Beat(Clock::time_point now, const std::string& health, const std::string& detail,
             const ModelRef& model, StatusCounters counters, bool force = false);
+  // Random per Heartbeat (StatusMsg::instance): a process ignores its own beats by it.
+  uint64_t instance() const { return msg_.instance; }
 
  private:
   Writer<StatusMsg>* writer_;

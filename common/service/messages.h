@@ -15,7 +15,7 @@
 namespace atena {
 
 // Wire schema version carried by every sample (see idl/atena.idl).
-inline constexpr uint32_t kWireSchemaVersion = 1;
+inline constexpr uint32_t kWireSchemaVersion = 2;
 
 // StatusMsg::role of each process kind: peers filter heartbeats by it (the learner re-sends
 // weights to lagging agents, the console shows the learners it hears).
@@ -28,10 +28,17 @@ inline constexpr char kRoleConsole[] = "console";
 // own id names its model).
 inline constexpr char kSharedModelId[] = "shared";
 
+// Episode ids are deterministic: the agent's run id (kept in its state directory, so a resumed
+// run keeps it) above the episode's index in the stream. (agent id, uid) names an episode
+// everywhere: the learner's exactly-once tables, label requests, acks and journals.
+inline uint64_t EpisodeUid(uint32_t run_id, uint64_t index) {
+  return (static_cast<uint64_t>(run_id) << 32) | (index & 0xffffffffu);
+}
+
 struct TrajectoryMsg {
   std::string agent_id;  // key
   std::string model_id;
-  uint64_t episode_uid = 0;
+  uint64_t episode_uid = 0;  // EpisodeUid(run id, episode_index)
   uint64_t episode_index = 0;
   Task dataset = Task::kR2R;  // on the wire as TaskName() (common/dds/convert.cc)
   std::string instruction;
@@ -42,12 +49,18 @@ struct TrajectoryMsg {
   uint64_t sent_ns = 0;
 };
 
+// Keyed by (learner id, slot): a learner reuses the slots of closed requests, so the DDS histories
+// and every reader's instance table hold at most the peak number of requests open at once, not
+// one instance per request ever made. A reader that sees a slot change episode treats the
+// previous one as closed (it may miss the closing sample under KEEP_LAST 1).
 struct LabelRequestMsg {
-  std::string agent_id;      // key
-  uint64_t episode_uid = 0;  // key
+  std::string learner_id;    // key
+  uint32_t slot = 0;         // key
+  std::string agent_id;
+  uint64_t episode_uid = 0;
   bool open = true;          // false: answered (closed_by = labeler id) or timed out ("timeout")
   std::string closed_by;
-  std::string learner_id;
+  uint64_t learner_epoch = 0;
   Task dataset = Task::kR2R;
   std::string instr_id;
   std::string scan;
@@ -71,23 +84,51 @@ struct LabelMsg {
 struct WeightsMsg {
   std::string model_id;  // key
   std::string learner_id;
+  // The learner's incarnation (grows on every start, and across a replacement learner: it is
+  // max(previous + 1, unix ms)). Agents order weights by (epoch, version), so they follow a
+  // restarted or replacement learner even when its version numbering is lower.
+  uint64_t epoch = 0;
   WeightsUpdate weights;  // version, names, values
   uint64_t checksum = 0;  // WeightsChecksum(weights)
 };
 
 enum class AckRoute : uint8_t { kNone = 0, kHuman = 1, kSelf = 2 };
 
+// "This episode is durable with the learner" (its trajectory is in the learner's log; when it was
+// applied, the update is too). Sent again for a resent episode (duplicate = true), so an agent
+// can drop its copy.
 struct AckMsg {
   std::string agent_id;  // key
   uint64_t episode_uid = 0;
   std::string model_id;
-  uint64_t weights_version = 0;  // the model's version after this episode
+  uint64_t weights_version = 0;  // the model's version after this episode (0: not applied yet)
   bool updated = false;
   AckRoute route = AckRoute::kNone;
+  bool pending = false;    // accepted and waiting for a person's label: keep waiting, stop resending
+  bool duplicate = false;  // seen before: nothing was applied again
+  std::string learner_id;
+  uint64_t learner_epoch = 0;
+};
+
+// The learner's answer to a Label (learner → consoles), sent once the label's effect is durable:
+// a console marks a decision sent only when this arrives, and resends until it does.
+enum class LabelOutcome : uint8_t {
+  kApplied = 0,    // this label was used
+  kDuplicate = 1,  // the episode was labelled already (this label again, or another console's)
+  kUnknown = 2,    // no such episode is waiting for a label (never requested, or timed out)
+};
+struct LabelAckMsg {
+  std::string labeler_id;  // key
+  std::string agent_id;
+  uint64_t episode_uid = 0;
+  LabelOutcome outcome = LabelOutcome::kApplied;
+  std::string learner_id;
+  uint64_t learner_epoch = 0;
 };
 
 struct StatusMsg {
   std::string id;  // key
+  uint64_t instance = 0;  // random per process: tells two processes started with one id apart
   std::string role;
   std::string health;
   std::string detail;

@@ -16,17 +16,18 @@
   ~226 MB/s, median 0.33 ms), and the warning about it is hidden at the default log level.
 
   Endpoints (one writer and one reader profile per topic; see idl/atena.idl)
-    trajectory, label, ack   RELIABLE + KEEP_ALL with explicit limits (64 instances = agents or
+    trajectory, label, ack, label_ack
+                             RELIABLE + KEEP_ALL with explicit limits (64 instances = agents or
                              labelers; 256 trajectories / 1024 labels or acks each, unacknowledged):
                              nothing is dropped while the writer lives; a full writer history
                              blocks write() up to 1 s, and the caller retries. Heartbeats every
                              50 ms so that acknowledgements free the histories quickly.
     weights                  RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per model: a late agent gets
                              the current weights.
-    label_request            RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per request: each request's
+    label_request            RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per (learner, slot): each slot's
                              latest state (open, or closed once answered or timed out), so a console
-                             that starts late sees the pending queue. Instances are not limited
-                             (one small sample per request ever made).
+                             that starts late sees the pending queue. Slots are reused, so instances
+                             are bounded by the peak number of requests open at once.
     status                   RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per process.
   Samples have unbounded sequences, so histories use DYNAMIC_REUSABLE memory (preallocating the
   generated types' nominal maximum would reserve megabytes per slot).
@@ -152,6 +153,48 @@
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_label_reader">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>65536</max_samples>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>1024</max_samples_per_instance>
+          <allocated_samples>16</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- label_ack: learner → consoles / scripted oracle (a label is durable) -->
+    <data_writer profile_name="atena_label_ack_writer">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>65536</max_samples>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>1024</max_samples_per_instance>
+          <allocated_samples>16</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <times>
+        <!-- Readers acknowledge on heartbeats: at Fast DDS's default 3 s a KEEP_ALL history fills
+             with samples already delivered but not yet acknowledged, and write() blocks. -->
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="atena_label_ack_reader">
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>

@@ -100,6 +100,8 @@ TrajectoryMsg SmallTrajectory(uint64_t uid, Task task) {
 
 LabelRequestMsg Request(uint64_t uid) {
   LabelRequestMsg m;
+  m.learner_id = "learner";
+  m.slot = static_cast<uint32_t>(uid % 2);  // slots are reused: the test reuses slot 1
   m.agent_id = "agent-a";
   m.episode_uid = uid;
   m.instr_id = "e" + std::to_string(uid);
