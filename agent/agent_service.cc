@@ -3,10 +3,10 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
-#include <random>
 #include <thread>
 
 #include "common/service/retry.h"
+#include "common/service/wakeup.h"
 
 namespace atena {
 
@@ -26,33 +26,111 @@ Status ValidateAgentOptions(const AgentOptions& o) {
   if (!(o.sync_timeout_s > 0)) return Status::InvalidArgument("sync timeout must be > 0 seconds");
   if (!(o.status_period_s > 0)) return Status::InvalidArgument("status period must be > 0 seconds");
   if (!(o.publish_timeout_s > 0)) return Status::InvalidArgument("publish timeout must be > 0 seconds");
-  if (o.max_backlog < 0) return Status::InvalidArgument("max backlog must be >= 0");
+  if (o.max_backlog < 1) return Status::InvalidArgument("max backlog must be >= 1");
   if (!(o.drain_timeout_s >= 0)) return Status::InvalidArgument("drain timeout must be >= 0 seconds");
+  if (!(o.unique_check_s >= 0)) return Status::InvalidArgument("unique-id check must be >= 0 seconds");
   return Status::Ok();
 }
 
 AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentPorts& ports,
-                           const AgentOptions& options)
+                           const AgentOptions& options, AgentOutbox* outbox)
     : core_(core),
       graphs_(graphs),
       ports_(ports),
       options_(options),
+      outbox_(outbox),
       heartbeat_(options.agent_id, kRoleAgent, options.status_period_s, ports.status) {
-  // Episode uids must not repeat across runs of the same agent id (a restarted agent must not be
-  // mistaken for its predecessor): a random 32-bit run id above a 32-bit sequence number.
-  uid_base_ = static_cast<uint64_t>(std::random_device{}()) << 32;
   ports_.weights->SetNotify([this] { wake_.Poke(); });
   ports_.acks->SetNotify([this] { wake_.Poke(); });
+  sender_ = std::thread([this] { SenderLoop(); });
 }
 
 AgentService::~AgentService() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    sender_stop_ = true;
+  }
+  sender_abort_ = true;
+  cv_.notify_all();
+  sender_.join();
   // The readers outlive the service: stop them from poking a destroyed Wakeup.
   ports_.weights->SetNotify({});
   ports_.acks->SetNotify({});
 }
 
+void AgentService::Enqueue(const std::vector<uint64_t>& uids) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (uint64_t u : uids) send_q_.push_back(u);
+  }
+  cv_.notify_all();
+}
+
+void AgentService::SenderLoop() {
+  for (;;) {
+    TrajectoryMsg m;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait(lock, [&] { return sender_stop_ || !send_q_.empty(); });
+      if (sender_stop_) return;
+      const uint64_t uid = send_q_.front();
+      send_q_.pop_front();
+      const TrajectoryMsg* found = outbox_->Find(uid);
+      if (found == nullptr) continue;  // acknowledged meanwhile
+      m = *found;
+    }
+    m.sent_ns = static_cast<uint64_t>(
+        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count());
+    // A full writer (learner behind) or none matched: keep trying, the sample stays in the outbox
+    // either way. Only shutdown ends the attempt; a new epoch re-queues it if it was lost.
+    for (;;) {
+      RetryOptions ro;
+      ro.timeout_s = options_.publish_timeout_s;
+      ro.stop = &sender_abort_;
+      ro.what = options_.agent_id + ": trajectory " + m.traj.instr_id;
+      long retries = 0;
+      Status st = ports_.trajectories->matched() > 0 ? WriteWithRetry(ports_.trajectories, m, ro, &retries)
+                                                     : Status::Unavailable("no learner");
+      publish_retries_ += retries;
+      if (st.ok()) {
+        ++sent_;
+        break;
+      }
+      if (sender_abort_.load()) return;
+      // No learner: what is written now would reach nobody (volatile). Wait for one; its epoch
+      // (in its weights) re-queues everything then, so this copy can go.
+      if (ports_.trajectories->matched() == 0) break;
+    }
+  }
+}
+
+void AgentService::OnEpoch(uint64_t epoch) {
+  if (epoch <= epoch_seen_) return;
+  const bool first = epoch_seen_ == 0;
+  epoch_seen_ = epoch;
+  std::vector<uint64_t> again;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    again = outbox_->Unacked();
+    send_q_.clear();
+  }
+  if (again.empty()) return;
+  if (!first || stats_.episodes > 0 || outbox_->resumed())
+    spdlog::info("{}: learner epoch {}: sending {} unacknowledged trajectories again", options_.agent_id, epoch,
+                 again.size());
+  stats_.resent += static_cast<long>(again.size());
+  Enqueue(again);
+}
+
+bool AgentService::HaveWeights(uint64_t epoch, uint64_t version) const {
+  return weights_epoch_ > epoch || (weights_epoch_ == epoch && core_->version() >= version);
+}
+
 void AgentService::DrainWeights() {
   std::optional<WeightsMsg> newest;
+  auto newer = [](const WeightsMsg& a, const WeightsMsg& b) {
+    return a.epoch != b.epoch ? a.epoch > b.epoch : a.weights.version > b.weights.version;
+  };
   // Weights of another model are kept (newest per model): the ack that moves this agent to that
   // model (one model per agent) may be read after them.
   if (auto it = other_weights_.find(options_.model_id); it != other_weights_.end()) {
@@ -68,17 +146,21 @@ void AgentService::DrainWeights() {
     if (w.disposed) continue;
     if (w.value.model_id != options_.model_id) {
       auto& kept = other_weights_[w.value.model_id];
-      if (w.value.weights.version >= kept.weights.version) kept = std::move(w.value);
+      if (kept.model_id.empty() || newer(w.value, kept)) kept = std::move(w.value);
       continue;
     }
-    if (!newest || w.value.weights.version > newest->weights.version) newest = std::move(w.value);
+    if (!newest || newer(w.value, *newest)) newest = std::move(w.value);
   }
   if (!newest) return;
-  if (newest->weights.version <= core_->version()) {
+  OnEpoch(newest->epoch);
+  const bool later = newest->epoch > weights_epoch_ ||
+                     (newest->epoch == weights_epoch_ && newest->weights.version > core_->version());
+  if (!later) {
     ++stats_.weights_stale;
     return;
   }
-  if (newest->weights.version > core_->version() + 1 && stats_.weights_applied > 0)
+  if (newest->epoch == weights_epoch_ && newest->weights.version > core_->version() + 1 &&
+      stats_.weights_applied > 0)
     stats_.versions_skipped += static_cast<long>(newest->weights.version - core_->version() - 1);
   Status st = core_->ApplyWeights(newest->weights);
   if (!st.ok()) {
@@ -87,6 +169,10 @@ void AgentService::DrainWeights() {
                  newest->model_id, st.message());
     return;
   }
+  if (newest->epoch != weights_epoch_ && weights_epoch_ != 0)
+    spdlog::info("{}: following learner {} (epoch {}) at v{}", options_.agent_id, newest->learner_id, newest->epoch,
+                 newest->weights.version);
+  weights_epoch_ = newest->epoch;
   ++stats_.weights_applied;
   stats_.version = core_->version();
 }
@@ -96,16 +182,25 @@ void AgentService::DrainAcks() {
     if (!r->ok() || r->value().disposed) continue;
     const AckMsg& a = r->value().value;
     if (a.agent_id != options_.agent_id) continue;
+    OnEpoch(a.learner_epoch);
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      // Another run of this agent id (an older one, or a process refused at start): not ours.
+      if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id()) continue;
+      Status st = outbox_->MarkAcked(a.episode_uid);
+      if (!st.ok()) spdlog::warn("{}: outbox: {}", options_.agent_id, st.message());
+    }
     ++stats_.acks;
+    if (a.duplicate) ++stats_.duplicate_acks;
     if (a.model_id != options_.model_id && !a.model_id.empty()) {
       spdlog::info("{}: the learner serves this agent model '{}' (was '{}')", options_.agent_id, a.model_id,
                    options_.model_id);
       options_.model_id = a.model_id;
     }
-    acked_ = true;
-    acked_uid_ = a.episode_uid;
-    acked_version_ = a.weights_version;
+    if (!a.pending) finals_[a.episode_uid] = Final{a.learner_epoch, a.weights_version};
   }
+  // Only the sync wait reads finals_: keep it from growing in async mode.
+  if (!options_.sync) finals_.clear();
 }
 
 void AgentService::PublishStatus(const std::string& health, bool force) {
@@ -114,51 +209,49 @@ void AgentService::PublishStatus(const std::string& health, bool force) {
                   {{"episodes", static_cast<double>(stats_.episodes)},
                    {"weights_applied", static_cast<double>(stats_.weights_applied)},
                    {"weights_rejected", static_cast<double>(stats_.weights_rejected)},
-                   {"sync_timeouts", static_cast<double>(stats_.sync_timeouts)}},
+                   {"sync_timeouts", static_cast<double>(stats_.sync_timeouts)},
+                   {"unacknowledged", static_cast<double>(outbox_->unacked())},
+                   {"resent", static_cast<double>(stats_.resent)}},
                   force);
 }
 
-Status AgentService::Publish(const TrajectoryMsg& m, const std::atomic<bool>& stop) {
-  if (ports_.trajectories->matched() == 0) {
-    backlog_.push_back(m);
-    ++stats_.backlogged;
-    if (static_cast<int>(backlog_.size()) > options_.max_backlog) {
-      backlog_.pop_front();
-      ++stats_.backlog_dropped;
-      spdlog::warn("{}: no learner for {} episodes; dropping the oldest held trajectory", options_.agent_id,
-                   backlog_.size());
+Status AgentService::CheckUnique(const std::atomic<bool>& stop) {
+  if (ports_.peers == nullptr || options_.unique_check_s <= 0) return Status::Ok();
+  const auto deadline = Clock::now() + Seconds(options_.unique_check_s);
+  while (!stop.load() && Clock::now() < deadline) {
+    while (auto r = ports_.peers->TryTake()) {
+      if (!r->ok() || r->value().disposed) continue;
+      const StatusMsg& s = r->value().value;
+      if (s.role != kRoleAgent || s.id != options_.agent_id || s.instance == heartbeat_.instance()) continue;
+      if (s.health == "stopping") continue;
+      const uint64_t now = UnixMs();
+      if (s.unix_ms + 10000 < now) continue;  // an old beat of a process gone
+      return Status::FailedPrecondition("another agent with id '" + options_.agent_id +
+                                        "' is running (heard " + std::to_string(now - std::min(now, s.unix_ms)) +
+                                        " ms ago); give each agent its own --id");
     }
-    return Status::Ok();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  while (!backlog_.empty()) {
-    ATENA_RETURN_IF_ERROR(Write(backlog_.front(), stop));
-    backlog_.pop_front();
-  }
-  return Write(m, stop);
-}
-
-Status AgentService::Write(const TrajectoryMsg& m, const std::atomic<bool>& stop) {
-  // KEEP_ALL: the writer's history is full because the learner is behind or gone. Keep the
-  // sample (nothing lost) and retry; navigation is paused only while the buffer is full.
-  RetryOptions ro;
-  ro.timeout_s = options_.publish_timeout_s;
-  ro.stop = &stop;
-  ro.what = options_.agent_id + ": trajectory " + m.traj.instr_id;
-  return WriteWithRetry(ports_.trajectories, m, ro, &stats_.publish_retries);
+  return Status::Ok();
 }
 
 bool AgentService::AwaitUpdate(uint64_t uid, const std::atomic<bool>& stop) {
   auto deadline = Clock::now() + Seconds(options_.sync_timeout_s);
+  Final f;
   for (;;) {
     DrainAcks();
-    if (acked_ && acked_uid_ == uid) break;
+    if (auto it = finals_.find(uid); it != finals_.end()) {
+      f = it->second;
+      finals_.erase(it);
+      break;
+    }
     if (stop.load() || Clock::now() >= deadline) return false;
     wake_.WaitUntil(std::min(deadline, Clock::now() + std::chrono::milliseconds(200)));
   }
   deadline = Clock::now() + Seconds(options_.sync_timeout_s);
   for (;;) {
     DrainWeights();
-    if (core_->version() >= acked_version_) return true;
+    if (HaveWeights(f.epoch, f.version)) return true;
     if (stop.load() || Clock::now() >= deadline) return false;
     wake_.WaitUntil(std::min(deadline, Clock::now() + std::chrono::milliseconds(200)));
   }
@@ -177,15 +270,49 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
                                                   const std::atomic<bool>& stop,
                                                   const std::function<void(int, int)>& progress) {
   ATENA_RETURN_IF_ERROR(ValidateAgentOptions(options_));
-  std::vector<Prediction> preds;
-  preds.reserve(episodes.size());
+  ATENA_RETURN_IF_ERROR(CheckUnique(stop));
   const int n = static_cast<int>(episodes.size());
   PublishStatus("ok", true);
   stats_.initial_version = core_->version();
-  for (int i = 0; i < n && !stop.load(); ++i) {
+  const int first = static_cast<int>(outbox_->predictions().size());
+  stats_.resumed_at = first;
+  if (first > n)
+    return Status::FailedPrecondition("the outbox holds " + std::to_string(first) + " finished episodes, the stream " +
+                                      std::to_string(n));
+  // A resumed run: what the previous process never had acknowledged goes out first; in sync mode
+  // its updates are awaited, so the next episode runs with the weights it would have had.
+  if (outbox_->unacked() > 0) {
+    DrainWeights();
+    if (epoch_seen_ == 0) {  // no learner epoch yet: send now, a learner's epoch resends again
+      std::vector<uint64_t> all;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        all = outbox_->Unacked();
+      }
+      Enqueue(all);
+    }
+    if (options_.sync) {
+      std::vector<uint64_t> wait;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        wait = outbox_->Unacked();
+      }
+      for (uint64_t uid : wait)
+        if (!AwaitUpdate(uid, stop) && !stop.load()) ++stats_.sync_timeouts;
+    }
+  }
+  TrajectoryMsg msg;
+  for (int i = first; i < n && !stop.load(); ++i) {
     const Episode& ep = *episodes[i];
+    const auto t_start = Clock::now();
     DrainAcks();
     DrainWeights();  // between episodes: the newest complete weights, or none
+    while (static_cast<int>(outbox_->unacked()) >= options_.max_backlog && !stop.load()) {
+      ++stats_.outbox_full_waits;  // bounded outbox: pause, never drop
+      wake_.WaitUntil(Clock::now() + std::chrono::milliseconds(100));
+      DrainAcks();
+      DrainWeights();
+    }
     const auto t0 = Clock::now();
     auto traj = core_->Navigate(ep);
     if (!traj.ok()) return traj.status();
@@ -193,37 +320,37 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     stats_.nav_ms.push_back(MsBetween(t0, t1));
 
     const NavGraph* g = graphs_->find(ep.scan);
-    msg_.agent_id = options_.agent_id;
-    msg_.model_id = options_.model_id;
-    msg_.episode_uid = uid_base_ | static_cast<uint64_t>(i);
-    msg_.episode_index = static_cast<uint64_t>(i);
-    msg_.dataset = options_.dataset;
-    msg_.instruction = ep.instruction;
-    msg_.path_ids.clear();
-    for (int v : traj->path) msg_.path_ids.push_back(g->id(v));
-    msg_.candidate_ids.resize(traj->steps.size());
+    msg.agent_id = options_.agent_id;
+    msg.model_id = options_.model_id;
+    msg.episode_uid = EpisodeUid(outbox_->run_id(), static_cast<uint64_t>(i));
+    msg.episode_index = static_cast<uint64_t>(i);
+    msg.dataset = options_.dataset;
+    msg.instruction = ep.instruction;
+    msg.path_ids.clear();
+    for (int v : traj->path) msg.path_ids.push_back(g->id(v));
+    msg.candidate_ids.resize(traj->steps.size());
     for (size_t s = 0; s < traj->steps.size(); ++s) {
-      auto& ids = msg_.candidate_ids[s];
+      auto& ids = msg.candidate_ids[s];
       ids.clear();
       for (int v : traj->steps[s].cand_vp) ids.push_back(v < 0 ? std::string() : g->id(v));
     }
-    msg_.traj = std::move(traj).value();
-    msg_.sent_ns = static_cast<uint64_t>(
-        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count());
-    const auto t_pub = Clock::now();
-    Status st = Publish(msg_, stop);
-    if (!st.ok()) return st.WithContext("publishing episode " + ep.instr_id);
-
+    msg.traj = std::move(traj).value();
     Prediction p;
     p.instr_id = ep.instr_id;
-    p.trajectory = msg_.path_ids;
-    p.pred_obj_id = msg_.traj.pred_obj_id;
-    preds.push_back(std::move(p));
+    p.trajectory = msg.path_ids;
+    p.pred_obj_id = msg.traj.pred_obj_id;
+    const auto t_pub = Clock::now();
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      Status st = outbox_->Add(msg, p);
+      if (!st.ok()) return st.WithContext("recording episode " + ep.instr_id);
+    }
+    Enqueue({msg.episode_uid});
     ++stats_.episodes;
 
     if (options_.sync) {
       const uint64_t before = core_->version();
-      if (!AwaitUpdate(msg_.episode_uid, stop)) {
+      if (!AwaitUpdate(msg.episode_uid, stop)) {
         if (stop.load()) break;
         ++stats_.sync_timeouts;
         spdlog::warn("{}: no update for episode {} within {} s; going on with v{}", options_.agent_id,
@@ -231,40 +358,34 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
       }
       const auto t_done = Clock::now();
       stats_.wait_ms.push_back(MsBetween(t_pub, t_done));
-      if (core_->version() > before)
-        stats_.update_ms.push_back(MsBetween(t1, t_done));  // episode end → applied
+      if (core_->version() != before) stats_.update_ms.push_back(MsBetween(t1, t_done));  // episode end → applied
     } else {
       stats_.wait_ms.push_back(0.0);
+      stats_.max_stall_ms = std::max(stats_.max_stall_ms, MsBetween(t_start, Clock::now()) - MsBetween(t0, t1));
     }
     PublishStatus("ok", false);
     if (progress) progress(i + 1, n);
   }
+  // Drain: wait (up to drain_timeout_s) for the learner to acknowledge everything; what is left
+  // stays in the outbox for a resumed run.
   const auto drain_deadline = Clock::now() + Seconds(options_.drain_timeout_s);
-  while (!backlog_.empty() && ports_.trajectories->matched() == 0 && !stop.load() &&
-         Clock::now() < drain_deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  if (!backlog_.empty() && ports_.trajectories->matched() > 0) {
-    while (!backlog_.empty() && Write(backlog_.front(), stop).ok()) backlog_.pop_front();
+  while (outbox_->unacked() > 0 && !stop.load() && Clock::now() < drain_deadline) {
+    DrainAcks();
+    DrainWeights();
+    PublishStatus("draining", false);
+    wake_.WaitUntil(std::min(drain_deadline, Clock::now() + std::chrono::milliseconds(100)));
   }
-  stats_.backlog_left = static_cast<long>(backlog_.size());
-  // Deleting the writer drops what the learner has not acknowledged yet (a busy learner's reader
-  // history is full): wait for the acknowledgements while the learner is there.
-  if (ports_.trajectories->matched() > 0) {
-    Status fl = ports_.trajectories->Flush(0.5);
-    while (!fl.ok() && ports_.trajectories->matched() > 0 && !stop.load() && Clock::now() < drain_deadline)
-      fl = ports_.trajectories->Flush(0.5);
-    if (!fl.ok()) {
-      stats_.unacknowledged = true;
-      spdlog::warn("{}: {}; the last trajectories may be lost", options_.agent_id, fl.message());
-    }
-  }
-  if (!backlog_.empty())
-    spdlog::warn("{}: {} trajectories never reached a learner", options_.agent_id, backlog_.size());
   DrainAcks();
   DrainWeights();
+  stats_.backlog_left = static_cast<long>(outbox_->unacked());
+  stats_.unacknowledged = stats_.backlog_left > 0;
+  stats_.publish_retries = publish_retries_.load();
+  if (stats_.unacknowledged)
+    spdlog::warn("{}: {} trajectories not acknowledged by a learner; they stay in {} for --resume", options_.agent_id,
+                 stats_.backlog_left, outbox_->dir().empty() ? "memory (lost: no state directory)" : outbox_->dir());
   stats_.version = core_->version();
   PublishStatus("stopping", true);
-  return preds;
+  return outbox_->predictions();
 }
 
 }  // namespace atena

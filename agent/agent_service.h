@@ -4,15 +4,26 @@
 //   sync   after publishing, waits for the learner's EpisodeAck of that episode and, when the
 //          episode produced new weights, for those weights (the paper's protocol exactly);
 //   async  never waits: whatever weights have arrived are applied before the next episode.
+//
+// Nothing finished is lost: each trajectory goes into the AgentOutbox (durable with a state
+// directory) before it is published, and stays there until the learner acknowledges that episode
+// (it has it in its write-ahead log). A sender thread does every DDS write, so navigation never
+// waits on a full writer or an absent learner; when a learner of a new epoch appears (a restart
+// or a replacement) every unacknowledged trajectory is sent again, and the learner answers the
+// ones it already had as duplicates. Weights are ordered by (learner epoch, version).
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <deque>
+#include <mutex>
+#include <thread>
 #include <functional>
 #include <map>
 #include <string>
 #include <vector>
 
+#include "agent/agent_outbox.h"
 #include "common/data/predictions.h"
 #include "common/nav/roles.h"
 #include "common/service/channel.h"
@@ -29,6 +40,7 @@ struct AgentPorts {
   Reader<WeightsMsg>* weights = nullptr;
   Reader<AckMsg>* acks = nullptr;
   Writer<StatusMsg>* status = nullptr;
+  Reader<StatusMsg>* peers = nullptr;  // heartbeats: another live agent with this id is refused
 };
 
 struct AgentOptions {
@@ -39,9 +51,11 @@ struct AgentOptions {
   double sync_timeout_s = 60;     // per wait (ack, then weights); on expiry: counted, go on
   double status_period_s = 1.0;   // heartbeat
   double publish_timeout_s = 30;  // a blocked trajectory write is retried this long, then fails
-  // Trajectories finished while no learner is matched wait here (oldest dropped beyond this,
-  // counted and logged) and go out once one appears: a restarted learner gets them.
+  // Unacknowledged trajectories the outbox may hold; at the limit navigation pauses until the
+  // learner catches up (nothing is ever dropped). Counted in `outbox_full_waits`.
   int max_backlog = 10000;
+  // Before the first episode, how long to listen for another live agent with this id.
+  double unique_check_s = 1.5;
   // After the last episode, how long to wait for a learner to appear and take held trajectories,
   // and for it to acknowledge every trajectory sent (a busy learner may be minutes behind).
   double drain_timeout_s = 120;
@@ -55,7 +69,12 @@ struct AgentStats {
   long weights_stale = 0;     // older than what the agent runs
   long versions_skipped = 0;  // async: versions superseded before the agent looked
   long acks = 0, sync_timeouts = 0, publish_retries = 0;
-  long backlogged = 0, backlog_dropped = 0, backlog_left = 0;  // held while no learner was matched
+  long resent = 0;             // trajectories sent again (a new learner epoch)
+  long duplicate_acks = 0;     // the learner had the episode already
+  long outbox_full_waits = 0;  // episodes that waited for room in the outbox
+  long backlog_left = 0;       // unacknowledged at exit (kept in the outbox for --resume)
+  long resumed_at = 0;         // first episode navigated by this process
+  double max_stall_ms = 0;     // longest time an episode spent outside navigation (async)
   uint64_t initial_version = 0;                                // weights version of the first episode
   bool unacknowledged = false;  // exited before the learner acknowledged every trajectory
   uint64_t version = 0;
@@ -66,12 +85,15 @@ struct AgentStats {
 
 class AgentService {
  public:
-  // `core`, `graphs` and the ports' endpoints must outlive the service.
-  AgentService(AgentCore* core, const GraphSet* graphs, const AgentPorts& ports, const AgentOptions& options);
+  // `core`, `graphs`, `outbox` and the ports' endpoints must outlive the service.
+  AgentService(AgentCore* core, const GraphSet* graphs, const AgentPorts& ports, const AgentOptions& options,
+               AgentOutbox* outbox);
   ~AgentService();
   AgentService(const AgentService&) = delete;
   AgentService& operator=(const AgentService&) = delete;
-  // Runs the episodes in order until done or `stop`. `progress(done, total)` after each one.
+  // Runs the episodes in order, from the outbox's next one, until done or `stop`; returns every
+  // prediction of the run (earlier processes' included). `progress(done, total)` after each one.
+  // FailedPrecondition when another agent with this id is live.
   Result<std::vector<Prediction>> Run(const std::vector<const Episode*>& episodes,
                                       const std::atomic<bool>& stop,
                                       const std::function<void(int, int)>& progress = {});
@@ -85,9 +107,15 @@ class AgentService {
   void DrainWeights();
   void DrainAcks();
   void PublishStatus(const std::string& health, bool force);
-  Status Publish(const TrajectoryMsg& m, const std::atomic<bool>& stop);
-  Status Write(const TrajectoryMsg& m, const std::atomic<bool>& stop);
-  // Waits for the ack of `uid` (and then its weights); false on timeout or stop.
+  Status CheckUnique(const std::atomic<bool>& stop);
+  // Hands `uids` to the sender thread (in order).
+  void Enqueue(const std::vector<uint64_t>& uids);
+  void SenderLoop();
+  // The learner epoch seen grew: everything unacknowledged goes out again.
+  void OnEpoch(uint64_t epoch);
+  // Whether the weights applied are at least (epoch, version).
+  bool HaveWeights(uint64_t epoch, uint64_t version) const;
+  // Waits for the final ack of `uid` (and then its weights); false on timeout or stop.
   bool AwaitUpdate(uint64_t uid, const std::atomic<bool>& stop);
 
   AgentCore* core_;
@@ -95,16 +123,25 @@ class AgentService {
   AgentPorts ports_;
   AgentOptions options_;
   AgentStats stats_;
+  AgentOutbox* outbox_;
   Wakeup wake_;
-  uint64_t uid_base_ = 0;
-  // Newest acks and weights seen (taken from the readers by the drains).
-  uint64_t acked_uid_ = 0;
-  bool acked_ = false;
-  uint64_t acked_version_ = 0;
+  // Final acks seen (uid → the (epoch, version) its update produced), until the sync wait takes it.
+  struct Final {
+    uint64_t epoch = 0, version = 0;
+  };
+  std::map<uint64_t, Final> finals_;
+  uint64_t weights_epoch_ = 0;  // learner epoch of the weights applied
+  uint64_t epoch_seen_ = 0;     // newest learner epoch seen (weights or acks)
   Heartbeat heartbeat_;
-  TrajectoryMsg msg_;
-  std::deque<TrajectoryMsg> backlog_;
   std::map<std::string, WeightsMsg> other_weights_;
+  // The sender thread: writes queued trajectories (copied from the outbox under mu_).
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<uint64_t> send_q_;
+  bool sender_stop_ = false;
+  std::atomic<bool> sender_abort_{false};
+  std::atomic<long> sent_{0}, publish_retries_{0};
+  std::thread sender_;
 };
 
 }  // namespace atena

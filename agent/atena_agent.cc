@@ -40,9 +40,13 @@ const FlagTable kAgentFlags = atena::config::Concat(
       {"--sync-timeout", "agent.sync_timeout_s", "Sync mode: seconds to wait for an update, then go on"},
       {"--wait-learner", "agent.wait_learner_s",
        "Seconds to wait for a learner before the first episode (sync: required; async: then start anyway)"},
-      {"--max-backlog", "agent.max_backlog", "Trajectories held while no learner is matched"},
+      {"--max-backlog", "agent.max_backlog",
+       "Unacknowledged trajectories held before navigation pauses for the learner (nothing is dropped)"},
+      {"--resume", "agent.resume", "Continue the interrupted run in the outbox directory (same episode ids)"},
+      {"--fresh", "agent.fresh", "Discard an unfinished run in the outbox directory and start over"},
+      {"--outbox-dir", "agent.outbox_dir", "Outbox and incremental predictions (empty: <state-dir>/agent-<id>)"},
       {"--drain-timeout", "agent.drain_timeout_s",
-       "After the last episode: seconds to wait for a learner to take held trajectories"},
+       "After the last episode: seconds to wait for the learner to acknowledge everything"},
       {"--predictions", "agent.predictions", "Write the predictions (atena-eval format)"},
       {"--summary", "agent.summary",
        "Write metrics, counters and latencies as JSON (empty: <state-dir>/atena-agent-<id>.summary.json)"}},
@@ -75,6 +79,9 @@ int main(int argc, char** argv) {
   const std::string summary_out = atena::config::PathOrDefault(
       ac.summary(), cfg->state_dir(), "atena-agent-" + ao.agent_id + ".summary.json");
   const std::string& predictions_out = ac.predictions();
+  if (ac.resume() && ac.fresh()) return Fail(atena::Status::InvalidArgument("--resume and --fresh exclude each other"));
+  const std::string outbox_dir =
+      atena::config::PathOrDefault(ac.outbox_dir(), cfg->state_dir(), "agent-" + ao.agent_id);
 
   auto st = atena::app::SetupLogging("agent", cfg->log());
   if (!st.ok()) return Fail(st);
@@ -92,6 +99,17 @@ int main(int argc, char** argv) {
        atena::EpisodeOrder(split.episodes.size(), atena::SeedsFor(cfg->seed()).order, ac.max_episodes()))
     episodes.push_back(&split.episodes[i]);
   if (episodes.empty()) return Fail(atena::Status::NotFound("split '" + split_name + "' has no episodes"));
+  std::vector<std::string> stream_ids;
+  for (const auto* e : episodes) stream_ids.push_back(e->instr_id);
+  auto outbox = atena::AgentOutbox::Open(
+      outbox_dir, ao.agent_id, atena::StreamFingerprint(stream_ids, atena::TaskName(ao.dataset), split_name),
+      static_cast<long>(episodes.size()),
+      ac.resume() ? atena::OutboxStart::kResume
+                  : (ac.fresh() ? atena::OutboxStart::kFresh : atena::OutboxStart::kRefuseExisting));
+  if (!outbox.ok()) return Fail(outbox.status());
+  if ((*outbox)->resumed())
+    spdlog::info("{}: resuming run {:08x} at episode {} of {} ({} unacknowledged)", ao.agent_id, (*outbox)->run_id(),
+                 (*outbox)->predictions().size(), episodes.size(), (*outbox)->unacked());
 
   auto nopt = atena::app::ToNodeOptions(cfg->dds(), "atena-agent " + ao.agent_id);
   if (!nopt.ok()) return Fail(nopt.status());
@@ -101,7 +119,8 @@ int main(int argc, char** argv) {
   auto wr = atena::dds::DdsReader<atena::WeightsMsg>::Create(node->get());
   auto ar = atena::dds::DdsReader<atena::AckMsg>::Create(node->get());
   auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
-  for (const atena::Status& s : {tw.status(), wr.status(), ar.status(), sw.status()})
+  auto pr = atena::dds::DdsReader<atena::StatusMsg>::Create(node->get());
+  for (const atena::Status& s : {tw.status(), wr.status(), ar.status(), sw.status(), pr.status()})
     if (!s.ok()) return Fail(s);
 
   // A learner is there when it reads our trajectories and its acks reach us.
@@ -116,17 +135,27 @@ int main(int argc, char** argv) {
     if (ao.sync)
       return Fail(atena::Status::Unavailable("no learner appeared within " + std::to_string(wait_learner_s) +
                                              " s (sync mode)"));
-    spdlog::warn("no learner yet; navigating anyway (async): trajectories wait in the writer's history");
+    spdlog::warn("no learner yet; navigating anyway (async): trajectories wait in the outbox");
   }
 
   atena::AgentCore core(*loaded->policy, ctx, &ds->graphs, ac.max_steps());
-  atena::AgentPorts ports{*tw, *wr, *ar, *sw};
-  atena::AgentService agent(&core, &ds->graphs, ports, ao);
+  atena::AgentPorts ports{*tw, *wr, *ar, *sw, *pr};
+  atena::AgentService agent(&core, &ds->graphs, ports, ao, outbox->get());
   if ((*tw)->matched() > 0) agent.AwaitInitialWeights(2.0, signals.flag());
   spdlog::info("{}: {} episodes of {} ({}), starting at weights v{}", ao.agent_id, episodes.size(),
                split_name, mode, core.version());
   const auto t0 = std::chrono::steady_clock::now();
-  auto preds = agent.Run(episodes, signals.flag());
+  // A summary of the run so far, replaced atomically now and then: a kill loses nothing that a
+  // person reading it would miss (the predictions themselves are in the outbox directory).
+  auto progress_summary = [&](int done, int total) {
+    if (done % 25 != 0) return;
+    const atena::AgentStats& s = agent.stats();
+    nlohmann::json partial{{"agent_id", ao.agent_id}, {"mode", mode},          {"episodes_done", done},
+                           {"episodes_total", total}, {"version", s.version},  {"resent", s.resent},
+                           {"in_progress", true},     {"unacknowledged", (*outbox)->unacked()}};
+    (void)atena::WriteFileAtomically(summary_out, partial.dump(2) + "\n", false);
+  };
+  auto preds = agent.Run(episodes, signals.flag(), progress_summary);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!preds.ok()) return Fail(preds.status());
   const atena::AgentStats& s = agent.stats();
@@ -135,7 +164,8 @@ int main(int argc, char** argv) {
   out["agent_id"] = ao.agent_id;
   out["mode"] = mode;
   out["episodes"] = s.episodes;
-  out["stopped_early"] = s.episodes < static_cast<long>(episodes.size());
+  out["stopped_early"] = static_cast<long>(preds->size()) < static_cast<long>(episodes.size());
+  out["episodes_done"] = preds->size();
   out["final_version"] = s.version;
   out["weights_applied"] = s.weights_applied;
   out["weights_rejected"] = s.weights_rejected;
@@ -144,9 +174,14 @@ int main(int argc, char** argv) {
   out["acks"] = s.acks;
   out["sync_timeouts"] = s.sync_timeouts;
   out["publish_retries"] = s.publish_retries;
-  out["backlogged"] = s.backlogged;
-  out["backlog_dropped"] = s.backlog_dropped;
+  out["resent"] = s.resent;
+  out["duplicate_acks"] = s.duplicate_acks;
+  out["outbox_full_waits"] = s.outbox_full_waits;
   out["backlog_left"] = s.backlog_left;
+  out["resumed_at"] = s.resumed_at;
+  out["run_id"] = (*outbox)->run_id();
+  out["max_stall_ms"] = s.max_stall_ms;
+  out["stopped_by_signal"] = signals.flag().load();
   out["initial_version"] = s.initial_version;
   out["unacknowledged"] = s.unacknowledged;
   out["wall_s"] = wall_s;
@@ -168,5 +203,13 @@ int main(int argc, char** argv) {
   }
   st = atena::WriteJsonFile(summary_out, out, 2);
   if (!st.ok()) return Fail(st);
+  if (!s.unacknowledged && preds->size() == episodes.size()) {
+    st = (*outbox)->MarkFinished();
+    if (!st.ok()) return Fail(st);
+  }
+  if (s.unacknowledged)
+    return Fail(atena::Status::Unavailable(std::to_string(s.backlog_left) +
+                                           " trajectories were not acknowledged by a learner; they are kept in " +
+                                           outbox_dir + ": run again with --resume to deliver them"));
   return atena::app::kExitOk;
 }

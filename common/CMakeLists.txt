@@ -33,7 +33,7 @@ atena_add_lib(atena_config ROOT common DEPS atena_proto atena_nav CLI11::CLI11 G
 target_compile_definitions(atena_config PRIVATE ATENA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The channel seam (Writer/Reader, messages, in-process implementation); no DDS here.
-atena_add_lib(atena_service ROOT common DEPS atena_nav spdlog::spdlog GLOBS service/*.cc)
+atena_add_lib(atena_service ROOT common DEPS atena_nav atena_proto spdlog::spdlog GLOBS service/*.cc)
 # Fast DDS implementation of the channel seam, and the participant it runs on.
 atena_add_lib(atena_dds ROOT common DEPS atena_service atena_idl spdlog::spdlog GLOBS dds/*.cc)
 target_compile_definitions(atena_dds PRIVATE ATENA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -24,9 +24,9 @@ field() { grep -o "\"$2\": *[-0-9.e+]*" "$1" | head -n 1 | sed 's/.*: *//'; }
 block() { sed -n "/\"$2\"/,/}/p" "$1" | grep -o "\"$3\": *[-0-9.e+]*" | sed 's/.*: *//'; }
 
 echo "== 1. sync, self-labeled: episode end -> updated weights applied ($n episodes)"
-svc_start bench_learner "$bin/atena-learner" "${common[@]}" --sampling none \
+svc_start bench_learner "$bin/atena-learner" "${common[@]}" --fresh --sampling none \
   --summary "$out/latency_learner.json" --log-level warn
-"$bin/atena-agent" "${common[@]}" --world "$data/world" --max-episodes "$n" --mode sync \
+"$bin/atena-agent" "${common[@]}" --fresh --world "$data/world" --max-episodes "$n" --mode sync \
   --summary "$out/latency_agent.json" --log-level warn > /dev/null
 svc_stop bench_learner
 a="$out/latency_agent.json"
@@ -38,14 +38,14 @@ printf 'Weights payload: %s bytes per message (group all)\n' "$(field "$out/late
 echo "== 2. learner throughput, async agents, $n episodes each (uncertainty routing + scripted oracle)"
 for agents in 1 4 8; do
   total=$((agents * n))
-  svc_start bench_learner "$bin/atena-learner" "${common[@]}" --exit-after "$total" \
+  svc_start bench_learner "$bin/atena-learner" "${common[@]}" --fresh --exit-after "$total" \
     --summary "$out/tput_learner_$agents.json" --log-level warn
   svc_start bench_oracle "$bin/atena-oracle" --config deploy/config/r2r.textproto --world "$data/world" \
     --log-level warn
   sleep 1
   pids=()
   for i in $(seq "$agents"); do
-    "$bin/atena-agent" "${common[@]}" --world "$data/world" --max-episodes "$n" --mode async --id "agent-$i" \
+    "$bin/atena-agent" "${common[@]}" --fresh --world "$data/world" --max-episodes "$n" --mode async --id "agent-$i" \
       --seed "$i" --summary "$out/tput_agent_${agents}_$i.json" --log-level warn > /dev/null &
     pids+=($!)
   done
@@ -61,9 +61,9 @@ done
 
 echo "== 3. Weights payload per adapted group (one self-labeled episode each)"
 for group in all body head norm; do
-  svc_start bench_learner "$bin/atena-learner" "${common[@]}" --sampling none --group "$group" \
+  svc_start bench_learner "$bin/atena-learner" "${common[@]}" --fresh --sampling none --group "$group" \
     --summary "$out/size_$group.json" --log-level warn
-  "$bin/atena-agent" "${common[@]}" --world "$data/world" --max-episodes 20 --mode sync --log-level warn > /dev/null
+  "$bin/atena-agent" "${common[@]}" --fresh --world "$data/world" --max-episodes 20 --mode sync --log-level warn > /dev/null
   svc_stop bench_learner
   printf '%-5s %s bytes\n' "$group" "$(field "$out/size_$group.json" weights_bytes)"
 done

@@ -44,11 +44,11 @@ fi
 run_service() {
   local method="$1"
   echo "== $method: atena-learner + atena-oracle + atena-agent over DDS (domain ${ATENA_DOMAIN_ID:-0})"
-  svc_start "learner_$method" "$bin/atena-learner" --config "$cfg" --checkpoint "$ckpt" --method "$method" \
+  svc_start "learner_$method" "$bin/atena-learner" --config "$cfg" --checkpoint "$ckpt" --method "$method" --fresh \
     --summary "$data/quickstart_learner_$method.json"
   svc_start "oracle_$method" "$bin/atena-oracle" --config "$cfg" --world "$world" \
     --summary "$data/quickstart_oracle_$method.json"
-  "$bin/atena-agent" --config "$cfg" --checkpoint "$ckpt" --world "$world" \
+  "$bin/atena-agent" --config "$cfg" --checkpoint "$ckpt" --world "$world" --fresh \
     --predictions "$data/quickstart_preds_$method.json" --summary "$data/quickstart_agent_$method.json" \
     2>"$ATENA_LOG_DIR/agent_$method.log"
   svc_stop "learner_$method"

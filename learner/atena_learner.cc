@@ -45,7 +45,12 @@ const FlagTable kLearnerFlags = atena::config::Concat(
       {"--exit-after", "learner.exit_after",
        "Exit once this many trajectories are finished (0 = run until SIGINT/SIGTERM)"},
       {"--state", "learner.state_file",
-       "Shared model: resume from this file when it exists, save the adapted policy there on exit"}},
+       "Shared model: resume from this file when it exists (and the journal is empty), save the adapted "
+       "policy there on exit"},
+      {"--durable", "learner.durable", "Write-ahead log + snapshots: a killed learner continues where it was"},
+      {"--journal-dir", "learner.journal_dir", "Journal directory (empty: <state-dir>/learner-<id>)"},
+      {"--snapshot-every", "learner.snapshot_every", "Snapshot (and compact the log) after this many records"},
+      {"--fresh", "learner.fresh", "Start from the checkpoint; an existing journal is moved to <journal-dir>.previous"}},
      atena::config::DdsFlagRows(),
      atena::config::LogFlagRows()});
 
@@ -62,7 +67,9 @@ int main(int argc, char** argv) {
   const atena::proto::Learner& lc = cfg->learner();
   const atena::adapt::AdaptConfig ac = atena::config::ToAdaptConfig(lc.adaptation());
   const atena::adapt::SamplingConfig sc = atena::config::ToSamplingConfig(lc.sampling(), cfg->seed());
-  const atena::LearnerOptions lo = atena::ToLearnerOptions(lc);
+  atena::LearnerOptions lo = atena::ToLearnerOptions(lc);
+  if (lc.durable())
+    lo.journal_dir = atena::config::PathOrDefault(lc.journal_dir(), cfg->state_dir(), "learner-" + lo.learner_id);
   for (const atena::Status& s : {atena::adapt::ValidateAdaptConfig(ac),
                                  atena::adapt::ValidateSamplingConfig(sc), atena::ValidateLearnerOptions(lo)})
     if (!s.ok()) return Fail(s);
@@ -83,8 +90,19 @@ int main(int argc, char** argv) {
 
   auto loaded = atena::LoadCheckpoint(checkpoint);
   if (!loaded.ok()) return Fail(loaded.status());
+  if (lc.fresh() && !lo.journal_dir.empty() && std::filesystem::exists(lo.journal_dir)) {
+    std::error_code ec;
+    std::filesystem::remove_all(lo.journal_dir + ".previous", ec);
+    std::filesystem::rename(lo.journal_dir, lo.journal_dir + ".previous", ec);
+    if (ec) return Fail(atena::Status::IoError(lo.journal_dir + ": cannot move the journal aside: " + ec.message()));
+  }
   std::optional<atena::LearnerState> resume;
-  if (!state_file.empty() && std::filesystem::exists(state_file)) {
+  // The journal, when it has anything, is the newer truth: --state seeds only an empty one.
+  std::error_code ec_unused;
+  const bool journal_has_state = !lo.journal_dir.empty() &&
+                                 (std::filesystem::exists(lo.journal_dir + "/snapshot.pb") ||
+                                  std::filesystem::file_size(lo.journal_dir + "/wal.log", ec_unused) > 8);
+  if (!state_file.empty() && std::filesystem::exists(state_file) && !journal_has_state) {
     auto state = atena::LoadLearnerState(state_file);
     if (!state.ok()) return Fail("--state: " + state.message());
     st = atena::CheckStateFits(*state, state_file, *loaded, checkpoint, ac.method);
@@ -100,12 +118,13 @@ int main(int argc, char** argv) {
   auto rw = atena::dds::DdsWriter<atena::LabelRequestMsg>::Create(node->get());
   auto ww = atena::dds::DdsWriter<atena::WeightsMsg>::Create(node->get());
   auto aw = atena::dds::DdsWriter<atena::AckMsg>::Create(node->get());
+  auto law = atena::dds::DdsWriter<atena::LabelAckMsg>::Create(node->get());
   auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
   auto pr = atena::dds::DdsReader<atena::StatusMsg>::Create(node->get());
   for (const atena::Status& s :
-       {tr.status(), lr.status(), rw.status(), ww.status(), aw.status(), sw.status(), pr.status()})
+       {tr.status(), lr.status(), rw.status(), ww.status(), aw.status(), law.status(), sw.status(), pr.status()})
     if (!s.ok()) return Fail(s);
-  atena::LearnerPorts ports{*tr, *lr, *rw, *ww, *aw, *sw, *pr};
+  atena::LearnerPorts ports{*tr, *lr, *rw, *ww, *aw, *law, *sw, *pr};
   auto learner =
       atena::LearnerService::Create(resume ? *resume->policy.policy : *loaded->policy, ac, sc, ports, lo);
   if (!learner.ok()) return Fail(learner.status());
@@ -135,6 +154,10 @@ int main(int argc, char** argv) {
                      {"timeouts_skipped", s.timeouts_skipped},
                      {"labels_rejected", s.labels_rejected},
                      {"labels_unmatched", s.labels_unmatched},
+                     {"duplicate_trajectories", s.duplicate_trajectories},
+                     {"duplicate_labels", s.duplicate_labels},
+                     {"replayed", s.replayed},
+                     {"epoch", s.epoch},
                      {"pending_human", s.pending_human},
                      {"updates", s.updates},
                      {"weights_published", s.weights_published},

@@ -11,6 +11,7 @@ LearnerOptions ToLearnerOptions(const proto::Learner& l) {
   o.status_period_s = l.status_period_s();
   o.republish_after_s = l.republish_after_s();
   o.exit_after = l.exit_after();
+  o.snapshot_every = l.snapshot_every();  // journal_dir: the main resolves it against the state dir
   return o;
 }
 

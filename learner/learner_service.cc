@@ -2,6 +2,11 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cstring>
+#include <set>
+
+#include "common/core/hash.h"
+#include "common/service/records.h"
 #include "common/service/retry.h"
 #include "learner/validate.h"
 
@@ -14,6 +19,71 @@ Clock::duration Seconds(double s) {
 }
 // How long an ack or label request is retried while its KEEP_ALL writer is full (readers behind).
 constexpr double kReliableWriteTimeoutS = 10;
+
+// What the learner's results depend on besides its inputs: a journal made under other settings
+// must not be replayed under these.
+uint64_t Fingerprint(const model::Policy<float>& base, const adapt::AdaptConfig& a,
+                     const adapt::SamplingConfig& s, const LearnerOptions& o) {
+  std::string k = std::string(adapt::MethodName(a.method));
+  for (double v : {a.lambda, a.gamma, a.lr_human, a.lr_self, a.weight_decay, a.tent_lr, a.fstta_slow_lr, a.fstta_ema,
+                   a.fstta_lr_clamp_lo, a.fstta_lr_clamp_hi, s.delta, s.fraction})
+    k += "|" + std::to_string(v);
+  k += "|" + a.group + "|" + std::to_string(a.persistent_optimizer) + std::to_string(a.detach_state) + "|" +
+       std::to_string(a.head_seed) + "|" + std::to_string(a.fstta_fast_steps) + "|" +
+       std::to_string(a.fstta_slow_episodes) + "|" + adapt::SamplingName(s.kind) + "|" +
+       std::to_string(s.total_episodes) + "|" + std::to_string(s.seed) + "|" + std::to_string(o.model_per_agent) +
+       "|" + std::to_string(o.timeout_to_self);
+  uint64_t h = Checksum64(k.data(), k.size());
+  const auto& ps = base.params();
+  for (int i = 0; i < ps.size(); ++i) {
+    const auto& p = ps.at(i);
+    h = Checksum64(p.name.data(), p.name.size(), h);
+    h = Checksum64(p.value.data(), sizeof(float) * static_cast<size_t>(p.value.size()), h);
+  }
+  return h;
+}
+
+// Whether a snapshot holds all the method's state (policy + MethodParams): the fresh-AdamW
+// methods keep no optimiser state between episodes; TENT/FSTTA and a persistent optimiser do.
+bool SnapshotsExact(const adapt::AdaptConfig& a) {
+  switch (a.method) {
+    case adapt::Method::kBase:
+      return true;
+    case adapt::Method::kAtena:
+    case adapt::Method::kMeoAl:
+      return !a.persistent_optimizer;
+    default:
+      return false;
+  }
+}
+
+void ToTensor(const model::Param<float>& p, proto::NamedTensor* t) {
+  t->set_name(p.name);
+  t->set_rows(static_cast<int>(p.value.rows()));
+  t->set_cols(static_cast<int>(p.value.cols()));
+  t->mutable_data()->Add(p.value.data(), p.value.data() + p.value.size());
+}
+
+Status FromTensors(const google::protobuf::RepeatedPtrField<proto::NamedTensor>& ts, model::ParamSet<float>* ps,
+                   const std::string& what) {
+  if (ts.empty()) return Status::Ok();
+  if (ps == nullptr || ps->size() != ts.size())
+    return Status::Corruption(what + ": holds " + std::to_string(ts.size()) + " tensors, the model has " +
+                              std::to_string(ps ? ps->size() : 0));
+  for (const auto& t : ts) {
+    auto* p = ps->Find(t.name());
+    if (p == nullptr) return Status::Corruption(what + ": unknown tensor " + t.name());
+    if (p->value.rows() != t.rows() || p->value.cols() != t.cols() || t.data_size() != p->value.size())
+      return Status::Corruption(what + ": tensor " + t.name() + " has the wrong shape");
+  }
+  for (const auto& t : ts)
+    std::memcpy(ps->Find(t.name())->value.data(), t.data().data(), sizeof(float) * t.data_size());
+  return Status::Ok();
+}
+
+uint32_t RunOf(uint64_t uid) { return static_cast<uint32_t>(uid >> 32); }
+uint64_t IndexOf(uint64_t uid) { return uid & 0xffffffffu; }
+
 }  // namespace
 
 Status ValidateLearnerOptions(const LearnerOptions& o) {
@@ -22,6 +92,8 @@ Status ValidateLearnerOptions(const LearnerOptions& o) {
   if (!(o.status_period_s > 0)) return Status::InvalidArgument("status period must be > 0 seconds");
   if (!(o.republish_after_s > 0)) return Status::InvalidArgument("republish delay must be > 0 seconds");
   if (o.exit_after < 0) return Status::InvalidArgument("exit-after must be >= 0");
+  if (o.snapshot_every < 1) return Status::InvalidArgument("snapshot interval must be >= 1 record");
+  if (o.remember_episodes < 1) return Status::InvalidArgument("remembered episodes must be >= 1");
   return Status::Ok();
 }
 
@@ -41,13 +113,35 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(const model::Poli
   s->sampling_ = sampling;
   s->ports_ = ports;
   s->options_ = options;
+  s->snapshots_exact_ = SnapshotsExact(adapt);
   if (!options.model_per_agent) {
     auto m = s->ModelFor("");
     if (!m.ok()) return m.status();
-    // Publish version 0 so that agents started with another base notice the difference only by
-    // name/shape errors, and late agents always find a current instance.
-    s->PublishWeights(*m, kSharedModelId);
   }
+  uint64_t last_epoch = 0;
+  if (!options.journal_dir.empty()) {
+    s->fingerprint_ = Fingerprint(base, adapt, sampling, options);
+    JournalRecovery rec;
+    auto j = LearnerJournal::Open(options.journal_dir, s->fingerprint_, &rec);
+    if (!j.ok()) return j.status();
+    s->journal_ = std::move(j).value();
+    for (const auto& n : rec.notes) spdlog::warn("learner: {}: {}", options.journal_dir, n);
+    ATENA_RETURN_IF_ERROR(s->Recover(rec));
+    last_epoch = rec.last_epoch;
+  }
+  s->stats_.epoch = std::max<uint64_t>(last_epoch + 1, UnixMs());
+  if (s->journal_) {
+    if (!s->Log(WalKind::kStart, EncodeStart(s->fingerprint_, s->stats_.epoch)) || !s->SyncLog())
+      return Status::IoError("learner journal " + options.journal_dir + ": cannot record the start");
+    if (s->stats_.replayed > 0 || !s->pending_.empty())
+      spdlog::info("learner: recovered from {}: {} log records replayed, weights v{}, {} episode(s) waiting for a label",
+                   options.journal_dir, s->stats_.replayed,
+                   s->models_.empty() ? 0 : s->models_.begin()->second.core->version(), s->pending_.size());
+  }
+  // Publish (the recovered or version-0 weights) so that late agents always find a current
+  // instance, then the requests still open: consoles that lost them see them again.
+  for (auto& [id, m] : s->models_) s->PublishWeights(&m, id);
+  for (const auto& [k, p] : s->pending_) s->PublishRequest(p);
   auto poke = [p = s.get()] { p->wake_.Poke(); };
   s->ports_.trajectories->SetNotify(poke);
   s->ports_.labels->SetNotify(poke);
@@ -124,6 +218,7 @@ LearnerStats LearnerService::stats() const {
 void LearnerService::PublishWeights(Model* m, const std::string& model_id) {
   m->core->ExportWeights(&m->msg.weights);
   m->msg.model_id = model_id;
+  m->msg.epoch = stats_.epoch;
   m->msg.checksum = WeightsChecksum(m->msg.weights);
   double bytes = 0;
   for (const auto& v : m->msg.weights.values) bytes += 4.0 * static_cast<double>(v.size());
@@ -144,7 +239,8 @@ void LearnerService::Finish(Model* m, const std::string& model_id, const Traject
                             std::optional<bool> label, AckRoute route) {
   const auto t0 = Clock::now();
   const adapt::UpdateResult r = m->core->Apply(t.traj, label);
-  if (r.updated) PublishWeights(m, model_id);
+  if (r.updated && !replaying_) PublishWeights(m, model_id);
+  Remember(Key{t.agent_id, t.episode_uid}, Done{model_id, m->core->version(), r.updated, route, label.has_value()});
   Acknowledge(t, model_id, m->core->version(), r.updated, route);
   std::lock_guard<std::mutex> lock(stats_mu_);
   if (r.updated) ++stats_.updates;
@@ -152,8 +248,9 @@ void LearnerService::Finish(Model* m, const std::string& model_id, const Traject
   stats_.last_ms = NowMs();
 }
 
-void LearnerService::Acknowledge(const TrajectoryMsg& t, const std::string& model_id,
-                                 uint64_t weights_version, bool updated, AckRoute route) {
+void LearnerService::Acknowledge(const TrajectoryMsg& t, const std::string& model_id, uint64_t weights_version,
+                                 bool updated, AckRoute route, bool pending, bool duplicate) {
+  if (replaying_) return;
   AckMsg ack;
   ack.agent_id = t.agent_id;
   ack.episode_uid = t.episode_uid;
@@ -161,6 +258,10 @@ void LearnerService::Acknowledge(const TrajectoryMsg& t, const std::string& mode
   ack.weights_version = weights_version;
   ack.updated = updated;
   ack.route = route;
+  ack.pending = pending;
+  ack.duplicate = duplicate;
+  ack.learner_id = options_.learner_id;
+  ack.learner_epoch = stats_.epoch;
   Status st = WriteReliably(ports_.acks, ack, "ack of " + t.traj.instr_id + " for " + t.agent_id);
   if (st.ok()) return;
   spdlog::error("learner: ack for {} episode {} failed: {}", t.agent_id, t.traj.instr_id, st.message());
@@ -168,7 +269,62 @@ void LearnerService::Acknowledge(const TrajectoryMsg& t, const std::string& mode
   ++stats_.publish_errors;
 }
 
-void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
+void LearnerService::Remember(const Key& key, Done d) {
+  auto [it, fresh] = done_.insert_or_assign(key, std::move(d));
+  if (fresh) done_order_.push_back(key);
+  while (static_cast<long>(done_order_.size()) > options_.remember_episodes) {
+    const Key old = done_order_.front();
+    done_order_.pop_front();
+    done_.erase(old);
+    uint64_t& below = forgotten_below_[{old.first, RunOf(old.second)}];
+    below = std::max(below, IndexOf(old.second) + 1);
+  }
+}
+
+bool LearnerService::AckIfKnown(const TrajectoryMsg& t) {
+  const Key key{t.agent_id, t.episode_uid};
+  bool known = false;
+  if (auto p = pending_.find(key); p != pending_.end()) {
+    auto m = models_.find(p->second.model_id);
+    Acknowledge(t, p->second.model_id, m == models_.end() ? 0 : m->second.core->version(), false, AckRoute::kHuman,
+                true, true);
+    known = true;
+  } else if (auto d = done_.find(key); d != done_.end()) {
+    Acknowledge(t, d->second.model_id, d->second.weights_version, d->second.updated, d->second.route, false, true);
+    known = true;
+  } else if (auto f = forgotten_below_.find({t.agent_id, RunOf(t.episode_uid)});
+             f != forgotten_below_.end() && IndexOf(t.episode_uid) < f->second) {
+    const std::string model_id = ModelIdFor(t.agent_id);
+    auto m = models_.find(model_id);
+    Acknowledge(t, model_id, m == models_.end() ? 0 : m->second.core->version(), false, AckRoute::kNone, false, true);
+    known = true;
+  }
+  if (known) {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    ++stats_.duplicate_trajectories;
+  }
+  return known;
+}
+
+bool LearnerService::Log(WalKind kind, const std::string& body) {
+  if (!journal_ || replaying_) return true;
+  auto r = journal_->Append(kind, body);
+  if (r.ok()) return true;
+  spdlog::error("learner: journal append failed: {}; acknowledging nothing more", r.message());
+  journal_failed_ = true;
+  return false;
+}
+
+bool LearnerService::SyncLog() {
+  if (!journal_ || replaying_ || !options_.sync_journal) return !journal_failed_;
+  Status st = journal_->Sync();
+  if (st.ok()) return !journal_failed_;
+  spdlog::error("learner: journal sync failed: {}; acknowledging nothing more", st.message());
+  journal_failed_ = true;
+  return false;
+}
+
+void LearnerService::ProcessTrajectory(TrajectoryMsg&& t) {
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
     ++stats_.received;
@@ -179,15 +335,16 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
   auto mr = valid.ok() ? ModelFor(t.agent_id) : Result<Model*>(valid);
   if (!mr.ok()) valid = mr.status();
   if (!valid.ok()) {
-    spdlog::warn("learner: rejected trajectory from {}: {}", t.agent_id, valid.message());
+    if (!replaying_) spdlog::warn("learner: rejected trajectory from {}: {}", t.agent_id, valid.message());
     {
       std::lock_guard<std::mutex> lock(stats_mu_);
       ++stats_.rejected;
     }
     const std::string model_id = ModelIdFor(t.agent_id);
     auto known = models_.find(model_id);
-    Acknowledge(t, model_id, known == models_.end() ? 0 : known->second.core->version(), false,
-                AckRoute::kNone);
+    const uint64_t v = known == models_.end() ? 0 : known->second.core->version();
+    Remember(Key{t.agent_id, t.episode_uid}, Done{model_id, v, false, AckRoute::kNone, false});
+    Acknowledge(t, model_id, v, false, AckRoute::kNone);
     return;
   }
   Model* m = *mr;
@@ -201,11 +358,29 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
     Finish(m, model_id, t, std::nullopt, AckRoute::kSelf);
     return;
   }
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    ++stats_.human_requested;
+  }
+  Key key{t.agent_id, t.episode_uid};
+  Pending& p = pending_[key];
+  p.slot = AcquireSlot();
+  p.model_id = model_id;
+  p.deadline = Clock::now() + Seconds(options_.label_timeout_s);
+  p.traj = std::move(t);
+  if (replaying_) return;
+  Acknowledge(p.traj, model_id, m->core->version(), false, AckRoute::kHuman, true);
+  PublishRequest(p);
+}
+
+void LearnerService::PublishRequest(const Pending& p) {
+  const TrajectoryMsg& t = p.traj;
   LabelRequestMsg req;
-  req.slot = AcquireSlot();
+  req.learner_id = options_.learner_id;
+  req.slot = p.slot;
+  req.learner_epoch = stats_.epoch;
   req.agent_id = t.agent_id;
   req.episode_uid = t.episode_uid;
-  req.learner_id = options_.learner_id;
   req.dataset = t.dataset;
   req.instr_id = t.traj.instr_id;
   req.scan = t.traj.scan;
@@ -217,32 +392,31 @@ void LearnerService::HandleTrajectory(TrajectoryMsg&& t) {
   req.policy_version = t.traj.policy_version;
   req.requested_unix_ms = UnixMs();
   Status st = WriteReliably(ports_.requests, req, "label request of " + req.instr_id);
-  {
-    std::lock_guard<std::mutex> lock(stats_mu_);
-    ++stats_.human_requested;
-    if (!st.ok()) ++stats_.publish_errors;
-  }
-  if (!st.ok()) {
-    spdlog::error("learner: label request for {} failed ({}); treating it as timed out", t.traj.instr_id,
-                  st.message());
-  }
-  Key key{t.agent_id, t.episode_uid};
-  Pending& p = pending_[key];
-  p.slot = req.slot;
-  p.model_id = model_id;
-  p.deadline = st.ok() ? Clock::now() + Seconds(options_.label_timeout_s) : Clock::now();
-  p.traj = std::move(t);
+  if (st.ok()) return;
+  // The episode stays pending: its deadline still runs, and a restart publishes it again.
+  spdlog::error("learner: label request for {} failed: {}", t.traj.instr_id, st.message());
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  ++stats_.publish_errors;
 }
 
-void LearnerService::HandleLabel(const LabelMsg& l) {
+void LearnerService::SendLabelAck(const LabelMsg& l, LabelOutcome outcome) {
+  if (replaying_ || ports_.label_acks == nullptr) return;
+  LabelAckMsg a;
+  a.labeler_id = l.labeler_id;
+  a.agent_id = l.agent_id;
+  a.episode_uid = l.episode_uid;
+  a.outcome = outcome;
+  a.learner_id = options_.learner_id;
+  a.learner_epoch = stats_.epoch;
+  Status st = WriteReliably(ports_.label_acks, a, "label ack for " + l.labeler_id);
+  if (st.ok()) return;
+  spdlog::warn("learner: label ack to {} failed: {} (the console resends its label)", l.labeler_id, st.message());
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  ++stats_.publish_errors;
+}
+
+void LearnerService::ProcessLabel(const LabelMsg& l) {
   auto it = pending_.find(Key{l.agent_id, l.episode_uid});
-  if (it == pending_.end()) {
-    std::lock_guard<std::mutex> lock(stats_mu_);
-    ++stats_.labels_unmatched;  // answered already (another console), timed out, or unknown
-    spdlog::info("learner: label from {} for {} episode {} matches no pending request", l.labeler_id,
-                 l.agent_id, l.episode_uid);
-    return;
-  }
   Pending p = std::move(it->second);
   pending_.erase(it);
   CloseRequest(p.slot, l.agent_id, l.episode_uid, l.labeler_id);  // consoles drop it from their queues
@@ -250,10 +424,12 @@ void LearnerService::HandleLabel(const LabelMsg& l) {
     std::lock_guard<std::mutex> lock(stats_mu_);
     ++stats_.human_answered;
   }
-  spdlog::info("learner: label {} for {} ({} episode {}) from {}", l.success ? "success" : "failure",
-               p.traj.traj.instr_id, l.agent_id, l.episode_uid, l.labeler_id);
+  if (!replaying_)
+    spdlog::info("learner: label {} for {} ({} episode {}) from {}", l.success ? "success" : "failure",
+                 p.traj.traj.instr_id, l.agent_id, l.episode_uid, l.labeler_id);
   auto mr = ModelFor(p.traj.agent_id);
   if (mr.ok()) Finish(*mr, p.model_id, p.traj, l.success, AckRoute::kHuman);
+  SendLabelAck(l, LabelOutcome::kApplied);
 }
 
 uint32_t LearnerService::AcquireSlot() {
@@ -266,9 +442,9 @@ uint32_t LearnerService::AcquireSlot() {
   return static_cast<uint32_t>(slots_.size() - 1);
 }
 
-void LearnerService::CloseRequest(uint32_t slot, const std::string& agent_id, uint64_t uid,
-                                  const std::string& by) {
+void LearnerService::CloseRequest(uint32_t slot, const std::string& agent_id, uint64_t uid, const std::string& by) {
   if (slot < slots_.size()) slots_[slot] = false;
+  if (replaying_) return;
   LabelRequestMsg closed;
   closed.slot = slot;
   closed.agent_id = agent_id;
@@ -276,40 +452,54 @@ void LearnerService::CloseRequest(uint32_t slot, const std::string& agent_id, ui
   closed.open = false;
   closed.closed_by = by;
   closed.learner_id = options_.learner_id;
+  closed.learner_epoch = stats_.epoch;
   Status st = WriteReliably(ports_.requests, closed, "closing the label request of " + agent_id);
   if (!st.ok()) {
-    spdlog::warn("learner: closing the label request of {} episode {} failed: {}", agent_id, uid,
-                 st.message());
+    spdlog::warn("learner: closing the label request of {} episode {} failed: {}", agent_id, uid, st.message());
     std::lock_guard<std::mutex> lock(stats_mu_);
     ++stats_.publish_errors;
   }
 }
 
-void LearnerService::ExpireHuman(Clock::time_point now) {
-  for (auto it = pending_.begin(); it != pending_.end();) {
-    if (it->second.deadline > now) {
-      ++it;
-      continue;
-    }
-    Pending p = std::move(it->second);
-    it = pending_.erase(it);
-    CloseRequest(p.slot, p.traj.agent_id, p.traj.episode_uid, "timeout");
-    auto mr = ModelFor(p.traj.agent_id);
-    if (!mr.ok()) continue;
+void LearnerService::ProcessTimeout(const Key& key) {
+  auto it = pending_.find(key);
+  if (it == pending_.end()) return;
+  Pending p = std::move(it->second);
+  pending_.erase(it);
+  CloseRequest(p.slot, p.traj.agent_id, p.traj.episode_uid, "timeout");
+  auto mr = ModelFor(p.traj.agent_id);
+  if (!mr.ok()) return;
+  if (!replaying_)
     spdlog::warn("learner: no label for {} (agent {}) within {} s; {}", p.traj.traj.instr_id, p.traj.agent_id,
                  options_.label_timeout_s, options_.timeout_to_self ? "using the self label" : "skipping it");
-    {
-      std::lock_guard<std::mutex> lock(stats_mu_);
-      ++(options_.timeout_to_self ? stats_.timeouts_self : stats_.timeouts_skipped);
-    }
-    if (options_.timeout_to_self) {
-      Finish(*mr, p.model_id, p.traj, std::nullopt, AckRoute::kSelf);
-    } else {
-      Acknowledge(p.traj, p.model_id, (*mr)->core->version(), false, AckRoute::kNone);
-      std::lock_guard<std::mutex> lock(stats_mu_);
-      stats_.last_ms = NowMs();
-    }
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    ++(options_.timeout_to_self ? stats_.timeouts_self : stats_.timeouts_skipped);
   }
+  if (options_.timeout_to_self) {
+    Finish(*mr, p.model_id, p.traj, std::nullopt, AckRoute::kSelf);
+  } else {
+    Remember(key, Done{p.model_id, (*mr)->core->version(), false, AckRoute::kNone, false});
+    Acknowledge(p.traj, p.model_id, (*mr)->core->version(), false, AckRoute::kNone);
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    stats_.last_ms = NowMs();
+  }
+}
+
+void LearnerService::ExpireHuman(Clock::time_point now) {
+  std::vector<Key> due;
+  for (const auto& [k, p] : pending_)
+    if (p.deadline <= now) due.push_back(k);
+  if (due.empty()) return;
+  for (const Key& k : due) {
+    LabelMsg t;
+    t.agent_id = k.first;
+    t.episode_uid = k.second;
+    t.labeler_id = "timeout";
+    if (!Log(WalKind::kTimeout, EncodeLabel(t))) return;
+  }
+  if (!SyncLog()) return;
+  for (const Key& k : due) ProcessTimeout(k);
 }
 
 void LearnerService::HandlePeer(const StatusMsg& s) {
@@ -334,8 +524,9 @@ void LearnerService::PublishStatus(bool force) {
   if (!options_.model_per_agent)
     model = {kSharedModelId, models_.empty() ? 0 : models_.begin()->second.core->version()};
   heartbeat_.Beat(
-      now, "ok",
-      std::string(adapt::MethodName(adapt_.method)) + (options_.model_per_agent ? ", model per agent" : ""),
+      now, journal_failed_ ? "degraded" : "ok",
+      std::string(adapt::MethodName(adapt_.method)) + (options_.model_per_agent ? ", model per agent" : "") +
+          (journal_failed_ ? ", journal failed" : ""),
       model,
       {{"received", static_cast<double>(st.received)},
        {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
@@ -345,34 +536,80 @@ void LearnerService::PublishStatus(bool force) {
        {"pending_human", static_cast<double>(pending_.size())},
        {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
        {"updates", static_cast<double>(st.updates)},
+       {"duplicate_trajectories", static_cast<double>(st.duplicate_trajectories)},
+       {"duplicate_labels", static_cast<double>(st.duplicate_labels)},
+       {"epoch", static_cast<double>(st.epoch)},
        {"human_share", st.human_share()},
        {"models", static_cast<double>(models_.size())}},
       true);
 }
 
-void LearnerService::Poll() {
-  // Labels first: an answer already here should not wait behind newer trajectories.
+void LearnerService::TakeLabels() {
   while (auto r = ports_.labels->TryTake()) {
+    if (journal_failed_) return;
     if (!r->ok()) {
       std::lock_guard<std::mutex> lock(stats_mu_);
       ++stats_.labels_rejected;
       continue;
     }
-    if (!r->value().disposed) HandleLabel(r->value().value);
+    if (r->value().disposed) continue;
+    const LabelMsg& l = r->value().value;
+    const Key key{l.agent_id, l.episode_uid};
+    if (pending_.count(key) == 0) {
+      auto d = done_.find(key);
+      const bool labelled = d != done_.end() && d->second.human;
+      {
+        std::lock_guard<std::mutex> lock(stats_mu_);
+        ++(labelled ? stats_.duplicate_labels : stats_.labels_unmatched);
+      }
+      spdlog::info("learner: label from {} for {} episode {} {}", l.labeler_id, l.agent_id, l.episode_uid,
+                   labelled ? "is a duplicate (labelled already)" : "matches no pending request");
+      SendLabelAck(l, labelled ? LabelOutcome::kDuplicate : LabelOutcome::kUnknown);
+      continue;
+    }
+    // Durable before it has any effect: the request closes (and the console's decision is
+    // confirmed) only once a restart would apply this label too.
+    if (!Log(WalKind::kLabel, EncodeLabel(l)) || !SyncLog()) return;
+    ProcessLabel(l);
   }
+}
+
+void LearnerService::TakeTrajectories() {
+  std::vector<TrajectoryMsg> batch;
+  std::set<Key> in_batch;
   while (auto r = ports_.trajectories->TryTake()) {
     if (!r->ok()) {
       std::lock_guard<std::mutex> lock(stats_mu_);
       ++stats_.decode_rejected;
       continue;
     }
-    if (!r->value().disposed) HandleTrajectory(std::move(r->value().value));
+    if (r->value().disposed) continue;
+    TrajectoryMsg& t = r->value().value;
+    if (AckIfKnown(t)) continue;
+    if (!in_batch.insert(Key{t.agent_id, t.episode_uid}).second) {
+      std::lock_guard<std::mutex> lock(stats_mu_);
+      ++stats_.duplicate_trajectories;  // its ack follows the first copy's
+      continue;
+    }
+    if (!Log(WalKind::kTrajectory, EncodeTrajectory(t))) return;
+    batch.push_back(std::move(t));
+    if (batch.size() >= 64) break;  // bounds the latency of the first one
   }
+  // One sync for the whole batch (group commit), then act: nothing is acknowledged before.
+  if (batch.empty() || !SyncLog()) return;
+  for (auto& t : batch) ProcessTrajectory(std::move(t));
+}
+
+void LearnerService::Poll() {
+  // Labels first: an answer already here should not wait behind newer trajectories.
+  TakeLabels();
+  if (!journal_failed_) TakeTrajectories();
   if (ports_.peers) {
     while (auto r = ports_.peers->TryTake())
       if (r->ok() && !r->value().disposed) HandlePeer(r->value().value);
   }
-  ExpireHuman(Clock::now());
+  if (!journal_failed_) ExpireHuman(Clock::now());
+  MaybeSnapshot(false);
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
     stats_.pending_human = static_cast<long>(pending_.size());
@@ -390,10 +627,178 @@ void LearnerService::Run(const std::atomic<bool>& stop) {
     for (const auto& [k, p] : pending_) deadline = std::min(deadline, p.deadline);
     wake_.WaitUntil(deadline);
   }
-  if (!pending_.empty())
-    spdlog::warn("learner: stopping with {} episode(s) still waiting for a label", pending_.size());
+  if (journal_) {
+    MaybeSnapshot(true);
+    if (!pending_.empty())
+      spdlog::info("learner: stopping with {} episode(s) waiting for a label; they are in {} and resume at the next start",
+                   pending_.size(), journal_->dir());
+  } else if (!pending_.empty()) {
+    spdlog::warn("learner: stopping with {} episode(s) still waiting for a label (not durable: abandoned)",
+                 pending_.size());
+  }
   PublishStatus(true);
   stop_ = nullptr;
+}
+
+// ---- durability -------------------------------------------------------------------------------
+
+proto::LearnerSnapshot LearnerService::MakeSnapshot() const {
+  proto::LearnerSnapshot s;
+  s.set_learner_id(options_.learner_id);
+  s.set_epoch(stats_.epoch);
+  for (const auto& [id, m] : models_) {
+    proto::ModelSnapshot* ms = s.add_models();
+    ms->set_model_id(id);
+    ms->set_weights_version(m.core->version());
+    ms->set_episodes_routed(m.seen);
+    const auto& ps = m.core->policy().params();
+    for (int i = 0; i < ps.size(); ++i) ToTensor(ps.at(i), ms->add_policy());
+    if (const auto* mp = m.core->method_params())
+      for (int i = 0; i < mp->size(); ++i) ToTensor(mp->at(i), ms->add_method_state());
+  }
+  for (const auto& [k, p] : pending_) {
+    proto::PendingEpisode* pe = s.add_pending();
+    pe->set_trajectory(EncodeTrajectory(p.traj));
+    pe->set_model_id(p.model_id);
+    pe->set_slot(p.slot);
+  }
+  for (const Key& k : done_order_) {
+    const Done& d = done_.at(k);
+    proto::DoneEpisode* de = s.add_done();
+    de->set_agent_id(k.first);
+    de->set_episode_uid(k.second);
+    de->set_model_id(d.model_id);
+    de->set_weights_version(d.weights_version);
+    de->set_updated(d.updated);
+    de->set_route(static_cast<uint32_t>(d.route));
+    de->set_human(d.human);
+  }
+  for (const auto& [k, below] : forgotten_below_) {
+    proto::ForgottenBelow* f = s.add_forgotten();
+    f->set_agent_id(k.first);
+    f->set_run_id(k.second);
+    f->set_below(below);
+  }
+  const LearnerStats st = stats();
+  proto::LearnerCounters* c = s.mutable_counters();
+  c->set_received(st.received);
+  c->set_rejected(st.rejected);
+  c->set_self_labeled(st.self_labeled);
+  c->set_human_requested(st.human_requested);
+  c->set_human_answered(st.human_answered);
+  c->set_timeouts_self(st.timeouts_self);
+  c->set_timeouts_skipped(st.timeouts_skipped);
+  c->set_updates(st.updates);
+  c->set_duplicate_trajectories(st.duplicate_trajectories);
+  c->set_duplicate_labels(st.duplicate_labels);
+  c->set_labels_unmatched(st.labels_unmatched);
+  return s;
+}
+
+void LearnerService::MaybeSnapshot(bool force) {
+  if (!journal_ || journal_failed_ || !snapshots_exact_) return;
+  if (journal_->records_since_snapshot() == 0) return;
+  if (!force && journal_->records_since_snapshot() < options_.snapshot_every) return;
+  proto::LearnerSnapshot s = MakeSnapshot();
+  Status st = journal_->WriteSnapshot(&s);
+  if (!st.ok()) spdlog::warn("learner: snapshot failed (the log keeps growing, nothing lost): {}", st.message());
+}
+
+Status LearnerService::RestoreSnapshot(const proto::LearnerSnapshot& s) {
+  const std::string what = journal_->dir() + "/snapshot.pb";
+  for (const auto& ms : s.models()) {
+    auto mr = ModelFor(options_.model_per_agent ? ms.model_id() : "");
+    if (!mr.ok()) return mr.status();
+    Model* m = *mr;
+    model::Policy<float>* policy = m->core->mutable_policy();
+    ATENA_RETURN_IF_ERROR(FromTensors(ms.policy(), &policy->params(), what + " model " + ms.model_id()));
+    ATENA_RETURN_IF_ERROR(FromTensors(ms.method_state(), m->core->method_params(), what + " method state"));
+    m->core->ResumeAt(ms.weights_version());
+    m->seen = static_cast<int>(ms.episodes_routed());
+  }
+  for (const auto& pe : s.pending()) {
+    auto t = DecodeTrajectory(pe.trajectory());
+    if (!t.ok()) return t.status().WithContext(what);
+    Pending& p = pending_[Key{t->agent_id, t->episode_uid}];
+    p.model_id = pe.model_id();
+    p.slot = pe.slot();
+    if (p.slot >= slots_.size()) slots_.resize(p.slot + 1, false);
+    slots_[p.slot] = true;
+    p.deadline = Clock::now() + Seconds(options_.label_timeout_s);
+    p.traj = std::move(t).value();
+  }
+  for (const auto& de : s.done()) {
+    if (de.route() > 2) return Status::Corruption(what + ": unknown route");
+    Remember(Key{de.agent_id(), de.episode_uid()},
+             Done{de.model_id(), de.weights_version(), de.updated(), static_cast<AckRoute>(de.route()), de.human()});
+  }
+  for (const auto& f : s.forgotten()) forgotten_below_[{f.agent_id(), f.run_id()}] = f.below();
+  const auto& c = s.counters();
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  stats_.received = c.received();
+  stats_.rejected = c.rejected();
+  stats_.self_labeled = c.self_labeled();
+  stats_.human_requested = c.human_requested();
+  stats_.human_answered = c.human_answered();
+  stats_.timeouts_self = c.timeouts_self();
+  stats_.timeouts_skipped = c.timeouts_skipped();
+  stats_.updates = c.updates();
+  stats_.duplicate_trajectories = c.duplicate_trajectories();
+  stats_.duplicate_labels = c.duplicate_labels();
+  stats_.labels_unmatched = c.labels_unmatched();
+  return Status::Ok();
+}
+
+Status LearnerService::Recover(const JournalRecovery& rec) {
+  replaying_ = true;
+  Status st = Status::Ok();
+  if (rec.snapshot) st = RestoreSnapshot(*rec.snapshot);
+  long replayed = 0;
+  for (size_t i = 0; st.ok() && i < rec.entries.size(); ++i) {
+    const WalEntry& e = rec.entries[i];
+    const std::string where = journal_->dir() + "/wal.log record " + std::to_string(e.seq);
+    switch (e.kind) {
+      case WalKind::kStart:
+        break;
+      case WalKind::kTrajectory: {
+        auto t = DecodeTrajectory(e.body);
+        if (!t.ok()) {
+          st = t.status().WithContext(where);
+          break;
+        }
+        ProcessTrajectory(std::move(t).value());
+        break;
+      }
+      case WalKind::kLabel: {
+        auto l = DecodeLabel(e.body);
+        if (!l.ok()) {
+          st = l.status().WithContext(where);
+          break;
+        }
+        if (pending_.count(Key{l->agent_id, l->episode_uid}) == 0) {
+          st = Status::Corruption(where + ": a label for an episode that is not pending");
+          break;
+        }
+        ProcessLabel(*l);
+        break;
+      }
+      case WalKind::kTimeout: {
+        auto l = DecodeLabel(e.body);
+        if (!l.ok()) {
+          st = l.status().WithContext(where);
+          break;
+        }
+        ProcessTimeout(Key{l->agent_id, l->episode_uid});
+        break;
+      }
+    }
+    ++replayed;
+  }
+  replaying_ = false;
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  stats_.replayed = replayed;
+  stats_.first_ms = -1;
+  return st;
 }
 
 }  // namespace atena

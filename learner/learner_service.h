@@ -7,9 +7,18 @@
 //          the episode falls back to the self label, or is skipped (counted and logged).
 // One shared model by default; with `model_per_agent` each agent gets its own copy of the base
 // policy, adapted only by its own episodes, published as Weights instance <agent id>.
+//
+// Durable (`journal_dir` set): every trajectory, label and timeout is appended to the learner's
+// write-ahead log and synced before it has any effect or is acknowledged (learner/learner_journal.h);
+// a restarted learner rebuilds exactly the state it had, republishes its weights and the open
+// label requests under a new epoch, and the agents resend what it never acknowledged.
+// Exactly once: each (agent, episode uid) is applied at most once and each episode's label used
+// at most once; a duplicate trajectory is acknowledged again with what became of it, a duplicate
+// label answered with LabelAck kDuplicate (counted in `duplicate_*`).
 #pragma once
 
 #include <atomic>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -20,6 +29,7 @@
 #include "common/service/heartbeat.h"
 #include "common/service/messages.h"
 #include "common/service/wakeup.h"
+#include "learner/learner_journal.h"
 #include "learner/learner_state.h"
 
 namespace atena {
@@ -32,6 +42,7 @@ struct LearnerPorts {
   Writer<LabelRequestMsg>* requests = nullptr;
   Writer<WeightsMsg>* weights = nullptr;
   Writer<AckMsg>* acks = nullptr;
+  Writer<LabelAckMsg>* label_acks = nullptr;  // may be null (no label confirmations: tests)
   Writer<StatusMsg>* status = nullptr;
   Reader<StatusMsg>* peers = nullptr;  // agents' heartbeats: a lagging agent gets its weights again
 };
@@ -47,6 +58,17 @@ struct LearnerOptions {
   // > 0: Run returns once this many trajectories are finished (updated, skipped or rejected) and
   // none waits for a label — for scripted benchmarks. 0 = run until stopped.
   long exit_after = 0;
+  // "" = not durable (in-process runs). Else the journal directory (learner/learner_journal.h).
+  std::string journal_dir;
+  // Snapshot (and compact the log) after this many records. Methods whose optimiser state lives
+  // outside the policy and method tensors (tent, fstta, a persistent optimiser) are never
+  // snapshotted: their log is replayed from the start.
+  long snapshot_every = 1000;
+  // Episodes remembered individually for duplicate acks; older ones of a run are remembered as
+  // "everything below index N", which keeps the table bounded.
+  long remember_episodes = 4096;
+  // Sync the log before acting (false only for benchmarks of what the sync costs).
+  bool sync_journal = true;
 };
 Status ValidateLearnerOptions(const LearnerOptions& o);
 
@@ -58,6 +80,9 @@ struct LearnerStats {
   long timeouts_self = 0, timeouts_skipped = 0;
   long labels_rejected = 0, labels_unmatched = 0;  // bad / for no pending episode (late, duplicate)
   long updates = 0, weights_published = 0, weights_republished = 0, publish_errors = 0;
+  long duplicate_trajectories = 0, duplicate_labels = 0;  // seen before: acknowledged, not applied
+  long replayed = 0;                                      // log records replayed at start
+  uint64_t epoch = 0;
   long pending_human = 0;              // gauge
   double weights_bytes = 0;            // payload of the last Weights message (tensor values only)
   double first_ms = -1, last_ms = -1;  // learner clock at the first trajectory / last processed
@@ -84,7 +109,8 @@ class LearnerService {
                                                         const adapt::SamplingConfig& sampling,
                                                         const LearnerPorts& ports,
                                                         const LearnerOptions& options);
-  // The worker loop: returns once `stop` is set (pending human episodes are abandoned, counted).
+  // The worker loop: returns once `stop` is set. Durable: a final snapshot keeps the episodes
+  // still waiting for a label for the next start; otherwise they are abandoned (logged, counted).
   void Run(const std::atomic<bool>& stop);
   // Processes whatever is queued now, without waiting (tests, in-process drivers).
   void Poll();
@@ -114,23 +140,23 @@ class LearnerService {
   using Key = std::pair<std::string, uint64_t>;
 
   explicit LearnerService(const LearnerOptions& options, Writer<StatusMsg>* status);
-  void HandleTrajectory(TrajectoryMsg&& m);
-  void HandleLabel(const LabelMsg& l);
   void HandlePeer(const StatusMsg& s);
   // The lowest free LabelRequest slot (bounded by the peak number of open requests).
   uint32_t AcquireSlot();
   void CloseRequest(uint32_t slot, const std::string& agent_id, uint64_t uid, const std::string& by);
   void ExpireHuman(std::chrono::steady_clock::time_point now);
+  void TakeLabels();
+  void TakeTrajectories();
   // The model serving `agent_id`'s episodes, and its id.
   Result<Model*> ModelFor(const std::string& agent_id);
   std::string ModelIdFor(const std::string& agent_id) const;
   // Applies the update, publishes weights if they changed, acks the agent.
   void Finish(Model* m, const std::string& model_id, const TrajectoryMsg& t, std::optional<bool> label,
               AckRoute route);
-  // Every trajectory is acknowledged once (applied, skipped or rejected), so that a sync agent
-  // never waits for an update that will not come. Failures are logged and counted.
+  // Every trajectory is acknowledged (applied, skipped, rejected, or pending a label), so that
+  // an agent never waits for an update that will not come. Failures are logged and counted.
   void Acknowledge(const TrajectoryMsg& t, const std::string& model_id, uint64_t weights_version,
-                   bool updated, AckRoute route);
+                   bool updated, AckRoute route, bool pending = false, bool duplicate = false);
   // Acks and label requests must not be lost: retried while a KEEP_ALL writer is full.
   template <typename T>
   Status WriteReliably(Writer<T>* w, const T& m, const std::string& what);
@@ -138,7 +164,39 @@ class LearnerService {
   void PublishStatus(bool force);
   double NowMs() const;
 
+  struct Done {
+    std::string model_id;
+    uint64_t weights_version = 0;
+    bool updated = false;
+    AckRoute route = AckRoute::kNone;
+    bool human = false;
+  };
+  // Rebuilds the state from the journal (snapshot, then the log) without sending anything.
+  Status Recover(const JournalRecovery& rec);
+  Status RestoreSnapshot(const proto::LearnerSnapshot& s);
+  proto::LearnerSnapshot MakeSnapshot() const;
+  void MaybeSnapshot(bool force);
+  // Appends to the journal (when durable); a failure stops the learner acknowledging anything.
+  bool Log(WalKind kind, const std::string& body);
+  bool SyncLog();
+  // What the learner knows of an episode (pending, done, forgotten), as the ack of a duplicate.
+  bool AckIfKnown(const TrajectoryMsg& t);
+  void Remember(const Key& key, Done d);
+  void ProcessTrajectory(TrajectoryMsg&& t);
+  void ProcessLabel(const LabelMsg& l);
+  void ProcessTimeout(const Key& key);
+  void SendLabelAck(const LabelMsg& l, LabelOutcome outcome);
+  void PublishRequest(const Pending& p);
+
   std::unique_ptr<model::Policy<float>> base_;
+  uint64_t fingerprint_ = 0;
+  std::unique_ptr<LearnerJournal> journal_;
+  bool replaying_ = false;  // rebuilding from the journal: nothing is sent
+  bool journal_failed_ = false;
+  bool snapshots_exact_ = false;
+  std::map<Key, Done> done_;
+  std::deque<Key> done_order_;
+  std::map<std::pair<std::string, uint32_t>, uint64_t> forgotten_below_;  // (agent, run) → index
   adapt::AdaptConfig adapt_;
   adapt::SamplingConfig sampling_;
   LearnerPorts ports_;

@@ -62,6 +62,8 @@ class LearnerCore {
   // Continues a previous learner's version numbering (its weights were the `initial` policy).
   void ResumeAt(uint64_t version) { version_ = version; }
   const model::Policy<float>& policy() const { return *policy_; }
+  // For restoring a snapshot of this core's own earlier state (the adapter holds no copy).
+  model::Policy<float>* mutable_policy() { return policy_.get(); }
   adapt::Method method() const { return adapter_->method(); }
   // What the method learns besides the policy (see Adapter::MethodParams), or null.
   model::ParamSet<float>* method_params() { return adapter_->MethodParams(); }

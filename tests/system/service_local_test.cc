@@ -29,10 +29,13 @@ struct Bus {
   LocalTopic<WeightsMsg> weights;
   LocalTopic<AckMsg> acks;
   LocalTopic<StatusMsg> status;
-  AgentPorts Agent() { return {traj.NewWriter(), weights.NewReader(), acks.NewReader(), status.NewWriter()}; }
+  LocalTopic<LabelAckMsg> label_acks;
+  AgentPorts Agent() {
+    return {traj.NewWriter(), weights.NewReader(), acks.NewReader(), status.NewWriter(), status.NewReader()};
+  }
   LearnerPorts Learner() {
     return {traj.NewReader(), labels.NewReader(), requests.NewWriter(), weights.NewWriter(),
-            acks.NewWriter(), status.NewWriter(), status.NewReader()};
+            acks.NewWriter(), label_acks.NewWriter(), status.NewWriter(), status.NewReader()};
   }
   OraclePorts Oracle() { return {requests.NewReader(), labels.NewWriter(), status.NewWriter()}; }
 };
@@ -160,7 +163,9 @@ TEST_F(ServiceLocalTest, SyncRunEqualsTheInProcessExperiment) {
   ASSERT_TRUE(created.ok()) << created.message();
   OracleService& oracle = **created;
   AgentCore core(Base(), Ctx(), Graphs(), cfg.max_steps);
-  AgentService agent(&core, Graphs(), ap, {});
+  auto outbox = AgentOutbox::Open("", "agent-1", 0, 0, OutboxStart::kFresh);
+  ASSERT_TRUE(outbox.ok());
+  AgentService agent(&core, Graphs(), ap, {}, outbox->get());
   Background bg;
   bg.threads.emplace_back([&] { (*learner)->Run(bg.stop); });
   bg.threads.emplace_back([&] { oracle.Run(bg.stop); });
@@ -212,7 +217,10 @@ TEST_F(ServiceLocalTest, ModelPerAgentAdaptsEachAgentOnlyWithItsOwnEpisodes) {
   AgentOptions oa, ob;
   oa.agent_id = "a";
   ob.agent_id = "b";
-  AgentService a(&ca, Graphs(), pa, oa), b(&cb, Graphs(), pb, ob);
+  auto xa = AgentOutbox::Open("", oa.agent_id, 0, 0, OutboxStart::kFresh);
+  auto xb = AgentOutbox::Open("", ob.agent_id, 0, 0, OutboxStart::kFresh);
+  ASSERT_TRUE(xa.ok() && xb.ok());
+  AgentService a(&ca, Graphs(), pa, oa, xa->get()), b(&cb, Graphs(), pb, ob, xb->get());
   Background bg;
   bg.threads.emplace_back([&] { (*learner)->Run(bg.stop); });
   bg.threads.emplace_back([&] { oracle.Run(bg.stop); });
@@ -227,7 +235,7 @@ TEST_F(ServiceLocalTest, ModelPerAgentAdaptsEachAgentOnlyWithItsOwnEpisodes) {
   int acks_a = 0, acks_b = 0;
   for (const AckMsg& m : TakeAll(ack_tap)) {
     EXPECT_EQ(m.model_id, m.agent_id);
-    (m.agent_id == "a" ? acks_a : acks_b)++;
+    if (!m.pending) (m.agent_id == "a" ? acks_a : acks_b)++;  // a human-routed episode is acked twice
   }
   EXPECT_EQ(acks_a, n);
   EXPECT_EQ(acks_b, n);
@@ -267,7 +275,9 @@ TEST_F(ServiceLocalTest, UnansweredLabelRequestsTimeOutIntoSkipOrSelfLabel) {
     AgentCore core(Base(), Ctx(), Graphs());
     AgentOptions ao;
     ao.sync_timeout_s = 60;  // far above the label timeout: the learner's ack must end each wait
-    AgentService agent(&core, Graphs(), ap, ao);
+    auto outbox = AgentOutbox::Open("", ao.agent_id, 0, 0, OutboxStart::kFresh);
+    ASSERT_TRUE(outbox.ok());
+    AgentService agent(&core, Graphs(), ap, ao, outbox->get());
     Background bg;
     bg.threads.emplace_back([&] { (*learner)->Run(bg.stop); });
     auto preds = agent.Run(Stream(5, n), kNever);

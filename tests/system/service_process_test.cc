@@ -37,7 +37,11 @@ class ServiceProcessTest : public ::testing::Test {
   static std::string World() { return dir_->file("world"); }
   static std::string Ckpt() { return dir_->file("policy.ckpt"); }
   static std::string File(const std::string& name) { return dir_->file(name); }
-  static std::vector<std::string> Env(int domain) { return {"ATENA_DOMAIN_ID=" + std::to_string(domain)}; }
+  // One state directory per domain (per test): journals and outboxes of one test never leak into
+  // another; processes of one test (a restarted learner) share it on purpose.
+  static std::vector<std::string> Env(int domain) {
+    return {"ATENA_DOMAIN_ID=" + std::to_string(domain), "ATENA_STATE_DIR=" + File("state-" + std::to_string(domain))};
+  }
   // The hyperparameters of both sides of every comparison.
   static std::vector<std::string> MethodFlags() {
     return {"--delta", "0.9",        "--lambda", "0.75",      "--gamma",
@@ -116,7 +120,8 @@ TEST_F(ServiceProcessTest, SyncThreeProcessesReproduceTheInProcessBench) {
   EXPECT_EQ(l["human_answered"], l["human_requested"]);
   EXPECT_GT(l["human_requested"].get<int>(), 0);  // both routes were exercised
   EXPECT_GT(l["self_labeled"].get<int>(), 0);
-  EXPECT_EQ(a["weights_applied"].get<int>(), l["updates"].get<int>());
+  // The learner's version 0 is applied too: a new learner epoch always is (the agent follows it).
+  EXPECT_EQ(a["weights_applied"].get<int>(), l["updates"].get<int>() + 1);
   EXPECT_EQ(a["sync_timeouts"], 0);
   EXPECT_EQ(a["final_version"].get<int>(), l["version"].get<int>());
 }

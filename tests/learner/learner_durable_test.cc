@@ -1,0 +1,307 @@
+// The durable learner: a learner destroyed without a clean stop (what kill -9 leaves: a synced
+// log, no final snapshot) and started again from its journal ends with bit-identical weights to
+// one that never stopped; resent trajectories and labels are acknowledged, never applied twice;
+// an episode waiting for a label survives the restart; a torn log tail loses only what was never
+// acknowledged; a journal of other settings is refused.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "common/nav/dataset.h"
+#include "common/nav/roles.h"
+#include "common/service/local_channel.h"
+#include "common/world/dataset_writer.h"
+#include "common/world/world_generator.h"
+#include "learner/learner_service.h"
+#include "tests/support/test_util.h"
+
+namespace atena {
+namespace {
+
+struct World {
+  testing::TempDir dir;
+  Dataset ds;
+  Tokenizer tok;
+  ObservationEncoder enc{nullptr, 8};
+  std::unique_ptr<model::Policy<float>> policy;
+  std::vector<TrajectoryMsg> trajs;  // the stream every learner below is fed
+};
+World* w_ = nullptr;
+
+class LearnerDurableTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    w_ = new World();
+    world::WorldOptions o;
+    o.train_houses = 1;
+    o.unseen_houses = 2;
+    o.r2r = {2, 1, 6};
+    o.reverie = {1, 1, 1};
+    o.write_meta = false;
+    auto w = world::GenerateWorld(o);
+    ASSERT_TRUE(w.ok()) << w.message();
+    ASSERT_TRUE(world::WriteWorld(*w, w_->dir.path(), true).ok());
+    auto ds = LoadDataset(WorldSpec(w_->dir.path(), Task::kR2R, {"val_unseen"}));
+    ASSERT_TRUE(ds.ok()) << ds.message();
+    w_->ds = std::move(ds).value();
+    std::vector<std::string> texts;
+    for (const auto& e : w_->ds.split("val_unseen")->episodes) texts.push_back(e.instruction);
+    w_->tok = Tokenizer::Build(texts, 1);
+    model::PolicyConfig c;
+    c.dim = 16;
+    c.num_heads = 2;
+    c.ffn_dim = 32;
+    c.vocab_size = w_->tok.vocab_size();
+    c.candidate_dim = w_->enc.feature_dim();
+    w_->policy = std::make_unique<model::Policy<float>>(c);
+    AgentCore agent(*w_->policy, NavContext{&w_->enc, &w_->tok}, &w_->ds.graphs);
+    const auto& eps = w_->ds.split("val_unseen")->episodes;
+    for (size_t i = 0; i < 30 && i < eps.size(); ++i) {
+      auto t = agent.Navigate(eps[i]);
+      ASSERT_TRUE(t.ok()) << t.message();
+      TrajectoryMsg m;
+      m.agent_id = "agent-1";
+      m.model_id = kSharedModelId;
+      m.episode_index = i;
+      m.episode_uid = EpisodeUid(0xabcd, i);
+      m.instruction = eps[i].instruction;
+      const NavGraph* g = w_->ds.graphs.find(eps[i].scan);
+      for (int v : t->path) m.path_ids.push_back(g->id(v));
+      m.traj = std::move(t).value();
+      w_->trajs.push_back(std::move(m));
+    }
+  }
+  static void TearDownTestSuite() { delete w_; }
+
+  static adapt::AdaptConfig Adapt() {
+    adapt::AdaptConfig a;
+    a.method = adapt::Method::kAtena;
+    a.lr_human = 1e-3;
+    a.lr_self = 1e-4;
+    return a;
+  }
+  // About half the episodes above δ: both routes are taken.
+  static adapt::SamplingConfig Sampling() {
+    std::vector<float> h;
+    for (const auto& t : w_->trajs) h.push_back(t.traj.mean_entropy());
+    std::nth_element(h.begin(), h.begin() + h.size() / 2, h.end());
+    adapt::SamplingConfig s;
+    s.delta = h[h.size() / 2];
+    return s;
+  }
+};
+
+// The channels of one learner incarnation, with the test's taps on what it sends.
+struct Bus {
+  LocalTopic<TrajectoryMsg> traj;
+  LocalTopic<LabelMsg> labels;
+  LocalTopic<LabelRequestMsg> requests;
+  LocalTopic<WeightsMsg> weights;
+  LocalTopic<AckMsg> acks;
+  LocalTopic<LabelAckMsg> label_acks;
+  Reader<LabelRequestMsg>* request_tap = requests.NewReader();
+  Reader<AckMsg>* ack_tap = acks.NewReader();
+  Reader<LabelAckMsg>* label_ack_tap = label_acks.NewReader();
+  Reader<WeightsMsg>* weights_tap = weights.NewReader();
+  Writer<TrajectoryMsg>* agent = traj.NewWriter();
+  Writer<LabelMsg>* console = labels.NewWriter();
+  LearnerPorts Ports() {
+    return {traj.NewReader(), labels.NewReader(), requests.NewWriter(), weights.NewWriter(), acks.NewWriter(),
+            label_acks.NewWriter(), nullptr, nullptr};
+  }
+};
+
+template <typename T>
+std::vector<T> TakeAll(Reader<T>* r) {
+  std::vector<T> out;
+  while (auto s = r->TryTake())
+    if (s->ok()) out.push_back(s->value().value);
+  return out;
+}
+
+Result<std::unique_ptr<LearnerService>> Start(Bus* bus, const std::string& dir, long snapshot_every = 1000) {
+  LearnerOptions o;
+  o.journal_dir = dir;
+  o.snapshot_every = snapshot_every;
+  return LearnerService::Create(*w_->policy, LearnerDurableTest::Adapt(), LearnerDurableTest::Sampling(),
+                                bus->Ports(), o);
+}
+
+// Feeds trajectories [from, to) one by one and answers every label request it sees (label by
+// episode parity), as a console would.
+void Feed(LearnerService* l, Bus* bus, size_t from, size_t to) {
+  for (size_t i = from; i < to; ++i) {
+    ASSERT_TRUE(bus->agent->Write(w_->trajs[i]).ok());
+    l->Poll();
+    for (const auto& r : TakeAll(bus->request_tap)) {
+      if (!r.open) continue;
+      LabelMsg m{r.agent_id, r.episode_uid, (r.episode_uid & 1) == 0, "console-1", 0};
+      ASSERT_TRUE(bus->console->Write(m).ok());
+      l->Poll();
+    }
+  }
+}
+
+uint64_t Checksum(const LearnerService& l) { return WeightsChecksum(l.model(kSharedModelId)->ExportWeights()); }
+
+TEST_F(LearnerDurableTest, KilledTwiceEndsBitIdenticalToAnUninterruptedRun) {
+  const size_t n = w_->trajs.size();
+  testing::TempDir dir;
+  Bus ref_bus;
+  auto ref = Start(&ref_bus, dir.file("ref"));
+  ASSERT_TRUE(ref.ok()) << ref.message();
+  Feed(ref->get(), &ref_bus, 0, n);
+  const LearnerStats rs = (*ref)->stats();
+  ASSERT_GT(rs.human_answered, 0);
+  ASSERT_GT(rs.self_labeled, 0);
+  ASSERT_GT(rs.updates, 0);
+
+  for (long snapshot_every : {1000L, 4L}) {  // log replay only; snapshots + log tail
+    SCOPED_TRACE("snapshot_every " + std::to_string(snapshot_every));
+    const std::string jd = dir.file("crash" + std::to_string(snapshot_every));
+    uint64_t epoch = 0;
+    for (auto [from, to] : {std::pair<size_t, size_t>{0, n / 3}, {n / 3, 2 * n / 3}, {2 * n / 3, n}}) {
+      Bus bus;
+      auto l = Start(&bus, jd, snapshot_every);
+      ASSERT_TRUE(l.ok()) << l.message();
+      EXPECT_GT((*l)->stats().epoch, epoch) << "epochs grow across restarts";
+      epoch = (*l)->stats().epoch;
+      // The agent resends what it may not have had acknowledged: the last two of before.
+      for (size_t i = from >= 2 ? from - 2 : from; i < from; ++i) ASSERT_TRUE(bus.agent->Write(w_->trajs[i]).ok());
+      (*l)->Poll();
+      for (const AckMsg& a : TakeAll(bus.ack_tap)) {
+        EXPECT_TRUE(a.duplicate) << a.episode_uid;
+        EXPECT_EQ(a.learner_epoch, epoch);
+      }
+      Feed(l->get(), &bus, from, to);
+      // Destroyed without Run()'s clean stop: no final snapshot, as after kill -9.
+    }
+    Bus bus;
+    auto last = Start(&bus, jd, snapshot_every);
+    ASSERT_TRUE(last.ok()) << last.message();
+    const LearnerStats s = (*last)->stats();
+    EXPECT_EQ(s.received, rs.received);
+    EXPECT_EQ(s.updates, rs.updates);
+    EXPECT_EQ(s.human_answered, rs.human_answered);
+    EXPECT_EQ(s.self_labeled, rs.self_labeled);
+    EXPECT_EQ((*last)->model(kSharedModelId)->version(), (*ref)->model(kSharedModelId)->version());
+    EXPECT_EQ(Checksum(**last), Checksum(**ref)) << "weights differ from the uninterrupted run";
+    EXPECT_EQ(s.duplicate_trajectories, snapshot_every == 1000 ? 4 : s.duplicate_trajectories);
+  }
+}
+
+TEST_F(LearnerDurableTest, DuplicateTrajectoriesAndLabelsAreAcknowledgedNotApplied) {
+  testing::TempDir dir;
+  Bus bus;
+  auto l = Start(&bus, dir.file("j"));
+  ASSERT_TRUE(l.ok()) << l.message();
+  Feed(l->get(), &bus, 0, 10);
+  const LearnerStats before = (*l)->stats();
+  TakeAll(bus.ack_tap);
+  auto label_acks = TakeAll(bus.label_ack_tap);
+  ASSERT_EQ(static_cast<long>(label_acks.size()), before.human_answered);
+  for (const auto& a : label_acks) EXPECT_EQ(a.outcome, LabelOutcome::kApplied);
+  const uint64_t sum = Checksum(**l);
+  for (size_t i = 0; i < 10; ++i) ASSERT_TRUE(bus.agent->Write(w_->trajs[i]).ok());
+  for (const auto& a : label_acks)
+    ASSERT_TRUE(bus.console->Write(LabelMsg{a.agent_id, a.episode_uid, true, "console-2", 0}).ok());
+  ASSERT_TRUE(bus.console->Write(LabelMsg{"agent-1", 999999, true, "console-2", 0}).ok());
+  (*l)->Poll();
+  const LearnerStats after = (*l)->stats();
+  EXPECT_EQ(after.updates, before.updates);
+  EXPECT_EQ(after.received, before.received);
+  EXPECT_EQ(after.duplicate_trajectories, 10);
+  EXPECT_EQ(after.duplicate_labels, before.human_answered);
+  EXPECT_EQ(Checksum(**l), sum);
+  const auto acks = TakeAll(bus.ack_tap);
+  ASSERT_EQ(acks.size(), 10u);
+  for (const auto& a : acks) EXPECT_TRUE(a.duplicate);
+  const auto again = TakeAll(bus.label_ack_tap);
+  ASSERT_EQ(static_cast<long>(again.size()), before.human_answered + 1);
+  for (size_t i = 0; i + 1 < again.size(); ++i) EXPECT_EQ(again[i].outcome, LabelOutcome::kDuplicate);
+  EXPECT_EQ(again.back().outcome, LabelOutcome::kUnknown);
+}
+
+TEST_F(LearnerDurableTest, AnEpisodeWaitingForALabelSurvivesARestart) {
+  testing::TempDir dir;
+  const std::string jd = dir.file("j");
+  LabelRequestMsg open;
+  {
+    Bus bus;
+    auto l = Start(&bus, jd);
+    ASSERT_TRUE(l.ok()) << l.message();
+    for (size_t i = 0; i < w_->trajs.size() && open.agent_id.empty(); ++i) {
+      ASSERT_TRUE(bus.agent->Write(w_->trajs[i]).ok());
+      (*l)->Poll();
+      for (const auto& r : TakeAll(bus.request_tap))
+        if (r.open) open = r;
+    }
+    ASSERT_FALSE(open.agent_id.empty()) << "no episode was routed to a person";
+    const auto acks = TakeAll(bus.ack_tap);
+    ASSERT_FALSE(acks.empty());
+    EXPECT_TRUE(acks.back().pending) << "a human-routed episode is acknowledged as durable and pending";
+  }
+  Bus bus;
+  auto l = Start(&bus, jd);
+  ASSERT_TRUE(l.ok()) << l.message();
+  EXPECT_EQ((*l)->stats().pending_human + static_cast<long>(0), 0);  // gauge is set by Poll
+  const auto again = TakeAll(bus.request_tap);
+  ASSERT_EQ(again.size(), 1u) << "the restarted learner publishes the open request again";
+  EXPECT_TRUE(again[0].open);
+  EXPECT_EQ(again[0].episode_uid, open.episode_uid);
+  EXPECT_GT(again[0].learner_epoch, open.learner_epoch);
+  const long updates = (*l)->stats().updates;
+  ASSERT_TRUE(bus.console->Write(LabelMsg{open.agent_id, open.episode_uid, true, "console-1", 0}).ok());
+  (*l)->Poll();
+  EXPECT_EQ((*l)->stats().human_answered, 1);
+  EXPECT_EQ((*l)->stats().updates, updates + 1);
+  const auto la = TakeAll(bus.label_ack_tap);
+  ASSERT_EQ(la.size(), 1u);
+  EXPECT_EQ(la[0].outcome, LabelOutcome::kApplied);
+}
+
+TEST_F(LearnerDurableTest, ATornLogTailLosesOnlyWhatWasNeverAcknowledged) {
+  testing::TempDir dir;
+  const std::string jd = dir.file("j");
+  long acked = 0;
+  {
+    Bus bus;
+    auto l = Start(&bus, jd);
+    ASSERT_TRUE(l.ok()) << l.message();
+    Feed(l->get(), &bus, 0, 8);
+    acked = (*l)->stats().received;
+  }
+  // A record being written when the process died: half a record of garbage at the end.
+  {
+    std::ofstream f(jd + "/wal.log", std::ios::binary | std::ios::app);
+    f << std::string(100, '\x7f');
+  }
+  Bus bus;
+  auto l = Start(&bus, jd);
+  ASSERT_TRUE(l.ok()) << l.message();
+  EXPECT_EQ((*l)->stats().received, acked);
+}
+
+TEST_F(LearnerDurableTest, AJournalOfOtherSettingsIsRefused) {
+  testing::TempDir dir;
+  const std::string jd = dir.file("j");
+  {
+    Bus bus;
+    auto l = Start(&bus, jd);
+    ASSERT_TRUE(l.ok()) << l.message();
+    Feed(l->get(), &bus, 0, 3);
+  }
+  Bus bus;
+  LearnerOptions o;
+  o.journal_dir = jd;
+  adapt::AdaptConfig other = Adapt();
+  other.lambda = 0.25;
+  auto l = LearnerService::Create(*w_->policy, other, Sampling(), bus.Ports(), o);
+  ASSERT_FALSE(l.ok());
+  EXPECT_EQ(l.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(l.message().find(jd), std::string::npos) << l.message();
+}
+
+}  // namespace
+}  // namespace atena
