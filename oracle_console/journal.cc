@@ -1,10 +1,12 @@
 #include "oracle_console/journal.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <algorithm>
 #include <cstring>
 
 #include "common/core/hash.h"
@@ -60,35 +62,6 @@ void AppendLe64(uint64_t v, std::string* out) {
   for (int i = 0; i < 8; ++i) out->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
 }
 
-// Reads the whole file; a missing file is `*missing` with an OK status.
-Status ReadAll(const std::string& path, std::string* bytes, bool* missing) {
-  *missing = false;
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    const int err = errno;
-    if (err == ENOENT) {
-      *missing = true;
-      return Status::Ok();
-    }
-    return Status::Error("journal " + path + ": cannot open for reading: " + ErrnoText(err));
-  }
-  bytes->clear();
-  char buf[1 << 16];
-  for (;;) {
-    const ssize_t r = ::read(fd, buf, sizeof buf);
-    if (r < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      return Status::Error("journal " + path + ": read failed: " + ErrnoText(err));
-    }
-    if (r == 0) break;
-    bytes->append(buf, static_cast<size_t>(r));
-  }
-  ::close(fd);
-  return Status::Ok();
-}
-
 Status WriteAll(int fd, const std::string& bytes) {
   size_t done = 0;
   while (done < bytes.size()) {
@@ -103,100 +76,182 @@ Status WriteAll(int fd, const std::string& bytes) {
   return Status::Ok();
 }
 
+// One record parsed from the front of a buffer.
+struct Parsed {
+  enum { kRecord, kNeedMore, kBad } what = kBad;
+  size_t consumed = 0;     // kRecord: its frame's length
+  std::string why;         // kNeedMore: what is missing should the file end here; kBad: what is wrong
+  proto::JournalRecord rec;
+};
+
+Parsed ParseFrame(const unsigned char* data, size_t n) {
+  Parsed out;
+  size_t p = 0;
+  uint64_t len = 0;
+  bool truncated = false;
+  if (!ReadVarint(data, n, &p, &len, &truncated)) {
+    out.what = truncated ? Parsed::kNeedMore : Parsed::kBad;
+    out.why = truncated ? "truncated record length" : "malformed record length";
+    return out;
+  }
+  if (len > kMaxRecordBytes) {
+    out.why = "absurd record length " + std::to_string(len);
+    return out;
+  }
+  if (n - p < len) {
+    out.what = Parsed::kNeedMore;
+    out.why = "truncated record (" + std::to_string(len) + " bytes announced, " + std::to_string(n - p) +
+              " present)";
+    return out;
+  }
+  const unsigned char* body = data + p;
+  p += len;
+  if (n - p < kChecksumBytes) {
+    out.what = Parsed::kNeedMore;
+    out.why = "truncated checksum";
+    return out;
+  }
+  const uint64_t stored = LoadLe64(data + p);
+  p += kChecksumBytes;
+  if (stored != Checksum64(body, len)) {
+    out.why = "checksum mismatch";
+    return out;
+  }
+  if (!out.rec.ParseFromArray(body, static_cast<int>(len))) {
+    out.why = "unparsable record";
+    return out;
+  }
+  const int kind = static_cast<int>(out.rec.kind());
+  if (kind < proto::JOURNAL_DECIDED || kind > proto::JOURNAL_CANCELLED) {
+    out.why = "unknown record kind " + std::to_string(kind);
+    return out;
+  }
+  out.what = Parsed::kRecord;
+  out.consumed = p;
+  return out;
+}
+
+JournalEntry FromRecord(const proto::JournalRecord& rec) {
+  JournalEntry e;
+  e.kind = static_cast<JournalEntry::Kind>(rec.kind());
+  e.seq = rec.seq();
+  e.agent_id = rec.agent_id();
+  e.episode_uid = rec.episode_uid();
+  e.instr_id = rec.instr_id();
+  e.success = rec.success();
+  e.unix_ms = rec.unix_ms();
+  e.outcome = rec.outcome();
+  e.learner_epoch = rec.learner_epoch();
+  return e;
+}
+
 }  // namespace
 
-Result<JournalContents> ReadJournal(const std::string& path) {
-  std::string bytes;
-  bool missing = false;
-  ATENA_RETURN_IF_ERROR(ReadAll(path, &bytes, &missing));
-  JournalContents out;
-  if (missing) return out;
-
-  const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
-  const size_t n = bytes.size();
-  size_t pos = 0;
-  std::string why;
-  while (pos < n) {
-    size_t p = pos;
-    uint64_t len = 0;
-    bool truncated = false;
-    if (!ReadVarint(data, n, &p, &len, &truncated)) {
-      why = truncated ? "truncated record length" : "malformed record length";
-      break;
-    }
-    if (len > kMaxRecordBytes) {
-      why = "absurd record length " + std::to_string(len);
-      break;
-    }
-    if (n - p < len) {
-      why = "truncated record (" + std::to_string(len) + " bytes announced, " + std::to_string(n - p) +
-            " present)";
-      break;
-    }
-    const unsigned char* body = data + p;
-    p += len;
-    if (n - p < kChecksumBytes) {
-      why = "truncated checksum";
-      break;
-    }
-    const uint64_t stored = LoadLe64(data + p);
-    p += kChecksumBytes;
-    if (stored != Checksum64(body, len)) {
-      why = "checksum mismatch";
-      break;
-    }
-    proto::JournalRecord rec;
-    if (!rec.ParseFromArray(body, static_cast<int>(len))) {
-      why = "unparsable record";
-      break;
-    }
-    if (rec.kind() != proto::JOURNAL_DECIDED && rec.kind() != proto::JOURNAL_UNDONE &&
-        rec.kind() != proto::JOURNAL_SENT) {
-      why = "unknown record kind " + std::to_string(static_cast<int>(rec.kind()));
-      break;
-    }
-    JournalEntry e;
-    e.kind = static_cast<JournalEntry::Kind>(rec.kind());
-    e.seq = rec.seq();
-    e.agent_id = rec.agent_id();
-    e.episode_uid = rec.episode_uid();
-    e.instr_id = rec.instr_id();
-    e.success = rec.success();
-    e.unix_ms = rec.unix_ms();
-    out.entries.push_back(std::move(e));
-    pos = p;
+Result<JournalScan> ScanJournal(const std::string& path, const std::function<void(const JournalEntry&)>& visit) {
+  JournalScan out;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    if (err == ENOENT) return out;
+    return Status::Error("journal " + path + ": cannot open for reading: " + ErrnoText(err));
   }
-  out.good_bytes = pos;
-  if (pos < n) {
-    out.damage = "journal " + path + ": record " + std::to_string(out.entries.size() + 1) +
-                 " at byte offset " + std::to_string(pos) + ": " + why + "; the " + std::to_string(n - pos) +
-                 " bytes from there on are ignored, the " + std::to_string(out.entries.size()) +
+  std::string buf;   // unparsed bytes; buf[0] is at file offset out.good_bytes
+  size_t pos = 0;    // parsed prefix of buf
+  bool eof = false;
+  std::string why;
+  char chunk[1 << 16];
+  for (;;) {
+    const auto* data = reinterpret_cast<const unsigned char*>(buf.data()) + pos;
+    const size_t n = buf.size() - pos;
+    if (n == 0 && eof) break;
+    Parsed r = n == 0 ? Parsed{Parsed::kNeedMore, 0, "", {}} : ParseFrame(data, n);
+    if (r.what == Parsed::kRecord) {
+      visit(FromRecord(r.rec));
+      ++out.records;
+      pos += r.consumed;
+      out.good_bytes += r.consumed;
+      continue;
+    }
+    if (r.what == Parsed::kBad || eof) {
+      why = r.why;
+      break;
+    }
+    buf.erase(0, pos);  // keeps the buffer at most one record (and a chunk) long
+    pos = 0;
+    const ssize_t got = ::read(fd, chunk, sizeof chunk);
+    if (got < 0) {
+      if (errno == EINTR) continue;
+      const int err = errno;
+      ::close(fd);
+      return Status::Error("journal " + path + ": read failed: " + ErrnoText(err));
+    }
+    if (got == 0)
+      eof = true;
+    else
+      buf.append(chunk, static_cast<size_t>(got));
+  }
+  // What lies beyond the damage is not read: its length is the file's size minus the good prefix.
+  struct stat st;
+  const uint64_t size = ::fstat(fd, &st) == 0 ? static_cast<uint64_t>(st.st_size) : out.good_bytes;
+  ::close(fd);
+  if (!why.empty()) {
+    out.damage = "journal " + path + ": record " + std::to_string(out.records + 1) + " at byte offset " +
+                 std::to_string(out.good_bytes) + ": " + why + "; the " +
+                 std::to_string(size - std::min(size, out.good_bytes)) +
+                 " bytes from there on are ignored, the " + std::to_string(out.records) +
                  " records before it kept";
   }
   return out;
 }
 
-Result<std::unique_ptr<JournalWriter>> JournalWriter::Open(const std::string& path, uint64_t good_bytes) {
+Result<JournalContents> ReadJournal(const std::string& path) {
+  JournalContents out;
+  auto scan = ScanJournal(path, [&](const JournalEntry& e) { out.entries.push_back(e); });
+  if (!scan.ok()) return scan.status();
+  out.good_bytes = scan->good_bytes;
+  out.damage = scan->damage;
+  return out;
+}
+
+Result<std::unique_ptr<JournalWriter>> JournalWriter::Lock(const std::string& path) {
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (fd < 0) return Status::Error("journal " + path + ": cannot open for appending: " + ErrnoText(errno));
   std::unique_ptr<JournalWriter> w(new JournalWriter());
   w->fd_ = fd;
   w->path_ = path;
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    if (err == EWOULDBLOCK)
+      return Status::FailedPrecondition("journal " + path +
+                                        ": in use by another process (a second labeler with the same id?)");
+    return Status::Error("journal " + path + ": cannot lock: " + ErrnoText(err));
+  }
+  return w;
+}
+
+Result<std::unique_ptr<JournalWriter>> JournalWriter::Open(const std::string& path, uint64_t good_bytes) {
+  auto w = Lock(path);
+  if (!w.ok()) return w.status();
+  ATENA_RETURN_IF_ERROR((*w)->CutTail(good_bytes));
+  return w;
+}
+
+Status JournalWriter::CutTail(uint64_t good_bytes) {
   struct stat st;
-  if (::fstat(fd, &st) != 0) return Status::Error("journal " + path + ": fstat failed: " + ErrnoText(errno));
+  if (::fstat(fd_, &st) != 0) return Status::Error("journal " + path_ + ": fstat failed: " + ErrnoText(errno));
   const auto size = static_cast<uint64_t>(st.st_size);
   if (size < good_bytes) {
-    return Status::Error("journal " + path + ": is " + std::to_string(size) +
+    return Status::Error("journal " + path_ + ": is " + std::to_string(size) +
                          " bytes, shorter than the good prefix of " + std::to_string(good_bytes) +
                          " bytes it was read with (changed meanwhile?)");
   }
   if (size > good_bytes) {
-    if (::ftruncate(fd, static_cast<off_t>(good_bytes)) != 0)
-      return Status::Error("journal " + path + ": cannot cut the damaged tail at byte " +
+    if (::ftruncate(fd_, static_cast<off_t>(good_bytes)) != 0)
+      return Status::Error("journal " + path_ + ": cannot cut the damaged tail at byte " +
                            std::to_string(good_bytes) + ": " + ErrnoText(errno));
-    if (::fsync(fd) != 0) return Status::Error("journal " + path + ": fsync failed: " + ErrnoText(errno));
+    if (::fsync(fd_) != 0) return Status::Error("journal " + path_ + ": fsync failed: " + ErrnoText(errno));
   }
-  return w;
+  return Status::Ok();
 }
 
 JournalWriter::~JournalWriter() {
@@ -212,6 +267,8 @@ Status JournalWriter::Append(const JournalEntry& e) {
   rec.set_instr_id(e.instr_id);
   rec.set_success(e.success);
   rec.set_unix_ms(e.unix_ms);
+  rec.set_outcome(e.outcome);
+  rec.set_learner_epoch(e.learner_epoch);
   std::string body;
   if (!rec.SerializeToString(&body)) return Status::Error("journal " + path_ + ": cannot serialize record");
   if (body.size() > kMaxRecordBytes)
