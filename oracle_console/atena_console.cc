@@ -3,7 +3,8 @@
 // building, and answers success or failure; answers wait out a grace period (undo) and are
 // journaled before they are sent as Labels. Logs go to a file, never to the screen.
 //   --print-keys   print the key list (the README's table) and exit
-//   --scripted     no terminal: answer from ground truth like atena-oracle (benchmarks)
+//   --scripted     no terminal: answer from ground truth like atena-oracle (benchmarks), with
+//                  this console's journal and (when given) grace
 // The loop itself is ConsoleApp (oracle_console/console_app.h); this file parses flags and wires
 // the DDS endpoints, the desk and the ncurses screen to it.
 #include <unistd.h>
@@ -37,7 +38,7 @@ namespace console = atena::console;
 using atena::config::FlagTable;
 const FlagTable kConsoleFlags = atena::config::Concat(
     {{{"--id", "console.id", "Labeler id, unique per console (empty: console-<pid>)"},
-      {"--grace", "console.grace_s", "Seconds a decision waits in the outbox (undo)"},
+      {"--grace", "console.grace_s", "Seconds a decision waits in the outbox (undo; --scripted: 0 unless given)"},
       {"--journal", "console.journal", "Decision journal (empty: <state-dir>/atena-console-<id>.journal)"},
       {"--history", "console.history", "Decisions kept visible"}},
      atena::config::DataFlagRows(),
@@ -54,6 +55,7 @@ struct ConsoleRun {
   atena::proto::Deployment cfg;
   console::DeskOptions desk;
   bool print_keys = false, scripted = false, print_config = false;
+  bool grace_given = false;  // console.grace_s came from the file or a flag, not the default
 };
 
 // Parses the command line over the configuration into `r`. Returns the exit code when the
@@ -70,6 +72,7 @@ std::optional<int> ParseFlags(int argc, char** argv, ConsoleRun* r) {
   if (!cfg.ok()) return Fail(cfg.status());
   r->cfg = std::move(cfg).value();
   r->print_config = flags.print_config();
+  r->grace_given = flags.origins().count("console.grace_s") != 0;
   return std::nullopt;
 }
 
@@ -104,12 +107,19 @@ void PrintKeys() {
 int RunScripted(const ConsoleRun& r, const atena::Dataset& ds, const atena::OraclePorts& ports,
                 const std::atomic<bool>& stop) {
   const atena::OracleConfig oc = atena::config::ToOracleConfig(r.cfg.oracle(), r.cfg.seed());
+  // The console's journal and grace, as an interactive console would use them; only the grace's
+  // default differs (a script does not change its mind, so it waits only when asked to).
   atena::OracleServiceOptions oo;
   oo.labeler_id = r.desk.labeler_id;
+  oo.journal_path = r.desk.journal_path;
+  oo.grace_s = r.grace_given ? r.desk.grace_s : 0;
+  oo.resend_s = r.desk.resend_s;
+  oo.history = r.desk.history;
   auto run = atena::RunScriptedOracle(ds, r.cfg.data().split(), oc, oo, ports, stop);
   if (!run.ok()) return Fail(run.status());
   const atena::OracleStats s = *run;
-  std::printf("%s: %ld requests, %ld answered\n", oo.labeler_id.c_str(), s.requests, s.answered);
+  std::printf("%s: %ld requests, %ld answered, %ld confirmed by the learner\n", oo.labeler_id.c_str(),
+              s.requests, s.answered, s.confirmed);
   return app::kExitOk;
 }
 
@@ -159,9 +169,10 @@ int main(int argc, char** argv) {
   auto lw = atena::dds::DdsWriter<atena::LabelMsg>::Create(node->get());
   auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
   auto sr = atena::dds::DdsReader<atena::StatusMsg>::Create(node->get());
-  for (const atena::Status& s : {rr.status(), lw.status(), sw.status(), sr.status()})
+  auto ar = atena::dds::DdsReader<atena::LabelAckMsg>::Create(node->get());
+  for (const atena::Status& s : {rr.status(), lw.status(), sw.status(), sr.status(), ar.status()})
     if (!s.ok()) return Fail(s);
-  const atena::OraclePorts ports{*rr, *lw, *sw};
+  const atena::OraclePorts ports{*rr, *lw, *sw, *ar};
 
   if (r.scripted) return RunScripted(r, *ds, ports, signals.flag());
   return RunInteractive(r, ds ? &*ds : nullptr, nopt->domain_id, ports, *sr, signals.flag());

@@ -33,7 +33,8 @@ const FlagTable kOracleFlags = atena::config::Concat(
       {"--summary", "oracle.summary",
        "Write the counters as JSON on exit (empty: <state-dir>/atena-oracle-<id>.summary.json)"},
       {"--journal", "oracle.journal",
-       "Decision journal: unsent answers are sent after a restart (empty: none)"}},
+       "Decision journal: answers the learner has not confirmed are sent again after a restart "
+       "(empty: <state-dir>/atena-oracle-<id>.journal)"}},
      atena::config::DdsFlagRows(),
      atena::config::LogFlagRows()});
 
@@ -48,7 +49,7 @@ int main(int argc, char** argv) {
   auto cfg = flags.Resolve();
   if (!cfg.ok()) return Fail(cfg.status());
   const atena::OracleConfig oc = atena::config::ToOracleConfig(cfg->oracle(), cfg->seed());
-  const atena::OracleServiceOptions oo = atena::ToOracleServiceOptions(cfg->oracle());
+  atena::OracleServiceOptions oo = atena::ToOracleServiceOptions(cfg->oracle());
   if (auto st = atena::ValidateOracleConfig(oc); !st.ok()) return Fail(st);
   if (auto spec = atena::config::ToDatasetSpec(cfg->data()); !spec.ok()) return Fail(spec.status());
   if (flags.print_config())
@@ -56,6 +57,10 @@ int main(int argc, char** argv) {
   if (auto st = atena::config::CreateStateDir(cfg->state_dir()); !st.ok()) return Fail(st);
   const std::string summary_out = atena::config::PathOrDefault(
       cfg->oracle().summary(), cfg->state_dir(), "atena-oracle-" + oo.labeler_id + ".summary.json");
+  // Journaled by default, like the console: a killed oracle resends what the learner has not
+  // confirmed instead of leaving those episodes waiting for a label until they time out.
+  oo.journal_path = atena::config::PathOrDefault(oo.journal_path, cfg->state_dir(),
+                                                 "atena-oracle-" + oo.labeler_id + ".journal");
 
   auto st = atena::app::SetupLogging("oracle", cfg->log());
   if (!st.ok()) return Fail(st);
@@ -69,21 +74,27 @@ int main(int argc, char** argv) {
   auto rr = atena::dds::DdsReader<atena::LabelRequestMsg>::Create(node->get());
   auto lw = atena::dds::DdsWriter<atena::LabelMsg>::Create(node->get());
   auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
-  for (const atena::Status& s : {rr.status(), lw.status(), sw.status()})
+  auto ar = atena::dds::DdsReader<atena::LabelAckMsg>::Create(node->get());
+  for (const atena::Status& s : {rr.status(), lw.status(), sw.status(), ar.status()})
     if (!s.ok()) return Fail(s);
-  auto run = atena::RunScriptedOracle(*ds, cfg->data().split(), oc, oo, atena::OraclePorts{*rr, *lw, *sw},
-                                      signals.flag());
+  auto run = atena::RunScriptedOracle(*ds, cfg->data().split(), oc, oo,
+                                      atena::OraclePorts{*rr, *lw, *sw, *ar}, signals.flag());
   if (!run.ok()) return Fail(run.status());
   const atena::OracleStats s = *run;
-  std::printf("%s: %ld requests, %ld answered (%ld flipped), %ld withdrawn, %ld unanswerable\n",
-              oo.labeler_id.c_str(), s.requests, s.answered, s.flipped, s.withdrawn, s.unknown);
+  std::printf("%s: %ld requests, %ld answered (%ld flipped, %ld confirmed by the learner), %ld withdrawn, "
+              "%ld unanswerable\n",
+              oo.labeler_id.c_str(), s.requests, s.answered, s.flipped, s.confirmed, s.withdrawn, s.unknown);
   st = atena::WriteJsonFile(summary_out,
                             {{"requests", s.requests},
                              {"answered", s.answered},
+                             {"confirmed", s.confirmed},
+                             {"ack_duplicate", s.ack_duplicate},
+                             {"ack_unknown", s.ack_unknown},
+                             {"resent", s.resent},
                              {"flipped", s.flipped},
                              {"withdrawn", s.withdrawn},
                              {"unknown", s.unknown},
-                             {"rejected", s.rejected + (*rr)->rejected()}},
+                             {"rejected", s.rejected + (*rr)->rejected() + (*ar)->rejected()}},
                             2);
   if (!st.ok()) return Fail(st);
   return atena::app::kExitOk;

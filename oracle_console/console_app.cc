@@ -4,6 +4,7 @@
 
 #include "common/service/wakeup.h"
 #include "oracle_console/keymap.h"
+#include "oracle_console/label_link.h"
 
 namespace atena::console {
 
@@ -43,13 +44,9 @@ void ConsoleApp::TakeSamples(Clock::time_point now) {
 }
 
 void ConsoleApp::SendDue(Clock::time_point now) {
-  for (LabelMsg l : desk_->Due(now)) {
-    l.decided_unix_ms = UnixMs();
-    Status w = ports_.labels->Write(l);
-    // Unsent decisions stay due (and journaled): the next turn tries again.
-    if (w.ok()) w = desk_->MarkSent({l.agent_id, l.episode_uid}, now);
-    if (!w.ok()) view_.message = "not sent yet: " + w.message();
-  }
+  const LinkReport r = ExchangeLabels(desk_, ports_, now);
+  // Whatever was not written stays sent (and journaled): it is written again.
+  if (!r.error.empty()) view_.message = "not sent yet: " + r.error;
 }
 
 void ConsoleApp::Beat(Clock::time_point now) {
@@ -57,6 +54,7 @@ void ConsoleApp::Beat(Clock::time_point now) {
   heartbeat_.Beat(now, "ok", "", {},
                   {{"queue", static_cast<double>(desk_->Queue().size())},
                    {"pending", static_cast<double>(desk_->pending())},
+                   {"unconfirmed", static_cast<double>(desk_->unconfirmed())},
                    {"labeled", static_cast<double>(desk_->labeled())}});
 }
 
@@ -119,7 +117,7 @@ bool ConsoleApp::OnKey(int key) {
       view_.mode = view_.mode == Mode::kHelp ? Mode::kQueue : Mode::kHelp;
       break;
     case Action::kQuit:
-      if (desk_->pending() == 0) return true;
+      if (desk_->pending() + desk_->unconfirmed() == 0) return true;
       view_.mode = Mode::kConfirmQuit;
       break;
   }
@@ -142,8 +140,8 @@ ConsoleExit ConsoleApp::Run(const std::atomic<bool>* also_stop) {
       break;
     }
   }
-  spdlog::info("{}: labeled {} this session, {} pending at exit", desk_->options().labeler_id,
-               desk_->labeled(), desk_->pending());
+  spdlog::info("{}: {} labels confirmed this session; at exit {} pending, {} sent but unconfirmed",
+               desk_->options().labeler_id, desk_->labeled(), desk_->pending(), desk_->unconfirmed());
   return exit;
 }
 

@@ -1,5 +1,6 @@
 // The console's event loop (atena-console without --scripted): each turn it takes the
-// LabelRequests and the learners' Status samples, sends the Labels whose grace has expired, sends
+// LabelRequests and the learners' Status samples, takes the LabelAcks, sends the Labels whose
+// grace has expired and resends the unconfirmed ones (oracle_console/label_link.h), sends
 // its own heartbeat, draws, and waits up to `key_timeout_ms` for a key, which it maps to an action
 // through the keymap. The front end is a Display (ncurses in oracle_console/ui, a script in tests),
 // and the time comes from an injectable clock, so that tests drive the whole loop without a
@@ -43,9 +44,9 @@ class ConsoleApp {
   ConsoleApp(const ConsoleApp&) = delete;
   ConsoleApp& operator=(const ConsoleApp&) = delete;
 
-  // Runs until the quit key (confirmed while decisions are pending), Stop(), or `also_stop` (a
-  // flag another party owns, e.g. atena::app::SignalStop's) is set; each is seen within one turn.
-  // Pending decisions stay journaled for the next start.
+  // Runs until the quit key (confirmed while decisions are pending or unconfirmed), Stop(), or
+  // `also_stop` (a flag another party owns, e.g. atena::app::SignalStop's) is set; each is seen
+  // within one turn. Unconfirmed decisions stay journaled for the next start.
   ConsoleExit Run(const std::atomic<bool>* also_stop = nullptr);
   // Safe from any thread, before or during Run.
   void Stop() { stop_.store(true); }

@@ -8,12 +8,33 @@ namespace atena::console {
 
 namespace {
 
+constexpr size_t kMaxWarnings = 100;
+
 std::string KeyText(const Key& k) { return k.first + "/" + std::to_string(k.second); }
 
 uint64_t WallMs() {
   return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
                                    std::chrono::system_clock::now().time_since_epoch())
                                    .count());
+}
+
+Clock::duration Seconds(double s) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+}
+
+bool Finished(EntryState s) { return s != EntryState::kPending && s != EntryState::kSent; }
+
+// The journal's encoding of an outcome: 0 = none (no acknowledgement channel), 1 + LabelOutcome.
+uint32_t OutcomeCode(std::optional<LabelOutcome> o) { return o ? 1u + static_cast<uint32_t>(*o) : 0u; }
+std::optional<LabelOutcome> OutcomeOf(uint32_t code) {
+  if (code == 0 || code > 3) return std::nullopt;
+  return static_cast<LabelOutcome>(code - 1);
+}
+
+std::string ClosedNote(const std::string& closed_by) {
+  if (closed_by == "timeout") return "timed out";
+  if (closed_by.empty()) return "closed by the learner";
+  return "taken by " + closed_by;
 }
 
 }  // namespace
@@ -23,7 +44,14 @@ Status ValidateDeskOptions(const DeskOptions& o) {
   if (!std::isfinite(o.grace_s) || o.grace_s < 0 || o.grace_s > 3600)
     return Status::InvalidArgument("desk options: grace_s must be in [0, 3600] seconds, got " +
                                    std::to_string(o.grace_s));
+  if (!std::isfinite(o.resend_s) || o.resend_s <= 0 || o.resend_s > 3600)
+    return Status::InvalidArgument("desk options: resend_s must be in (0, 3600] seconds, got " +
+                                   std::to_string(o.resend_s));
   if (o.history < 1) return Status::InvalidArgument("desk options: history must be at least 1");
+  if (!std::isfinite(o.tombstone_s) || o.tombstone_s <= 0)
+    return Status::InvalidArgument("desk options: tombstone_s must be > 0 seconds, got " +
+                                   std::to_string(o.tombstone_s));
+  if (o.max_tombstones < 1) return Status::InvalidArgument("desk options: max_tombstones must be at least 1");
   return Status::Ok();
 }
 
@@ -33,6 +61,8 @@ const char* EntryStateName(EntryState s) {
       return "pending";
     case EntryState::kSent:
       return "sent";
+    case EntryState::kConfirmed:
+      return "confirmed";
     case EntryState::kUndone:
       return "undone";
     case EntryState::kCancelled:
@@ -41,72 +71,150 @@ const char* EntryStateName(EntryState s) {
   return "?";
 }
 
+std::string EntryText(const DecisionEntry& e) {
+  std::string what;
+  switch (e.state) {
+    case EntryState::kPending:
+      what = "pending, undo with u";
+      break;
+    case EntryState::kSent:
+      what = "sent, waiting for learner";
+      break;
+    case EntryState::kConfirmed:
+      if (!e.outcome)
+        what = "sent (no confirmation channel)";
+      else if (*e.outcome == LabelOutcome::kApplied)
+        what = "confirmed";
+      else if (*e.outcome == LabelOutcome::kDuplicate)
+        what = e.kept_ours ? "confirmed" : "taken by another console";
+      else
+        what = "learner did not know it";
+      break;
+    case EntryState::kUndone:
+    case EntryState::kCancelled:
+      what = EntryStateName(e.state);
+      break;
+  }
+  if (!e.note.empty() && e.note != what) what += " (" + e.note + ")";
+  return what;
+}
+
 Result<std::unique_ptr<LabelDesk>> LabelDesk::Open(const DeskOptions& options, Clock::time_point now) {
   ATENA_RETURN_IF_ERROR(ValidateDeskOptions(options));
   std::unique_ptr<LabelDesk> desk(new LabelDesk());
   desk->options_ = options;
   if (options.journal_path.empty()) return desk;
-
-  auto contents = ReadJournal(options.journal_path);
-  if (!contents.ok()) return contents.status();
-  if (!contents->damage.empty()) desk->warnings_.push_back(contents->damage);
-
-  // The last word per key decides: decided → pending (unless undone or sent later).
-  struct Replayed {
-    JournalEntry decided;
-    bool sent = false;
-    size_t order = 0;  // journal position of the decision
-  };
-  std::map<Key, Replayed> live;
-  size_t order = 0;
-  for (const JournalEntry& e : contents->entries) {
-    desk->seq_ = std::max(desk->seq_, e.seq);
-    const Key key(e.agent_id, e.episode_uid);
-    switch (e.kind) {
-      case JournalEntry::Kind::kDecided:
-        live[key] = Replayed{e, false, order++};
-        break;
-      case JournalEntry::Kind::kUndone: {
-        auto it = live.find(key);
-        if (it != live.end() && !it->second.sent) live.erase(it);
-        break;
-      }
-      case JournalEntry::Kind::kSent: {
-        auto it = live.find(key);
-        if (it != live.end()) it->second.sent = true;
-        break;
-      }
-    }
-  }
-  std::vector<const Replayed*> in_order;
-  for (const auto& [key, r] : live) in_order.push_back(&r);
-  std::sort(in_order.begin(), in_order.end(),
-            [](const Replayed* a, const Replayed* b) { return a->order < b->order; });
-  for (const Replayed* r : in_order) {
-    DecisionEntry d;
-    d.key = Key(r->decided.agent_id, r->decided.episode_uid);
-    d.instr_id = r->decided.instr_id;
-    d.success = r->decided.success;
-    d.state = r->sent ? EntryState::kSent : EntryState::kPending;
-    d.decided = now;
-    d.due = now;
-    d.note = r->sent ? "sent before restart" : "replayed from journal";
-    desk->decisions_.push_back(std::move(d));
-  }
-
-  if (!contents->damage.empty()) {
-    // The cut-off tail is kept beside the journal: if the path named the wrong file, or a disk
-    // error hit the middle, nothing is destroyed.
-    const std::string aside = options.journal_path + ".damaged-" + std::to_string(WallMs());
-    std::error_code ec;
-    std::filesystem::copy_file(options.journal_path, aside, ec);
-    desk->warnings_.push_back(ec ? "could not keep a copy of the damaged journal: " + ec.message()
-                                 : "the whole damaged journal was copied to " + aside);
-  }
-  auto writer = JournalWriter::Open(options.journal_path, contents->good_bytes);
+  // Locked before it is read: a second process with this journal must not replay what the
+  // first is still sending.
+  auto writer = JournalWriter::Lock(options.journal_path);
   if (!writer.ok()) return writer.status();
   desk->journal_ = std::move(writer).value();
+  ATENA_RETURN_IF_ERROR(desk->Replay(now));
   return desk;
+}
+
+Status LabelDesk::Replay(Clock::time_point now) {
+  // Only what is not finished stays: decisions awaiting their confirmation, plus the newest
+  // `history` finished ones (for the screen) and the recent confirmations (as tombstones).
+  struct Live {
+    JournalEntry decided;
+    bool sent = false;
+    uint64_t order = 0;
+  };
+  struct Done {
+    DecisionEntry entry;
+    uint64_t order = 0;
+  };
+  std::map<Key, Live> live;
+  std::deque<Done> done;
+  std::deque<std::pair<Key, uint64_t>> buried;  // (key, learner epoch), oldest first
+  uint64_t order = 0;
+  const uint64_t wall = WallMs();
+  const auto tomb_ms = static_cast<uint64_t>(options_.tombstone_s * 1000);
+  auto finish = [&](std::map<Key, Live>::iterator it, EntryState state, const JournalEntry& e) {
+    DecisionEntry d;
+    d.key = it->first;
+    d.instr_id = it->second.decided.instr_id;
+    d.success = it->second.decided.success;
+    d.state = state;
+    d.decided = now;
+    d.due = now;
+    d.outcome = OutcomeOf(e.outcome);
+    d.note = "before restart";
+    done.push_back({std::move(d), it->second.order});
+    if (done.size() > options_.history) done.pop_front();
+    if (e.unix_ms + tomb_ms >= wall) {
+      buried.emplace_back(it->first, e.learner_epoch);
+      if (buried.size() > options_.max_tombstones) buried.pop_front();
+    }
+    live.erase(it);
+  };
+  auto scan = ScanJournal(options_.journal_path, [&](const JournalEntry& e) {
+    seq_ = std::max(seq_, e.seq);
+    const Key key(e.agent_id, e.episode_uid);
+    if (e.kind == JournalEntry::Kind::kDecided) {
+      live[key] = Live{e, false, order++};
+      return;
+    }
+    auto it = live.find(key);
+    if (it == live.end()) return;
+    switch (e.kind) {
+      case JournalEntry::Kind::kSent:
+        it->second.sent = true;
+        break;
+      case JournalEntry::Kind::kUndone:  // (older journals: also a cancellation)
+        if (!it->second.sent) live.erase(it);
+        break;
+      case JournalEntry::Kind::kCancelled:
+        if (!it->second.sent) finish(it, EntryState::kCancelled, e);
+        break;
+      case JournalEntry::Kind::kConfirmed:
+        finish(it, EntryState::kConfirmed, e);
+        break;
+      case JournalEntry::Kind::kDecided:
+        break;
+    }
+  });
+  if (!scan.ok()) return scan.status();
+
+  std::vector<std::pair<uint64_t, DecisionEntry>> in_order;
+  for (Done& d : done) in_order.emplace_back(d.order, std::move(d.entry));
+  for (const auto& [key, r] : live) {
+    DecisionEntry d;
+    d.key = key;
+    d.instr_id = r.decided.instr_id;
+    d.success = r.decided.success;
+    d.decided = now;
+    d.due = now;
+    if (r.sent) {
+      // Maybe written, maybe not, maybe lost with its acknowledgement: written again at once.
+      d.state = EntryState::kSent;
+      d.sent_before_restart = true;
+      d.resend_now = true;
+      d.last_sent = now;
+      d.note = "sent before restart";
+    } else {
+      d.state = EntryState::kPending;
+      d.note = "replayed from journal";
+    }
+    in_order.emplace_back(r.order, std::move(d));
+  }
+  std::sort(in_order.begin(), in_order.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (auto& [o, d] : in_order) decisions_.push_back(std::move(d));
+  for (const auto& [key, epoch] : buried) Bury(key, epoch, now);
+
+  if (!scan->damage.empty()) {
+    Warn(scan->damage);
+    // The cut-off tail is kept beside the journal: if the path named the wrong file, or a disk
+    // error hit the middle, nothing is destroyed.
+    const std::string aside = options_.journal_path + ".damaged-" + std::to_string(WallMs());
+    std::error_code ec;
+    std::filesystem::copy_file(options_.journal_path, aside, ec);
+    Warn(ec ? "could not keep a copy of the damaged journal: " + ec.message()
+            : "the whole damaged journal was copied to " + aside);
+  }
+  return journal_->CutTail(scan->good_bytes);
 }
 
 DecisionEntry* LabelDesk::Latest(const Key& key) {
@@ -119,7 +227,7 @@ const DecisionEntry* LabelDesk::Latest(const Key& key) const {
   return const_cast<LabelDesk*>(this)->Latest(key);
 }
 
-Status LabelDesk::Append(JournalEntry::Kind kind, const DecisionEntry& e) {
+Status LabelDesk::Append(JournalEntry::Kind kind, const DecisionEntry& e, uint32_t outcome, uint64_t epoch) {
   if (!journal_) return Status::Ok();
   JournalEntry j;
   j.kind = kind;
@@ -129,46 +237,172 @@ Status LabelDesk::Append(JournalEntry::Kind kind, const DecisionEntry& e) {
   j.instr_id = e.instr_id;
   j.success = e.success;
   j.unix_ms = WallMs();
+  j.outcome = outcome;
+  j.learner_epoch = epoch;
   ATENA_RETURN_IF_ERROR(journal_->Append(j));
   seq_ = j.seq;
   return Status::Ok();
 }
 
-void LabelDesk::OnRequest(const LabelRequestMsg& r, Clock::time_point now) {
-  const Key key(r.agent_id, r.episode_uid);
-  if (r.open) {
-    if (closed_.count(key) != 0) return;  // a late re-delivery of something already closed
-    auto q = queue_.find(key);
-    if (q != queue_.end()) {
-      q->second.request = r;  // a re-delivery: refresh the contents, keep its place
-      return;
-    }
-    if (const DecisionEntry* d = Latest(key);
-        d != nullptr && (d->state == EntryState::kPending || d->state == EntryState::kSent))
-      return;  // decided here already
-    queue_[key] = QueuedRequest{r, now, false};
-    return;
-  }
+void LabelDesk::Warn(std::string w) {
+  if (warnings_.size() < kMaxWarnings)
+    warnings_.push_back(std::move(w));
+  else
+    ++warnings_dropped_;
+}
 
+void LabelDesk::NoteEpoch(const std::string& learner_id, uint64_t epoch) {
+  if (learner_id.empty()) return;
+  auto [it, fresh] = learner_epoch_.try_emplace(learner_id, epoch);
+  if (!fresh) {
+    if (epoch <= it->second) return;
+    it->second = epoch;
+  }
+  // A learner we had not heard of, or one restarted: it may not have what was sent before.
+  for (DecisionEntry& d : decisions_)
+    if (d.state == EntryState::kSent) d.resend_now = true;
+}
+
+void LabelDesk::Bury(const Key& key, uint64_t epoch, Clock::time_point now) {
+  Tombstone& t = closed_[key];
+  t.at = now;
+  t.epoch = std::max(t.epoch, epoch);
+  closed_order_.emplace_back(now, key);
+}
+
+void LabelDesk::Prune(Clock::time_point now) {
+  const Clock::time_point horizon = now - Seconds(options_.tombstone_s);
+  while (!closed_order_.empty() &&
+         (closed_order_.front().first < horizon || closed_order_.size() > options_.max_tombstones)) {
+    const auto [at, key] = closed_order_.front();
+    closed_order_.pop_front();
+    auto it = closed_.find(key);
+    if (it != closed_.end() && it->second.at == at) closed_.erase(it);  // else buried again later
+  }
+  size_t finished = static_cast<size_t>(
+      std::count_if(decisions_.begin(), decisions_.end(), [](const DecisionEntry& d) { return Finished(d.state); }));
+  for (auto it = decisions_.begin(); it != decisions_.end() && finished > options_.history;) {
+    if (Finished(it->state)) {
+      it = decisions_.erase(it);
+      --finished;
+    } else {
+      ++it;
+    }
+  }
+  while (!confirm_times_.empty() && confirm_times_.front() <= now - std::chrono::seconds(60))
+    confirm_times_.pop_front();
+}
+
+void LabelDesk::Close(const Key& key, const std::string& closed_by, uint64_t epoch, bool cancel_pending,
+                      Clock::time_point now) {
   queue_.erase(key);
   skip_order_.erase(key);
-  closed_[key] = now;
+  Bury(key, epoch, now);
   DecisionEntry* d = Latest(key);
-  if (d == nullptr || d->state != EntryState::kPending || r.closed_by == options_.labeler_id) return;
-  // Someone else labeled it (or it timed out) while our decision waited in the outbox: it must
-  // not be sent, now or after a restart.
-  const Status st = Append(JournalEntry::Kind::kUndone, *d);
-  if (!st.ok())
-    warnings_.push_back("cancelling " + KeyText(key) +
-                        " could not be journaled (a restart may resend it): " + st.message());
-  d->state = EntryState::kCancelled;
-  if (r.closed_by == "timeout")
-    d->note = "timed out";
-  else if (r.closed_by.empty())
-    d->note = "closed by the learner";
-  else
-    d->note = "taken by " + r.closed_by;
-  taken_.erase(key);
+  if (d != nullptr && d->state == EntryState::kSent && !closed_by.empty()) d->closed_by = closed_by;
+  if (d != nullptr && d->state == EntryState::kPending && cancel_pending && closed_by != options_.labeler_id) {
+    // Someone else labeled it (or it timed out) while our decision waited in the outbox: it must
+    // not be sent, now or after a restart.
+    const Status st = Append(JournalEntry::Kind::kCancelled, *d, 0, epoch);
+    if (!st.ok())
+      Warn("cancelling " + KeyText(key) + " could not be journaled (a restart may resend it): " + st.message());
+    d->state = EntryState::kCancelled;
+    d->note = ClosedNote(closed_by);
+    taken_.erase(key);
+  }
+  Prune(now);
+}
+
+void LabelDesk::OnRequest(const LabelRequestMsg& r, Clock::time_point now) {
+  NoteEpoch(r.learner_id, r.learner_epoch);
+  const Key key(r.agent_id, r.episode_uid);
+  if (auto t = closed_.find(key); t != closed_.end()) {
+    // Closed before: a late re-delivery (ignored, and it says nothing about the slot now), or
+    // re-opened by a later incarnation of the learner (new again).
+    if (r.learner_epoch <= t->second.epoch) return;
+    if (r.open) closed_.erase(t);
+  }
+  const SlotKey slot(r.learner_id, r.slot);
+  if (auto s = slots_.find(slot); s != slots_.end() && s->second.key != key) {
+    // The learner reused the slot, so the request it held is closed (its closing sample may
+    // never reach us: the slot's history keeps only the newest). A restarted learner numbers
+    // its slots afresh and may still hold that request under another slot: then it only leaves
+    // the queue until it is announced again, and a decision for it is kept.
+    const SlotUse prev = s->second;
+    slots_.erase(s);
+    const bool restarted = r.learner_epoch > prev.epoch;
+    Close(prev.key, "", prev.epoch, !restarted, now);
+  }
+  if (!r.open) {
+    if (auto s = slots_.find(slot); s != slots_.end() && s->second.key == key) slots_.erase(s);
+    Close(key, r.closed_by, r.learner_epoch, true, now);
+    return;
+  }
+  slots_[slot] = SlotUse{key, r.learner_epoch};
+  auto q = queue_.find(key);
+  if (q != queue_.end()) {
+    q->second.request = r;  // a re-delivery: refresh the contents, keep its place
+    return;
+  }
+  if (const DecisionEntry* d = Latest(key);
+      d != nullptr && (d->state == EntryState::kPending || d->state == EntryState::kSent))
+    return;  // decided here already
+  queue_[key] = QueuedRequest{r, now, false};
+}
+
+void LabelDesk::Confirm(DecisionEntry* e, std::optional<LabelOutcome> outcome, Clock::time_point now) {
+  e->state = EntryState::kConfirmed;
+  e->outcome = outcome;
+  e->resend_now = false;
+  if (!outcome) {
+    e->note.clear();
+  } else if (*outcome == LabelOutcome::kApplied) {
+    e->note.clear();
+  } else if (*outcome == LabelOutcome::kDuplicate) {
+    // The learner does not say whose label it kept; what the request's closing said does.
+    e->kept_ours = e->closed_by == options_.labeler_id;
+    if (e->kept_ours)
+      e->note = "applied from an earlier send";
+    else if (!e->closed_by.empty() && e->closed_by != "timeout")
+      e->note = "by " + e->closed_by;
+    else if (e->sends > 1 || e->sent_before_restart)
+      e->note = "or an earlier send of ours";
+    else
+      e->note.clear();
+  } else {
+    e->note = "timed out or never requested";
+  }
+  taken_.erase(e->key);
+  ++labeled_;
+  confirm_times_.push_back(now);
+  if (!first_confirm_) first_confirm_ = now;
+}
+
+std::optional<LabelOutcome> LabelDesk::OnAck(const LabelAckMsg& a, Clock::time_point now) {
+  NoteEpoch(a.learner_id, a.learner_epoch);
+  if (a.labeler_id != options_.labeler_id) return std::nullopt;
+  const Key key(a.agent_id, a.episode_uid);
+  DecisionEntry* d = Latest(key);
+  if (d == nullptr || d->state != EntryState::kSent) return std::nullopt;  // a repeat, or not ours
+  const Status st = Append(JournalEntry::Kind::kConfirmed, *d, OutcomeCode(a.outcome), a.learner_epoch);
+  if (!st.ok()) {
+    Warn("confirming " + KeyText(key) + " could not be journaled (it is sent again): " + st.message());
+    return std::nullopt;
+  }
+  Confirm(d, a.outcome, now);
+  Bury(key, a.learner_epoch, now);
+  Prune(now);
+  return a.outcome;
+}
+
+Status LabelDesk::ConfirmUnacked(const Key& key, Clock::time_point now) {
+  DecisionEntry* d = Latest(key);
+  if (d == nullptr || d->state != EntryState::kSent)
+    return Status::Error("confirm " + KeyText(key) + ": no sent decision for it");
+  ATENA_RETURN_IF_ERROR(Append(JournalEntry::Kind::kConfirmed, *d).WithContext("confirm " + KeyText(key)));
+  Confirm(d, std::nullopt, now);
+  Prune(now);
+  return Status::Ok();
 }
 
 Status LabelDesk::Decide(const Key& key, bool success, Clock::time_point now) {
@@ -185,12 +419,13 @@ Status LabelDesk::Decide(const Key& key, bool success, Clock::time_point now) {
   e.success = success;
   e.state = EntryState::kPending;
   e.decided = now;
-  e.due = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.grace_s));
+  e.due = now + Seconds(options_.grace_s);
   ATENA_RETURN_IF_ERROR(Append(JournalEntry::Kind::kDecided, e).WithContext("decide " + KeyText(key)));
   taken_[key] = std::move(q->second);
   queue_.erase(q);
   skip_order_.erase(key);
   decisions_.push_back(std::move(e));
+  Prune(now);
   return Status::Ok();
 }
 
@@ -211,22 +446,34 @@ Result<Key> LabelDesk::Undo(Clock::time_point now) {
   ATENA_RETURN_IF_ERROR(Append(JournalEntry::Kind::kUndone, e).WithContext("undo " + KeyText(e.key)));
   e.state = EntryState::kUndone;
   e.note = "undone";
+  const Key key = e.key;
   QueuedRequest back;
-  if (auto t = taken_.find(e.key); t != taken_.end()) {
+  if (auto t = taken_.find(key); t != taken_.end()) {
     back = std::move(t->second);
     taken_.erase(t);
   } else {
     // Replayed from the journal: the request itself was not kept; a re-delivery by the learner
     // fills in the rest (OnRequest refreshes queued requests).
-    back.request.agent_id = e.key.first;
-    back.request.episode_uid = e.key.second;
+    back.request.agent_id = key.first;
+    back.request.episode_uid = key.second;
     back.request.instr_id = e.instr_id;
     back.request.open = true;
     back.received = now;
   }
   back.skipped = false;
-  if (closed_.count(e.key) == 0) queue_[e.key] = std::move(back);
-  return e.key;
+  if (closed_.count(key) == 0) queue_[key] = std::move(back);
+  Prune(now);  // may drop `e`
+  return key;
+}
+
+LabelMsg LabelDesk::ToLabel(const DecisionEntry& e) const {
+  LabelMsg m;
+  m.agent_id = e.key.first;
+  m.episode_uid = e.key.second;
+  m.success = e.success;
+  m.labeler_id = options_.labeler_id;
+  m.decided_unix_ms = 0;  // the caller stamps it when sending
+  return m;
 }
 
 std::vector<LabelMsg> LabelDesk::Due(Clock::time_point now) const {
@@ -237,15 +484,7 @@ std::vector<LabelMsg> LabelDesk::Due(Clock::time_point now) const {
                    [](const DecisionEntry* a, const DecisionEntry* b) { return a->due < b->due; });
   std::vector<LabelMsg> out;
   out.reserve(due.size());
-  for (const DecisionEntry* e : due) {
-    LabelMsg m;
-    m.agent_id = e->key.first;
-    m.episode_uid = e->key.second;
-    m.success = e->success;
-    m.labeler_id = options_.labeler_id;
-    m.decided_unix_ms = 0;  // the caller stamps it when sending
-    out.push_back(std::move(m));
-  }
+  for (const DecisionEntry* e : due) out.push_back(ToLabel(*e));
   return out;
 }
 
@@ -257,10 +496,40 @@ Status LabelDesk::MarkSent(const Key& key, Clock::time_point now) {
                          ", not pending");
   ATENA_RETURN_IF_ERROR(Append(JournalEntry::Kind::kSent, *e).WithContext("mark sent " + KeyText(key)));
   e->state = EntryState::kSent;
+  e->sends = 1;
+  e->last_sent = now;
+  e->resend_now = false;
   taken_.erase(key);
-  ++labeled_;
-  sent_times_.push_back(now);
   return Status::Ok();
+}
+
+std::vector<LabelMsg> LabelDesk::TakeResends(Clock::time_point now) {
+  const Clock::duration period = Seconds(options_.resend_s);
+  std::vector<DecisionEntry*> due;
+  for (DecisionEntry& e : decisions_)
+    if (e.state == EntryState::kSent && (e.resend_now || e.last_sent + period <= now)) due.push_back(&e);
+  std::stable_sort(due.begin(), due.end(),
+                   [](const DecisionEntry* a, const DecisionEntry* b) { return a->last_sent < b->last_sent; });
+  std::vector<LabelMsg> out;
+  out.reserve(due.size());
+  for (DecisionEntry* e : due) {
+    ++e->sends;
+    e->last_sent = now;
+    e->resend_now = false;
+    out.push_back(ToLabel(*e));
+  }
+  return out;
+}
+
+Clock::time_point LabelDesk::NextWake() const {
+  Clock::time_point next = Clock::time_point::max();
+  const Clock::duration period = Seconds(options_.resend_s);
+  for (const DecisionEntry& e : decisions_) {
+    if (e.state == EntryState::kPending) next = std::min(next, e.due);
+    if (e.state == EntryState::kSent)
+      next = std::min(next, e.resend_now ? e.last_sent : e.last_sent + period);
+  }
+  return next;
 }
 
 std::vector<const QueuedRequest*> LabelDesk::Queue() const {
@@ -303,17 +572,37 @@ size_t LabelDesk::pending() const {
   }));
 }
 
+size_t LabelDesk::unconfirmed() const {
+  return static_cast<size_t>(std::count_if(decisions_.begin(), decisions_.end(), [](const DecisionEntry& e) {
+    return e.state == EntryState::kSent;
+  }));
+}
+
 double LabelDesk::labels_per_minute(Clock::time_point now) const {
-  if (sent_times_.empty()) return 0.0;
+  if (!first_confirm_) return 0.0;
   const Clock::time_point window_start = now - std::chrono::seconds(60);
-  const auto in_window = std::count_if(sent_times_.begin(), sent_times_.end(),
+  const auto in_window = std::count_if(confirm_times_.begin(), confirm_times_.end(),
                                        [&](Clock::time_point t) { return t > window_start && t <= now; });
-  const Clock::time_point first = *std::min_element(sent_times_.begin(), sent_times_.end());
-  double span_s = std::chrono::duration<double>(now - first).count();
-  // Less than a minute since the first send: the rate over the time so far, at least a second of
-  // it (so a first label does not read as an infinite rate).
+  double span_s = std::chrono::duration<double>(now - *first_confirm_).count();
+  // Less than a minute since the first confirmation: the rate over the time so far, at least a
+  // second of it (so a first label does not read as an infinite rate).
   span_s = std::clamp(span_s, 1.0, 60.0);
   return static_cast<double>(in_window) * 60.0 / span_s;
+}
+
+DeskSizes LabelDesk::sizes() const {
+  DeskSizes s;
+  s.queue = queue_.size();
+  s.decisions = decisions_.size();
+  s.tombstones = closed_.size();
+  s.tombstone_order = closed_order_.size();
+  s.taken = taken_.size();
+  s.skip_order = skip_order_.size();
+  s.slots = slots_.size();
+  s.learners = learner_epoch_.size();
+  s.confirm_times = confirm_times_.size();
+  s.warnings = warnings_.size();
+  return s;
 }
 
 }  // namespace atena::console

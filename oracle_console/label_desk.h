@@ -1,12 +1,24 @@
 // The labeling model shared by the ncurses console and the scripted oracle mode (no ncurses, no
 // DDS, no clock of its own: callers pass `now`). It holds
 //   the queue    open LabelRequests, oldest first; skipped ones move behind the others;
-//   the outbox   decisions waiting out a grace period (undo takes the newest one back) before
-//                they are due to be sent;
-//   the journal  every decision, undo and send, appended (and flushed) before it takes effect, so
-//                that after a crash the unsent decisions are sent on restart.
-// Requests closed by the learner (answered elsewhere, timed out) leave the queue; a pending
+//   the outbox   decisions waiting out a grace period (undo takes the newest one back), then
+//                sent and resent until the learner confirms them with a LabelAck;
+//   the journal  every decision, send, confirmation, undo and cancellation, appended (and
+//                flushed) before it takes effect, so that after a crash every decision the
+//                learner has not confirmed is sent again.
+// A decision's life: pending (in the grace period) → sent (written, waiting for the learner) →
+// confirmed (a LabelAck for this labeler and episode, whatever its outcome); or pending → undone
+// / cancelled (the learner closed the request first: someone else labeled it, or it timed out).
+// Only confirmed decisions are done. Requests closed by the learner leave the queue; a pending
 // decision for one is cancelled, so this desk never labels an episode someone else already did.
+//
+// LabelRequests are keyed by (learner_id, slot) and slots are reused: a slot that names another
+// episode than before closes the previous one. Inside the desk everything is keyed by episode
+// (agent_id, episode_uid).
+//
+// Memory is bounded: decided episodes leave the tables once confirmed, undone or cancelled (the
+// newest `history` stay visible); closed requests are remembered (to ignore late re-deliveries)
+// for `tombstone_s` or the newest `max_tombstones`, whichever is fewer.
 #pragma once
 
 #include <chrono>
@@ -29,8 +41,13 @@ using Key = std::pair<std::string, uint64_t>;  // (agent id, episode uid)
 struct DeskOptions {
   std::string labeler_id = "console";
   double grace_s = 5.0;      // a decision waits this long in the outbox (0: due at once)
+  // An unconfirmed Label is written again this often (and at once when a learner is seen to have
+  // restarted); (0, 3600].
+  double resend_s = 2.0;
   std::string journal_path;  // "" = no journal (tests, scripted runs that need none)
   size_t history = 10;       // decisions kept visible
+  double tombstone_s = 600;       // how long a closed request is remembered; > 0
+  size_t max_tombstones = 10000;  // and at most this many; >= 1
 };
 Status ValidateDeskOptions(const DeskOptions& o);
 
@@ -40,7 +57,7 @@ struct QueuedRequest {
   bool skipped = false;
 };
 
-enum class EntryState { kPending, kSent, kUndone, kCancelled };
+enum class EntryState { kPending, kSent, kConfirmed, kUndone, kCancelled };
 const char* EntryStateName(EntryState s);
 
 struct DecisionEntry {
@@ -50,18 +67,41 @@ struct DecisionEntry {
   EntryState state = EntryState::kPending;
   Clock::time_point decided;
   Clock::time_point due;
+  Clock::time_point last_sent;  // kSent: the last write (replayed: the epoch, so due at once)
+  int sends = 0;                // writes by this process
+  bool sent_before_restart = false;
+  bool resend_now = false;                // a learner restarted since the last write
+  std::optional<LabelOutcome> outcome;    // kConfirmed by a LabelAck (none: no ack channel)
+  std::string closed_by;                  // kSent: who the learner said closed the request
+  bool kept_ours = false;  // kDuplicate, but the request was closed by this labeler: ours counted
   std::string note;  // e.g. "taken by console-2", "replayed from journal"
+};
+// What a screen says about a decision: "pending, undo with u", "sent, waiting for learner",
+// "confirmed", "taken by another console", "learner did not know it", ... (and the note).
+std::string EntryText(const DecisionEntry& e);
+
+// How many entries each in-memory table holds (tests of bounded memory).
+struct DeskSizes {
+  size_t queue = 0, decisions = 0, tombstones = 0, tombstone_order = 0, taken = 0, skip_order = 0,
+         slots = 0, learners = 0, confirm_times = 0, warnings = 0;
 };
 
 class LabelDesk {
  public:
-  // Opens (creating if needed) the journal and replays it: decisions never marked sent come back
-  // as due at once. A damaged tail is cut off and reported in `warnings()`, never fatal.
+  // Opens (creating if needed) and locks the journal and replays it: decisions never sent come
+  // back as due at once, sent but unconfirmed ones as due for a resend at once. A damaged tail is
+  // cut off and reported in `warnings()`, never fatal. Error: bad options, a journal that cannot
+  // be opened or is locked by another process.
   static Result<std::unique_ptr<LabelDesk>> Open(const DeskOptions& options, Clock::time_point now);
 
   // A LabelRequest sample: open → queued (unless known); closed → removed, and a pending
   // decision for it cancelled (unless it was this desk's own, already sent).
   void OnRequest(const LabelRequestMsg& r, Clock::time_point now);
+  // A LabelAck (for any labeler: others' only tell of the learner's epoch). Confirms this
+  // labeler's sent decision for the episode: journaled, then kConfirmed with the outcome, which
+  // is returned. Nothing for acks of other labelers, of unknown or already confirmed decisions,
+  // or when the journal write fails (a warning; the decision stays sent and is resent).
+  std::optional<LabelOutcome> OnAck(const LabelAckMsg& a, Clock::time_point now);
 
   // Records a decision for a queued request: journaled, then pending until now + grace.
   // Errors: unknown or already decided key; journal write failure (nothing changes then).
@@ -74,32 +114,69 @@ class LabelDesk {
 
   // Decisions whose grace has expired and that are not sent yet, oldest first, as Labels.
   std::vector<LabelMsg> Due(Clock::time_point now) const;
-  // The caller sent the Label for `key`: journaled; the entry becomes kSent.
+  // The caller is about to write the Label for `key`: journaled first (so that a crash between
+  // the two resends it rather than offering it for undo); pending → sent.
   Status MarkSent(const Key& key, Clock::time_point now);
+  // Sent, unconfirmed decisions due to be written again (resend_s since the last write, or a
+  // learner restarted), oldest first, as Labels; each counts as written now.
+  std::vector<LabelMsg> TakeResends(Clock::time_point now);
+  // For a desk wired without a LabelAck channel: a written Label counts as confirmed
+  // (journaled, outcome unknown). Error unless `key` is sent.
+  Status ConfirmUnacked(const Key& key, Clock::time_point now);
+  // The earliest time Due() or TakeResends() has something (time_point::max() when nothing).
+  Clock::time_point NextWake() const;
 
   // Views.
   std::vector<const QueuedRequest*> Queue() const;  // unskipped oldest first, then skipped
   const QueuedRequest* Find(const Key& key) const;
   std::vector<const DecisionEntry*> Recent() const;  // newest first, at most options.history
-  size_t pending() const;                            // decisions not yet sent
-  long labeled() const { return labeled_; }          // sent this session
-  double labels_per_minute(Clock::time_point now) const;
+  size_t pending() const;                            // decisions in the grace period
+  size_t unconfirmed() const;                        // sent, waiting for the learner
+  long labeled() const { return labeled_; }          // confirmed this session
+  double labels_per_minute(Clock::time_point now) const;  // confirmations
   const std::vector<std::string>& warnings() const { return warnings_; }
   const DeskOptions& options() const { return options_; }
+  DeskSizes sizes() const;
 
  private:
+  struct Tombstone {
+    Clock::time_point at;
+    uint64_t epoch = 0;  // a request re-opened by a later learner incarnation is new again
+  };
+  struct SlotUse {
+    Key key;
+    uint64_t epoch = 0;
+  };
+  using SlotKey = std::pair<std::string, uint32_t>;  // (learner id, slot)
+
   LabelDesk() = default;
-  Status Append(JournalEntry::Kind kind, const DecisionEntry& e);
+  Status Replay(Clock::time_point now);
+  Status Append(JournalEntry::Kind kind, const DecisionEntry& e, uint32_t outcome = 0, uint64_t epoch = 0);
   DecisionEntry* Latest(const Key& key);  // the newest decision for `key`, or null
   const DecisionEntry* Latest(const Key& key) const;
+  // The learner closed `key` (closed_by: "" unknown, "timeout", a labeler id). A pending decision
+  // is cancelled when `cancel_pending` (unless closed by this labeler).
+  void Close(const Key& key, const std::string& closed_by, uint64_t epoch, bool cancel_pending,
+             Clock::time_point now);
+  void Confirm(DecisionEntry* e, std::optional<LabelOutcome> outcome, Clock::time_point now);
+  void NoteEpoch(const std::string& learner_id, uint64_t epoch);
+  void Bury(const Key& key, uint64_t epoch, Clock::time_point now);
+  void Prune(Clock::time_point now);
+  void Warn(std::string w);
+  LabelMsg ToLabel(const DecisionEntry& e) const;
 
   DeskOptions options_;
   std::unique_ptr<JournalWriter> journal_;
   std::map<Key, QueuedRequest> queue_;
-  std::deque<DecisionEntry> decisions_;        // every decision of this session (and replayed)
-  std::map<Key, Clock::time_point> closed_;    // requests the learner closed (ignore re-deliveries)
-  std::vector<Clock::time_point> sent_times_;  // for labels per minute
+  std::deque<DecisionEntry> decisions_;  // open ones, and the newest `history` finished
+  std::map<Key, Tombstone> closed_;      // requests the learner closed (ignore re-deliveries)
+  std::deque<std::pair<Clock::time_point, Key>> closed_order_;  // closed_'s insertions, oldest first
+  std::map<SlotKey, SlotUse> slots_;                            // open requests' slots
+  std::map<std::string, uint64_t> learner_epoch_;               // newest epoch seen per learner
+  std::deque<Clock::time_point> confirm_times_;  // the last minute's, for labels per minute
+  std::optional<Clock::time_point> first_confirm_;
   std::vector<std::string> warnings_;
+  size_t warnings_dropped_ = 0;
   std::map<Key, QueuedRequest> taken_;  // requests of pending decisions, for Undo to put back
   std::map<Key, uint64_t> skip_order_;  // queued skipped requests: when skipped (orders them)
   uint64_t skips_ = 0;

@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "oracle_console/label_link.h"
+
 namespace atena {
 
 using console::Clock;
@@ -11,7 +13,9 @@ Result<std::unique_ptr<OracleService>> OracleService::Create(const ScriptedOracl
                                                              const OracleServiceOptions& options) {
   console::DeskOptions d;
   d.labeler_id = options.labeler_id;
-  d.grace_s = 0;  // a script does not change its mind
+  d.grace_s = options.grace_s;
+  d.resend_s = options.resend_s;
+  d.history = options.history;
   d.journal_path = options.journal_path;
   auto desk = console::LabelDesk::Open(d, Clock::now());
   if (!desk.ok()) return desk.status();
@@ -23,6 +27,7 @@ Result<std::unique_ptr<OracleService>> OracleService::Create(const ScriptedOracl
   s->desk_ = std::move(desk).value();
   for (const auto& w : s->desk_->warnings()) spdlog::warn("oracle journal: {}", w);
   s->ports_.requests->SetNotify([p = s.get()] { p->wake_.Poke(); });
+  if (s->ports_.label_acks) s->ports_.label_acks->SetNotify([p = s.get()] { p->wake_.Poke(); });
   return s;
 }
 
@@ -30,7 +35,9 @@ OracleService::OracleService(const OracleServiceOptions& options, Writer<StatusM
     : heartbeat_(options.labeler_id, kRoleOracle, options.status_period_s, status) {}
 
 OracleService::~OracleService() {
-  if (ports_.requests) ports_.requests->SetNotify({});  // the reader outlives the service
+  // The readers outlive the service.
+  if (ports_.requests) ports_.requests->SetNotify({});
+  if (ports_.label_acks) ports_.label_acks->SetNotify({});
 }
 
 void OracleService::Schedule(const console::QueuedRequest& q, Clock::time_point now) {
@@ -67,6 +74,8 @@ void OracleService::PublishStatus(bool force) {
   heartbeat_.Beat(now, "ok", "scripted", {},
                   {{"requests", static_cast<double>(stats_.requests)},
                    {"answered", static_cast<double>(stats_.answered)},
+                   {"confirmed", static_cast<double>(stats_.confirmed)},
+                   {"unconfirmed", static_cast<double>(desk_->unconfirmed())},
                    {"queue", static_cast<double>(desk_->Queue().size())}},
                   true);
 }
@@ -78,11 +87,17 @@ void OracleService::Poll() {
       ++stats_.rejected;
       continue;
     }
-    const Received<LabelRequestMsg>& rq = r->value();
-    if (rq.disposed) continue;
-    const console::Key key{rq.value.agent_id, rq.value.episode_uid};
-    if (!rq.value.open && planned_.erase(key) && desk_->Find(key) != nullptr) ++stats_.withdrawn;
-    desk_->OnRequest(rq.value, now);
+    if (!r->value().disposed) desk_->OnRequest(r->value().value, now);
+  }
+  // Planned answers whose request left the queue (closed, or its slot taken by another episode)
+  // are withdrawn; decided ones left planned_ when decided.
+  for (auto it = planned_.begin(); it != planned_.end();) {
+    if (desk_->Find(it->first) != nullptr) {
+      ++it;
+      continue;
+    }
+    ++stats_.withdrawn;
+    it = planned_.erase(it);
   }
   for (const console::QueuedRequest* q : desk_->Queue()) {
     const console::Key key{q->request.agent_id, q->request.episode_uid};
@@ -91,20 +106,16 @@ void OracleService::Poll() {
       Schedule(*q, now);
       it = planned_.find(key);
     }
-    if (it->second.at <= now) (void)desk_->Decide(key, it->second.success, now);
+    if (it->second.at <= now && desk_->Decide(key, it->second.success, now).ok()) planned_.erase(it);
   }
-  for (LabelMsg l : desk_->Due(now)) {
-    l.decided_unix_ms = UnixMs();
-    Status st = ports_.labels->Write(l);
-    if (!st.ok()) {
-      spdlog::warn("oracle: label for {} episode {} not sent yet: {}", l.agent_id, l.episode_uid,
-                   st.message());
-      continue;
-    }
-    (void)desk_->MarkSent({l.agent_id, l.episode_uid}, now);
-    planned_.erase({l.agent_id, l.episode_uid});
-    ++stats_.answered;
-  }
+  const console::LinkReport link = console::ExchangeLabels(desk_.get(), ports_, now);
+  stats_.answered += link.sent;
+  stats_.resent += link.resent;
+  stats_.confirmed += link.applied + link.duplicate + link.unknown + link.unacked;
+  stats_.ack_duplicate += link.duplicate;
+  stats_.ack_unknown += link.unknown;
+  stats_.rejected += link.rejected;
+  if (!link.error.empty()) spdlog::warn("oracle: {} (sent again later)", link.error);
   PublishStatus(false);
 }
 
@@ -127,7 +138,7 @@ void OracleService::Run(const std::atomic<bool>& stop) {
   PublishStatus(true);
   while (!stop.load()) {
     Poll();
-    auto deadline = Clock::now() + std::chrono::milliseconds(200);
+    auto deadline = std::min(Clock::now() + std::chrono::milliseconds(200), desk_->NextWake());
     for (const auto& [k, p] : planned_) deadline = std::min(deadline, p.at);
     wake_.WaitUntil(deadline);
   }

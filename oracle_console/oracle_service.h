@@ -3,7 +3,8 @@
 // 0 by default), optional journal — but the "person" is ScriptedOracle: each queued request is
 // decided from ground truth (the dataset the agent streams) after the oracle's latency, with its
 // label-flip rate. Requests closed before their answer is due (labeled elsewhere, timed out) are
-// dropped by the desk; a request is answered at most once.
+// dropped by the desk; a request is answered once, and that answer written again until the
+// learner confirms it (LabelAck), also after a restart when the service journals.
 #pragma once
 
 #include <atomic>
@@ -18,25 +19,29 @@
 #include "common/service/messages.h"
 #include "common/service/wakeup.h"
 #include "oracle_console/label_desk.h"
+#include "oracle_console/ports.h"
 
 namespace atena {
-
-// What the oracle reads and writes. Endpoints belong to the transport (a dds::Node or LocalTopics);
-// the role only borrows them. `status` may be null (no heartbeat).
-struct OraclePorts {
-  Reader<LabelRequestMsg>* requests = nullptr;
-  Writer<LabelMsg>* labels = nullptr;
-  Writer<StatusMsg>* status = nullptr;
-};
 
 struct OracleServiceOptions {
   std::string labeler_id = kRoleOracle;
   double status_period_s = 1.0;
-  std::string journal_path;  // "" = none
+  std::string journal_path;  // "" = none (atena-oracle defaults it to its state directory)
+  double grace_s = 0;        // a decision waits this long before it is sent (a script does not undo)
+  double resend_s = 2.0;     // an unconfirmed label is written again this often
+  size_t history = 10;       // finished decisions kept in memory
 };
 
 struct OracleStats {
-  long requests = 0, answered = 0, withdrawn = 0, unknown = 0, rejected = 0, flipped = 0;
+  long requests = 0;   // requests scheduled for an answer
+  long answered = 0;   // answers sent (first writes)
+  long confirmed = 0;  // answers the learner confirmed (any outcome)
+  long ack_duplicate = 0, ack_unknown = 0;  // of those: already labelled / not waiting for a label
+  long resent = 0;     // writes of unconfirmed answers again
+  long withdrawn = 0;  // requests closed before their answer was due
+  long unknown = 0;    // requests the ground truth cannot answer (unknown scan, viewpoint, episode)
+  long rejected = 0;   // samples that failed to decode
+  long flipped = 0;
 };
 
 class OracleService {
@@ -49,6 +54,8 @@ class OracleService {
   void Run(const std::atomic<bool>& stop);
   void Poll();
   OracleStats stats() const { return stats_; }
+  const console::LabelDesk& desk() const { return *desk_; }
+  size_t planned() const { return planned_.size(); }
 
  private:
   explicit OracleService(const OracleServiceOptions& options, Writer<StatusMsg>* status);

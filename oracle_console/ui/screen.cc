@@ -56,7 +56,11 @@ const char* Glyph(const DecisionEntry& e) {
   switch (e.state) {
     case EntryState::kPending:
       return g_utf8 ? "…" : ".";
-    case EntryState::kSent:
+    case EntryState::kSent:  // written, not confirmed yet
+      return g_utf8 ? "→" : ">";
+    case EntryState::kConfirmed:
+      if (e.outcome == LabelOutcome::kUnknown) return "?";
+      if (e.outcome == LabelOutcome::kDuplicate && !e.kept_ours) return g_utf8 ? "⊘" : "/";
       return e.success ? (g_utf8 ? "✓" : "+") : (g_utf8 ? "✗" : "x");
     case EntryState::kUndone:
       return g_utf8 ? "↶" : "<";
@@ -196,13 +200,13 @@ void Screen::DrawRecent(const LabelDesk& desk, int top, int height) {
   int y = top + 1;
   for (const DecisionEntry* e : desk.Recent()) {
     if (y >= top + height) break;
-    const int pair = e->state == EntryState::kPending ? kPend : (e->success ? kGood : kBad);
+    const bool open = e->state == EntryState::kPending || e->state == EntryState::kSent;
+    const int pair = open ? kPend : (e->success ? kGood : kBad);
     if (color_) attron(COLOR_PAIR(pair));
     mvprintw(y, 1, "%s", Glyph(*e));
     if (color_) attroff(COLOR_PAIR(pair));
-    std::string what = e->state == EntryState::kPending ? "pending, undo with u" : EntryStateName(e->state);
-    mvprintw(y++, 3, "%-14.14s %-8s %s %s", e->instr_id.c_str(), e->success ? "success" : "failure",
-             what.c_str(), e->note.c_str());
+    mvprintw(y++, 3, "%-14.14s %-8s %.*s", e->instr_id.c_str(), e->success ? "success" : "failure",
+             std::max(0, COLS - 30), EntryText(*e).c_str());
   }
 }
 
@@ -212,10 +216,10 @@ void Screen::DrawHelp() {
   attroff(A_BOLD);
   int y = 3;
   for (const auto& b : kKeymap) mvprintw(y++, 4, "%-10s %s", b.name, b.help);
-  mvprintw(y + 1, 2, "Decisions wait in the outbox for the grace period (shown as …) before they are sent.");
-  mvprintw(y + 2, 2,
-           "Glyphs: ✓ success sent  ✗ failure sent  … pending  ↶ undone  ⊘ taken by another labeler");
-  mvprintw(y + 4, 2, "Press esc or ? to go back.");
+  mvprintw(y + 1, 2, "Decisions wait out the grace period (…), then are sent and resent (→) until the");
+  mvprintw(y + 2, 2, "learner confirms them: ✓ success, ✗ failure, ⊘ taken by another labeler,");
+  mvprintw(y + 3, 2, "? the learner did not know it (timed out). ↶ undone.");
+  mvprintw(y + 5, 2, "Press esc or ? to go back.");
 }
 
 void Screen::DrawStatus(const LabelDesk& desk, const SystemView& sys, const ViewState& view) {
@@ -225,9 +229,10 @@ void Screen::DrawStatus(const LabelDesk& desk, const SystemView& sys, const View
   if (sys.human_share >= 0) std::snprintf(share, sizeof(share), "%.0f%%", 100 * sys.human_share);
   if (color_) attron(COLOR_PAIR(kHead));
   mvprintw(LINES - 1, 0,
-           " learner: %s | model v%lu | queue %zu | pending %zu | labeled %ld | %.1f/min | to humans %s ",
+           " learner: %s | model v%lu | queue %zu | pending %zu | waiting %zu | confirmed %ld | %.1f/min | "
+           "to humans %s ",
            learners.c_str(), static_cast<unsigned long>(sys.model_version), desk.Queue().size(),
-           desk.pending(), desk.labeled(), desk.labels_per_minute(Clock::now()), share);
+           desk.pending(), desk.unconfirmed(), desk.labeled(), desk.labels_per_minute(Clock::now()), share);
   clrtoeol();
   if (color_) attroff(COLOR_PAIR(kHead));
   if (!view.message.empty()) mvprintw(LINES - 2, 0, "%.*s", COLS - 1, view.message.c_str());
@@ -260,8 +265,8 @@ void Screen::Draw(const LabelDesk& desk, const ViewState& view, const SystemView
   if (view.mode == Mode::kConfirmQuit) {
     attron(A_BOLD);
     mvprintw(LINES - 2, 0,
-             "%zu decision(s) still pending: they are journaled and sent on the next start. Quit? y/n",
-             desk.pending());
+             "%zu decision(s) not confirmed by the learner yet: journaled, sent on the next start. Quit? y/n",
+             desk.pending() + desk.unconfirmed());
     attroff(A_BOLD);
   }
   DrawStatus(desk, sys, view);

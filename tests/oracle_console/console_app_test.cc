@@ -19,8 +19,10 @@ using std::chrono::milliseconds;
 
 constexpr double kGrace = 5.0;
 
-LabelRequestMsg Request(const std::string& agent, uint64_t uid) {
+LabelRequestMsg Request(const std::string& agent, uint64_t uid, uint64_t epoch = 1) {
   LabelRequestMsg r;
+  r.slot = static_cast<uint32_t>(std::hash<std::string>{}(agent) % 1000 * 1000 + uid % 1000);
+  r.learner_epoch = epoch;
   r.agent_id = agent;
   r.episode_uid = uid;
   r.open = true;
@@ -35,6 +37,7 @@ struct Frame {
   Mode mode;
   std::string message;
   size_t queue, pending, learners;
+  std::string newest;  // what the newest decision's row says
 };
 
 // Each ReadKey runs the next step: a key typed at once, or time passing on the test clock with no
@@ -46,7 +49,9 @@ class ScriptedDisplay final : public Display {
   explicit ScriptedDisplay(Clock::time_point* now) : now_(now) {}
 
   void Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys, const GraphSet*) override {
-    frames.push_back({view.mode, view.message, desk.Queue().size(), desk.pending(), sys.learners.size()});
+    const auto recent = desk.Recent();
+    frames.push_back({view.mode, view.message, desk.Queue().size(), desk.pending(), sys.learners.size(),
+                      recent.empty() ? "" : EntryText(*recent[0])});
   }
   int ReadKey(int timeout_ms) override {
     ++reads;
@@ -100,7 +105,9 @@ std::vector<T> TakeAll(Reader<T>* r) {
 
 class ConsoleAppTest : public ::testing::Test {
  protected:
-  void SetUp() override {
+  void SetUp() override { Build(true); }
+  // The app over fresh topics; `acks` false: wired without a LabelAck channel.
+  void Build(bool acks) {
     DeskOptions d;
     d.labeler_id = "console-t";
     d.grace_s = kGrace;
@@ -111,15 +118,28 @@ class ConsoleAppTest : public ::testing::Test {
     console_status_ = status_.NewReader();
     request_writer_ = requests_.NewWriter();
     learner_writer_ = status_.NewWriter();
+    ack_writer_ = acks_.NewWriter();
     ConsoleAppOptions o;
     o.domain = 7;
     o.clock = [this] { return now_; };
-    app_ = std::make_unique<ConsoleApp>(
-        o, desk_.get(), OraclePorts{requests_.NewReader(), labels_.NewWriter(), status_.NewWriter()},
-        status_.NewReader(), &display_);
+    app_ = std::make_unique<ConsoleApp>(o, desk_.get(),
+                                        OraclePorts{requests_.NewReader(), labels_.NewWriter(), status_.NewWriter(),
+                                                    acks ? acks_.NewReader() : nullptr},
+                                        status_.NewReader(), &display_);
     display_.app = app_.get();
   }
 
+  // The learner's answer to a Label.
+  void Confirm(const LabelMsg& l, LabelOutcome outcome = LabelOutcome::kApplied, uint64_t epoch = 1) {
+    LabelAckMsg a;
+    a.labeler_id = l.labeler_id;
+    a.agent_id = l.agent_id;
+    a.episode_uid = l.episode_uid;
+    a.outcome = outcome;
+    a.learner_id = "learner";
+    a.learner_epoch = epoch;
+    ASSERT_TRUE(ack_writer_->Write(a).ok());
+  }
   void Send(const LabelRequestMsg& r) { ASSERT_TRUE(request_writer_->Write(r).ok()); }
   void LearnerStatus(const std::string& id, uint64_t version) {
     StatusMsg s;
@@ -140,6 +160,8 @@ class ConsoleAppTest : public ::testing::Test {
   LocalTopic<LabelRequestMsg> requests_;
   LocalTopic<LabelMsg> labels_;
   LocalTopic<StatusMsg> status_;
+  LocalTopic<LabelAckMsg> acks_;
+  Writer<LabelAckMsg>* ack_writer_ = nullptr;
   Reader<LabelMsg>* labels_out_ = nullptr;
   Reader<StatusMsg>* console_status_ = nullptr;
   Writer<LabelRequestMsg>* request_writer_ = nullptr;
@@ -149,16 +171,31 @@ class ConsoleAppTest : public ::testing::Test {
   std::unique_ptr<ConsoleApp> app_;
 };
 
-TEST_F(ConsoleAppTest, SuccessIsSentExactlyOnceAfterTheGrace) {
+TEST_F(ConsoleAppTest, SuccessIsSentAfterTheGraceAndUntilTheLearnerConfirmsIt) {
   Send(Request("agent-a", 1));
-  std::vector<LabelMsg> within_grace, after_grace;
+  std::vector<LabelMsg> within_grace, after_grace, resent, after_ack;
+  std::string shown_sent, shown_confirmed;
+  long labeled_before_ack = -1;
   display_.Type('s')
       .Wait(kGrace - 0.5)
       .Then([&] { within_grace = TakeAll(labels_out_); })
       .Wait(1.0)
-      .Then([&] { after_grace = TakeAll(labels_out_); })
+      .Then([&] {
+        after_grace = TakeAll(labels_out_);
+        shown_sent = display_.frames.back().newest;
+        labeled_before_ack = desk_->labeled();
+      })
+      .Wait(2.0)  // resend_s: the learner has not answered, so it is written again
+      .Then([&] { resent = TakeAll(labels_out_); })
+      .Then([&] {
+        ASSERT_FALSE(resent.empty());
+        Confirm(resent.back());
+      })
+      .Wait(0.1)
+      .Then([&] { shown_confirmed = display_.frames.back().newest; })
       .Wait(kGrace)
-      .Wait(kGrace);
+      .Wait(kGrace)
+      .Then([&] { after_ack = TakeAll(labels_out_); });
   EXPECT_EQ(app_->Run(), ConsoleExit::kStopped);
   EXPECT_TRUE(within_grace.empty());
   ASSERT_EQ(after_grace.size(), 1u);
@@ -167,10 +204,84 @@ TEST_F(ConsoleAppTest, SuccessIsSentExactlyOnceAfterTheGrace) {
   EXPECT_TRUE(after_grace[0].success);
   EXPECT_EQ(after_grace[0].labeler_id, "console-t");
   EXPECT_GT(after_grace[0].decided_unix_ms, 0u);
-  EXPECT_TRUE(TakeAll(labels_out_).empty()) << "sent again after it was marked sent";
+  EXPECT_EQ(shown_sent, "sent, waiting for learner");
+  EXPECT_EQ(labeled_before_ack, 0) << "a sent label is not labeled until the learner confirms it";
+  ASSERT_EQ(resent.size(), 1u);
+  EXPECT_EQ(resent[0].episode_uid, 1u);
+  EXPECT_EQ(shown_confirmed, "confirmed");
+  EXPECT_TRUE(after_ack.empty()) << "written again after the learner confirmed it";
   EXPECT_EQ(desk_->labeled(), 1);
   EXPECT_EQ(desk_->pending(), 0u);
+  EXPECT_EQ(desk_->unconfirmed(), 0u);
   EXPECT_TRUE(desk_->Queue().empty());
+}
+
+TEST_F(ConsoleAppTest, ARestartedLearnerGetsTheUnconfirmedLabelsAtOnce) {
+  Send(Request("agent-a", 1, /*epoch=*/1));
+  Send(Request("agent-b", 2, /*epoch=*/1));
+  std::vector<LabelMsg> first, at_restart;
+  display_.Type('s')
+      .Type('f')
+      .Wait(kGrace + 0.1)
+      .Then([&] { first = TakeAll(labels_out_); })
+      .Wait(0.5)  // well within resend_s
+      .Then([&] { Send(Request("agent-c", 3, /*epoch=*/2)); })  // the learner restarted
+      .Wait(0.1)
+      .Then([&] { at_restart = TakeAll(labels_out_); });
+  app_->Run();
+  EXPECT_EQ(first.size(), 2u);
+  ASSERT_EQ(at_restart.size(), 2u);
+  EXPECT_EQ(at_restart[0].agent_id, "agent-a");
+  EXPECT_TRUE(at_restart[0].success);
+  EXPECT_EQ(at_restart[1].agent_id, "agent-b");
+  EXPECT_FALSE(at_restart[1].success);
+  EXPECT_EQ(desk_->unconfirmed(), 2u);
+}
+
+TEST_F(ConsoleAppTest, TheLearnersVerdictIsShownAsItIs) {
+  Send(Request("agent-a", 1));
+  Send(Request("agent-b", 2));
+  std::vector<std::string> shown;
+  display_.Type('s')
+      .Wait(kGrace + 0.1)
+      .Then([&] {
+        for (const LabelMsg& l : TakeAll(labels_out_)) Confirm(l, LabelOutcome::kDuplicate);
+      })
+      .Wait(0.1)
+      .Then([&] { shown.push_back(display_.frames.back().newest); })
+      .Type('s')
+      .Wait(kGrace + 0.1)
+      .Then([&] {
+        for (const LabelMsg& l : TakeAll(labels_out_)) Confirm(l, LabelOutcome::kUnknown);
+      })
+      .Wait(0.1)
+      .Then([&] { shown.push_back(display_.frames.back().newest); });
+  app_->Run();
+  ASSERT_EQ(shown.size(), 2u);
+  EXPECT_EQ(shown[0], "taken by another console");
+  EXPECT_EQ(shown[1], "learner did not know it (timed out or never requested)");
+  EXPECT_EQ(desk_->labeled(), 2);
+  EXPECT_EQ(desk_->unconfirmed(), 0u);
+}
+
+TEST_F(ConsoleAppTest, WithoutAnAckChannelAWriteCountsAsConfirmedAndSaysSo) {
+  Build(false);
+  Send(Request("agent-a", 1));
+  std::string shown;
+  display_.Type('s').Wait(kGrace + 0.1).Then([&] { shown = display_.frames.back().newest; }).Wait(3 * kGrace);
+  app_->Run();
+  EXPECT_EQ(TakeAll(labels_out_).size(), 1u);
+  EXPECT_EQ(shown, "sent (no confirmation channel)");
+  EXPECT_EQ(desk_->labeled(), 1);
+}
+
+TEST_F(ConsoleAppTest, QuitAsksFirstWhileADecisionIsUnconfirmed) {
+  Send(Request("agent-a", 1));
+  Mode after_q = Mode::kQueue;
+  display_.Type('s').Wait(kGrace + 0.1).Type('q').Then([&] { after_q = app_->view().mode; }).Type('n');
+  app_->Run();
+  EXPECT_EQ(after_q, Mode::kConfirmQuit);
+  EXPECT_EQ(desk_->unconfirmed(), 1u);
 }
 
 TEST_F(ConsoleAppTest, FailureUndoneIsNeverSentAndTheRequestIsBackInTheQueue) {

@@ -16,8 +16,14 @@ namespace {
 using std::chrono::milliseconds;
 using std::chrono::seconds;
 
+// Each episode its own slot (slots are reused only where a test says so).
+uint32_t SlotOf(const std::string& agent, uint64_t uid) {
+  return static_cast<uint32_t>(std::hash<std::string>{}(agent) % 1000 * 100000 + uid % 100000);
+}
+
 LabelRequestMsg Request(const std::string& agent, uint64_t uid, const std::string& instr = "") {
   LabelRequestMsg r;
+  r.slot = SlotOf(agent, uid);
   r.agent_id = agent;
   r.episode_uid = uid;
   r.open = true;
@@ -32,6 +38,18 @@ LabelRequestMsg Closed(const std::string& agent, uint64_t uid, const std::string
   r.open = false;
   r.closed_by = by;
   return r;
+}
+
+LabelAckMsg Ack(const std::string& labeler, const std::string& agent, uint64_t uid,
+                LabelOutcome outcome = LabelOutcome::kApplied, uint64_t epoch = 0) {
+  LabelAckMsg a;
+  a.labeler_id = labeler;
+  a.agent_id = agent;
+  a.episode_uid = uid;
+  a.outcome = outcome;
+  a.learner_id = "learner";
+  a.learner_epoch = epoch;
+  return a;
 }
 
 DeskOptions Options(const std::string& labeler = "console", double grace_s = 5.0,
@@ -172,7 +190,8 @@ TEST(LabelDesk, OutboxWaitsOutTheGracePeriod) {
   EXPECT_FALSE(desk->MarkSent({"a", 1}, t0 + seconds(6)).ok());  // not pending any more
   EXPECT_FALSE(desk->MarkSent({"x", 9}, t0 + seconds(6)).ok());
   EXPECT_EQ(DueKeys(*desk, t0 + seconds(6)), (std::vector<Key>{{"b", 2}}));
-  EXPECT_EQ(desk->labeled(), 1);
+  EXPECT_EQ(desk->labeled(), 0);  // sent, not confirmed
+  EXPECT_EQ(desk->unconfirmed(), 1u);
   EXPECT_EQ(desk->pending(), 1u);
 
   const auto recent = desk->Recent();
@@ -181,6 +200,7 @@ TEST(LabelDesk, OutboxWaitsOutTheGracePeriod) {
   EXPECT_EQ(recent[0]->state, EntryState::kPending);
   EXPECT_EQ(recent[1]->state, EntryState::kSent);
   EXPECT_STREQ(EntryStateName(recent[1]->state), "sent");
+  EXPECT_EQ(EntryText(*recent[1]), "sent, waiting for learner");
 
   // A sent (or pending) request re-delivered open is not queued again.
   desk->OnRequest(Request("a", 1), t0 + seconds(7));
@@ -232,7 +252,7 @@ TEST(LabelDesk, UndoTakesBackTheNewestPendingDecision) {
   auto none = desk->Undo(t0 + seconds(61));
   EXPECT_FALSE(none.ok());
   EXPECT_NE(none.message().find("pending"), std::string::npos) << none.message();
-  EXPECT_EQ(desk->labeled(), 2);
+  EXPECT_EQ(desk->unconfirmed(), 2u);
   EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"c", 3}}));
 }
 
@@ -253,7 +273,7 @@ TEST(LabelDesk, TwoDesksNeverLabelTheSameEpisodeTwice) {
   ASSERT_TRUE(b->Decide({"agent", 2}, false, t0 + seconds(2)).ok());
   for (const LabelMsg& m : a->Due(t0 + seconds(6)))
     ASSERT_TRUE(a->MarkSent({m.agent_id, m.episode_uid}, t0 + seconds(6)).ok());
-  EXPECT_EQ(a->labeled(), 2);
+  EXPECT_EQ(a->unconfirmed(), 2u);
 
   // The learner closes both with closed_by = A; the notices reach both desks.
   for (uint64_t uid : {1, 2}) {
@@ -307,7 +327,7 @@ TEST(LabelDesk, CancellationSurvivesRestart) {
   EXPECT_TRUE(b->Due(t0 + seconds(100)).empty());
 }
 
-TEST(LabelDesk, JournalReplaySendsUnsentDecisionsOnRestart) {
+TEST(LabelDesk, JournalReplaySendsEveryUnconfirmedDecisionOnRestart) {
   testing::TempDir dir;
   const std::string journal = dir.file("desk.journal");
   const Clock::time_point t0 = Clock::now();
@@ -315,15 +335,20 @@ TEST(LabelDesk, JournalReplaySendsUnsentDecisionsOnRestart) {
     auto desk = MustOpen(Options("console", 5.0, journal), t0);
     ASSERT_NE(desk, nullptr);
     EXPECT_TRUE(desk->warnings().empty());
-    for (uint64_t uid : {1, 2, 3}) desk->OnRequest(Request("agent", uid), t0);
+    for (uint64_t uid : {1, 2, 3, 4}) desk->OnRequest(Request("agent", uid), t0);
     ASSERT_TRUE(desk->Decide({"agent", 1}, true, t0).ok());
     ASSERT_TRUE(desk->Decide({"agent", 2}, false, t0 + seconds(1)).ok());
     ASSERT_TRUE(desk->Decide({"agent", 3}, true, t0 + seconds(2)).ok());
+    ASSERT_TRUE(desk->Decide({"agent", 4}, true, t0 + seconds(2)).ok());
     ASSERT_TRUE(desk->MarkSent({"agent", 1}, t0 + seconds(5)).ok());
+    ASSERT_TRUE(desk->MarkSent({"agent", 4}, t0 + seconds(7)).ok());
+    ASSERT_EQ(desk->OnAck(Ack("console", "agent", 4), t0 + seconds(7)), LabelOutcome::kApplied);
+    EXPECT_EQ(desk->labeled(), 1);
     auto undone = desk->Undo(t0 + seconds(5));
     ASSERT_TRUE(undone.ok());
     EXPECT_EQ(*undone, Key("agent", 3));
-    // "Crash": the desk dies with agent/2 still waiting out its grace.
+    // "Crash": agent/1 sent but never confirmed (its Label or its LabelAck lost), agent/2 still
+    // waiting out its grace, agent/4 confirmed.
   }
   const Clock::time_point t1 = t0 + seconds(100);
   {
@@ -337,31 +362,60 @@ TEST(LabelDesk, JournalReplaySendsUnsentDecisionsOnRestart) {
     EXPECT_FALSE(due[0].success);
     EXPECT_EQ(due[0].labeler_id, "console");
     EXPECT_EQ(desk->pending(), 1u);
-    EXPECT_EQ(desk->labeled(), 0);  // the earlier send was another session's
-    const auto recent = desk->Recent();
-    ASSERT_EQ(recent.size(), 2u);
-    EXPECT_EQ(recent[0]->key, Key("agent", 2));
-    EXPECT_EQ(recent[0]->note, "replayed from journal");
-    EXPECT_EQ(recent[0]->instr_id, "agent_2");
-    EXPECT_EQ(recent[1]->key, Key("agent", 1));
-    EXPECT_EQ(recent[1]->state, EntryState::kSent);
-    // The learner re-delivers its open requests: only the undone one is queued again.
-    for (uint64_t uid : {1, 2, 3}) desk->OnRequest(Request("agent", uid), t1);
-    EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"agent", 3}}));
-    ASSERT_TRUE(desk->MarkSent({"agent", 2}, t1).ok());
-    EXPECT_EQ(desk->labeled(), 1);
+    // The sent one was not confirmed: it is written again at once, not taken for done.
+    EXPECT_EQ(desk->unconfirmed(), 1u);
+    EXPECT_LE(desk->NextWake(), t1);
+    const auto resent = desk->TakeResends(t1);
+    ASSERT_EQ(resent.size(), 1u);
+    EXPECT_EQ(resent[0].episode_uid, 1u);
+    EXPECT_TRUE(resent[0].success);
+    EXPECT_TRUE(desk->TakeResends(t1 + milliseconds(1999)).empty());
+    EXPECT_EQ(desk->TakeResends(t1 + seconds(2)).size(), 1u);  // every resend_s until confirmed
+    EXPECT_EQ(desk->labeled(), 0);  // the earlier confirmation was another session's
+    const auto recent = desk->Recent();  // newest decision first
+    ASSERT_EQ(recent.size(), 3u);
+    EXPECT_EQ(recent[0]->key, Key("agent", 4));
+    EXPECT_EQ(recent[0]->state, EntryState::kConfirmed);
+    EXPECT_EQ(EntryText(*recent[0]), "confirmed (before restart)");
+    EXPECT_EQ(recent[1]->key, Key("agent", 2));
+    EXPECT_EQ(recent[1]->note, "replayed from journal");
+    EXPECT_EQ(recent[1]->instr_id, "agent_2");
+    EXPECT_EQ(recent[2]->key, Key("agent", 1));
+    EXPECT_EQ(recent[2]->state, EntryState::kSent);
+    EXPECT_EQ(EntryText(*recent[2]), "sent, waiting for learner (sent before restart)");
+    auto u = desk->Undo(t1);
+    ASSERT_TRUE(u.ok()) << u.message();
+    EXPECT_EQ(*u, Key("agent", 2));
+    EXPECT_FALSE(desk->Undo(t1).ok()) << "a sent decision must not be undoable";
+    // The learner re-delivers its open requests: only the undone ones are queued again (the
+    // confirmed one is remembered as closed, the sent one as decided).
+    for (uint64_t uid : {1, 2, 3, 4}) desk->OnRequest(Request("agent", uid), t1);
+    EXPECT_EQ(QueueKeys(*desk), (std::vector<Key>{{"agent", 2}, {"agent", 3}}));
   }
   const Clock::time_point t2 = t1 + seconds(100);
-  auto desk = MustOpen(Options("console", 5.0, journal), t2);
+  {
+    auto desk = MustOpen(Options("console", 5.0, journal), t2);
+    ASSERT_NE(desk, nullptr);
+    // agent/2 was undone in the previous session; agent/1 is still unconfirmed.
+    EXPECT_EQ(desk->pending(), 0u);
+    EXPECT_EQ(desk->unconfirmed(), 1u);
+    ASSERT_EQ(desk->TakeResends(t2).size(), 1u);
+    ASSERT_EQ(desk->OnAck(Ack("console", "agent", 1, LabelOutcome::kDuplicate), t2), LabelOutcome::kDuplicate);
+    EXPECT_EQ(desk->OnAck(Ack("console", "agent", 1), t2), std::nullopt) << "confirmed twice";
+    EXPECT_EQ(desk->labeled(), 1);
+  }
+  auto desk = MustOpen(Options("console", 5.0, journal), t2 + seconds(1));
   ASSERT_NE(desk, nullptr);
   EXPECT_TRUE(desk->Due(t2 + seconds(1000)).empty());
-  EXPECT_EQ(desk->pending(), 0u);
-  EXPECT_EQ(desk->Recent().size(), 2u);
+  EXPECT_TRUE(desk->TakeResends(t2 + seconds(1000)).empty());
+  EXPECT_EQ(desk->pending() + desk->unconfirmed(), 0u);
   // The journal keeps numbering where it left off.
   auto c = ReadJournal(journal);
   ASSERT_TRUE(c.ok());
-  ASSERT_EQ(c->entries.size(), 6u);
+  ASSERT_EQ(c->entries.size(), 10u);  // 4 decided, 2 sent, 2 confirmed, 2 undone (resends are not journaled)
   for (size_t i = 1; i < c->entries.size(); ++i) EXPECT_GT(c->entries[i].seq, c->entries[i - 1].seq);
+  EXPECT_EQ(c->entries.back().kind, JournalEntry::Kind::kConfirmed);
+  EXPECT_EQ(c->entries.back().outcome, 1u + static_cast<uint32_t>(LabelOutcome::kDuplicate));
 }
 
 TEST(LabelDesk, UndoOfAReplayedDecisionRequeuesIt) {
@@ -401,7 +455,7 @@ std::vector<uint64_t> ThreeDecisions(const std::string& journal, Clock::time_poi
 }
 
 // After damage: a new decision lands right after the good prefix and a further reopen reads it.
-void AppendAfterDamageAndReopen(const std::string& journal, LabelDesk* desk, uint64_t good_prefix,
+void AppendAfterDamageAndReopen(const std::string& journal, std::unique_ptr<LabelDesk> desk, uint64_t good_prefix,
                                 size_t good_records, Clock::time_point now) {
   desk->OnRequest(Request("agent", 9), now);
   ASSERT_TRUE(desk->Decide({"agent", 9}, true, now).ok());
@@ -412,6 +466,7 @@ void AppendAfterDamageAndReopen(const std::string& journal, LabelDesk* desk, uin
   EXPECT_GT(c->good_bytes, good_prefix);
   EXPECT_EQ(c->entries.back().episode_uid, 9u);
 
+  desk.reset();  // one desk per journal at a time
   auto again = MustOpen(Options("console", 5.0, journal), now + seconds(1));
   ASSERT_NE(again, nullptr);
   EXPECT_TRUE(again->warnings().empty()) << AllWarnings(*again);
@@ -447,7 +502,7 @@ TEST(LabelDesk, TruncatedJournalKeepsTheGoodPrefix) {
   EXPECT_FALSE(due[1].success);
   // The damaged tail was cut off on open.
   EXPECT_EQ(std::filesystem::file_size(journal), off[2]);
-  AppendAfterDamageAndReopen(journal, desk.get(), off[2], 2, t1);
+  AppendAfterDamageAndReopen(journal, std::move(desk), off[2], 2, t1);
 }
 
 TEST(LabelDesk, CorruptedMiddleRecordKeepsTheGoodPrefix) {
@@ -471,7 +526,7 @@ TEST(LabelDesk, CorruptedMiddleRecordKeepsTheGoodPrefix) {
   EXPECT_NE(desk->warnings()[0].find("checksum"), std::string::npos) << desk->warnings()[0];
   EXPECT_EQ(DueKeys(*desk, t1), (std::vector<Key>{{"agent", 1}}));
   EXPECT_EQ(std::filesystem::file_size(journal), off[1]);
-  AppendAfterDamageAndReopen(journal, desk.get(), off[1], 1, t1);
+  AppendAfterDamageAndReopen(journal, std::move(desk), off[1], 1, t1);
 }
 
 TEST(Journal, RoundTripsEntriesAndReadsAMissingFileAsEmpty) {
@@ -546,6 +601,20 @@ TEST(Journal, ReportsBadFramesAndWriterErrors) {
   EXPECT_FALSE(LabelDesk::Open(Options("console", 5.0, dir.file("no/such/dir/j")), Clock::now()).ok());
 }
 
+TEST(LabelDesk, ASecondDeskOnTheSameJournalIsRefused) {
+  testing::TempDir dir;
+  const std::string journal = dir.file("desk.journal");
+  const Clock::time_point t0 = Clock::now();
+  auto first = MustOpen(Options("console", 5.0, journal), t0);
+  ASSERT_NE(first, nullptr);
+  auto second = LabelDesk::Open(Options("console", 5.0, journal), t0);
+  ASSERT_FALSE(second.ok());
+  EXPECT_NE(second.message().find("in use"), std::string::npos) << second.message();
+  EXPECT_NE(second.message().find(journal), std::string::npos) << second.message();
+  first.reset();
+  EXPECT_TRUE(LabelDesk::Open(Options("console", 5.0, journal), t0).ok()) << "the lock goes with the desk";
+}
+
 TEST(LabelDesk, RandomGarbageJournalNeverCrashes) {
   testing::TempDir dir;
   const std::string journal = dir.file("desk.journal");
@@ -604,8 +673,12 @@ TEST(LabelDesk, LabelsPerMinute) {
     desk->OnRequest(Request("a", uid), t);
     ASSERT_TRUE(desk->Decide({"a", uid}, true, t).ok());
     ASSERT_TRUE(desk->MarkSent({"a", uid}, t).ok());
+    if (uid == 0) {
+      EXPECT_EQ(desk->labels_per_minute(t), 0.0) << "sent is not labeled until confirmed";
+    }
+    ASSERT_EQ(desk->OnAck(Ack("console", "a", uid), t), LabelOutcome::kApplied);
   }
-  // 10 sends in the 30 s since the first: 20 per minute.
+  // 10 confirmations in the 30 s since the first: 20 per minute.
   EXPECT_DOUBLE_EQ(desk->labels_per_minute(t0 + seconds(30)), 20.0);
   // 90 s after the first send the last one (at 27 s) has left the minute's window.
   EXPECT_DOUBLE_EQ(desk->labels_per_minute(t0 + seconds(90)), 0.0);
