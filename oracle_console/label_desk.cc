@@ -264,9 +264,12 @@ void LabelDesk::NoteEpoch(const std::string& learner_id, uint64_t epoch) {
 }
 
 void LabelDesk::Bury(const Key& key, uint64_t epoch, Clock::time_point now) {
-  Tombstone& t = closed_[key];
-  t.at = now;
-  t.epoch = std::max(t.epoch, epoch);
+  auto [it, fresh] = closed_.try_emplace(key, Tombstone{now, epoch});
+  if (!fresh) {
+    // Closed and then confirmed (or closed twice): one tombstone, kept from the first time.
+    it->second.epoch = std::max(it->second.epoch, epoch);
+    return;
+  }
   closed_order_.emplace_back(now, key);
 }
 
@@ -293,14 +296,13 @@ void LabelDesk::Prune(Clock::time_point now) {
     confirm_times_.pop_front();
 }
 
-void LabelDesk::Close(const Key& key, const std::string& closed_by, uint64_t epoch, bool cancel_pending,
-                      Clock::time_point now) {
+void LabelDesk::Close(const Key& key, const std::string& closed_by, uint64_t epoch, Clock::time_point now) {
   queue_.erase(key);
   skip_order_.erase(key);
   Bury(key, epoch, now);
   DecisionEntry* d = Latest(key);
   if (d != nullptr && d->state == EntryState::kSent && !closed_by.empty()) d->closed_by = closed_by;
-  if (d != nullptr && d->state == EntryState::kPending && cancel_pending && closed_by != options_.labeler_id) {
+  if (d != nullptr && d->state == EntryState::kPending && closed_by != options_.labeler_id) {
     // Someone else labeled it (or it timed out) while our decision waited in the outbox: it must
     // not be sent, now or after a restart.
     const Status st = Append(JournalEntry::Kind::kCancelled, *d, 0, epoch);
@@ -330,12 +332,16 @@ void LabelDesk::OnRequest(const LabelRequestMsg& r, Clock::time_point now) {
     // the queue until it is announced again, and a decision for it is kept.
     const SlotUse prev = s->second;
     slots_.erase(s);
-    const bool restarted = r.learner_epoch > prev.epoch;
-    Close(prev.key, "", prev.epoch, !restarted, now);
+    if (r.learner_epoch > prev.epoch) {
+      queue_.erase(prev.key);
+      skip_order_.erase(prev.key);
+    } else {
+      Close(prev.key, "", prev.epoch, now);
+    }
   }
   if (!r.open) {
     if (auto s = slots_.find(slot); s != slots_.end() && s->second.key == key) slots_.erase(s);
-    Close(key, r.closed_by, r.learner_epoch, true, now);
+    Close(key, r.closed_by, r.learner_epoch, now);
     return;
   }
   slots_[slot] = SlotUse{key, r.learner_epoch};

@@ -154,10 +154,10 @@ class LabelDesk {
   Status Append(JournalEntry::Kind kind, const DecisionEntry& e, uint32_t outcome = 0, uint64_t epoch = 0);
   DecisionEntry* Latest(const Key& key);  // the newest decision for `key`, or null
   const DecisionEntry* Latest(const Key& key) const;
-  // The learner closed `key` (closed_by: "" unknown, "timeout", a labeler id). A pending decision
-  // is cancelled when `cancel_pending` (unless closed by this labeler).
-  void Close(const Key& key, const std::string& closed_by, uint64_t epoch, bool cancel_pending,
-             Clock::time_point now);
+  // The learner closed `key` (closed_by: "" unknown, "timeout", a labeler id): it leaves the
+  // queue, is remembered as closed, and a pending decision for it is cancelled (unless closed by
+  // this labeler).
+  void Close(const Key& key, const std::string& closed_by, uint64_t epoch, Clock::time_point now);
   void Confirm(DecisionEntry* e, std::optional<LabelOutcome> outcome, Clock::time_point now);
   void NoteEpoch(const std::string& learner_id, uint64_t epoch);
   void Bury(const Key& key, uint64_t epoch, Clock::time_point now);

@@ -1,0 +1,172 @@
+// Test doubles for the label exchange: the learner's side of it in a few lines (requests on
+// reused slots, a LabelAck for every Label, loss on demand), and a scratch directory on tmpfs
+// where there is one (tests that fsync thousands of times).
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "common/service/local_channel.h"
+#include "common/service/messages.h"
+#include "tests/support/test_util.h"
+
+namespace atena::testing {
+
+// The learner as the labelers see it: opens LabelRequests on the lowest free slot, closes them
+// when a Label is applied (closed_by = the labeler) or times out, answers every Label with a
+// LabelAck (applied / duplicate / unknown), and can drop Labels or acks to simulate loss.
+class FakeLearner {
+ public:
+  using Key = std::pair<std::string, uint64_t>;
+
+  FakeLearner(LocalTopic<LabelRequestMsg>* requests, LocalTopic<LabelMsg>* labels, LocalTopic<LabelAckMsg>* acks,
+              std::string id = "learner")
+      : requests_(requests->NewWriter()), labels_(labels->NewReader()), acks_(acks->NewWriter()), id_(std::move(id)) {}
+
+  // Opens a request for (agent, uid); `fill` may set its contents (instr_id, scan, path).
+  LabelRequestMsg Open(const std::string& agent, uint64_t uid) {
+    LabelRequestMsg r;
+    r.learner_id = id_;
+    r.learner_epoch = epoch_;
+    r.slot = FreeSlot();
+    r.agent_id = agent;
+    r.episode_uid = uid;
+    r.open = true;
+    r.instr_id = agent + "_" + std::to_string(uid);
+    open_[{agent, uid}] = r;
+    (void)requests_->Write(r);
+    return r;
+  }
+  // Opens a request with the given contents (its key fields and slot are the learner's).
+  void Open(LabelRequestMsg r) {
+    r.learner_id = id_;
+    r.learner_epoch = epoch_;
+    r.slot = FreeSlot();
+    r.open = true;
+    open_[{r.agent_id, r.episode_uid}] = r;
+    (void)requests_->Write(r);
+  }
+  // Closes an open request without a label from the labelers ("timeout", or another labeler).
+  void Close(const Key& k, const std::string& by) {
+    auto it = open_.find(k);
+    if (it == open_.end()) return;
+    LabelRequestMsg r = it->second;
+    r.open = false;
+    r.closed_by = by;
+    open_.erase(it);
+    (void)requests_->Write(r);
+  }
+  // What a late-joining reader of a TRANSIENT_LOCAL topic gets: each open slot's sample again.
+  void Reannounce() {
+    for (const auto& [k, r] : open_) (void)requests_->Write(r);
+  }
+  // A new incarnation: a higher epoch, slots numbered afresh (in reverse, so that they move),
+  // every open request announced again.
+  void Restart() {
+    ++epoch_;
+    uint32_t slot = static_cast<uint32_t>(open_.size());
+    for (auto& [k, r] : open_) {
+      r.learner_epoch = epoch_;
+      r.slot = --slot;
+    }
+    Reannounce();
+  }
+
+  // Takes the Labels that arrived and answers each.
+  void Pump() {
+    while (auto s = labels_->TryTake()) {
+      if (!s->ok()) continue;
+      const LabelMsg& l = s->value().value;
+      ++labels_received;
+      if (drop_labels > 0) {
+        --drop_labels;
+        continue;
+      }
+      const Key k{l.agent_id, l.episode_uid};
+      ++label_count[k];
+      LabelAckMsg a;
+      a.labeler_id = l.labeler_id;
+      a.agent_id = l.agent_id;
+      a.episode_uid = l.episode_uid;
+      a.learner_id = id_;
+      a.learner_epoch = epoch_;
+      if (auto it = open_.find(k); it != open_.end()) {
+        applied[k] = l.success;
+        ++applied_count[k];
+        LabelRequestMsg closed = it->second;
+        closed.open = false;
+        closed.closed_by = l.labeler_id;
+        open_.erase(it);
+        (void)requests_->Write(closed);
+        a.outcome = LabelOutcome::kApplied;
+      } else if (applied.count(k) != 0) {
+        a.outcome = LabelOutcome::kDuplicate;
+      } else {
+        a.outcome = LabelOutcome::kUnknown;
+      }
+      if (drop_acks > 0) {
+        --drop_acks;
+        continue;
+      }
+      ++acks_sent;
+      (void)acks_->Write(a);
+    }
+  }
+
+  size_t open() const { return open_.size(); }
+  uint64_t epoch() const { return epoch_; }
+  // Forgets what was applied (bounded memory in long tests); the open requests stay.
+  void ForgetApplied() {
+    applied.clear();
+    applied_count.clear();
+    label_count.clear();
+  }
+
+  std::map<Key, bool> applied;          // episode → the label applied
+  std::map<Key, int> applied_count;     // must stay 1
+  std::map<Key, int> label_count;       // Labels that reached the learner (not dropped)
+  long labels_received = 0, acks_sent = 0;
+  int drop_labels = 0, drop_acks = 0;  // the next N are lost
+
+ private:
+  uint32_t FreeSlot() const {
+    std::set<uint32_t> used;
+    for (const auto& [k, r] : open_) used.insert(r.slot);
+    uint32_t s = 0;
+    while (used.count(s) != 0) ++s;
+    return s;
+  }
+
+  Writer<LabelRequestMsg>* requests_;
+  Reader<LabelMsg>* labels_;
+  Writer<LabelAckMsg>* acks_;
+  std::string id_;
+  uint64_t epoch_ = 1;
+  std::map<Key, LabelRequestMsg> open_;
+};
+
+// A fresh directory on /dev/shm when it exists (fsync is cheap there), else the temp directory.
+class FastTempDir {
+ public:
+  FastTempDir() {
+    std::random_device rd;
+    const std::filesystem::path base =
+        std::filesystem::is_directory("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
+    path_ = base / ("atena_test_" + std::to_string(rd()) + std::to_string(rd()));
+    std::filesystem::create_directories(path_);
+  }
+  ~FastTempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+}  // namespace atena::testing
