@@ -23,11 +23,15 @@ class FakeLearner {
  public:
   using Key = std::pair<std::string, uint64_t>;
 
+  // Over any transport (the endpoints are borrowed).
+  FakeLearner(Writer<LabelRequestMsg>* requests, Reader<LabelMsg>* labels, Writer<LabelAckMsg>* acks,
+              std::string id = "learner")
+      : requests_(requests), labels_(labels), acks_(acks), id_(std::move(id)) {}
   FakeLearner(LocalTopic<LabelRequestMsg>* requests, LocalTopic<LabelMsg>* labels, LocalTopic<LabelAckMsg>* acks,
               std::string id = "learner")
-      : requests_(requests->NewWriter()), labels_(labels->NewReader()), acks_(acks->NewWriter()), id_(std::move(id)) {}
+      : FakeLearner(requests->NewWriter(), labels->NewReader(), acks->NewWriter(), std::move(id)) {}
 
-  // Opens a request for (agent, uid); `fill` may set its contents (instr_id, scan, path).
+  // Opens a request for (agent, uid).
   LabelRequestMsg Open(const std::string& agent, uint64_t uid) {
     LabelRequestMsg r;
     r.learner_id = id_;
