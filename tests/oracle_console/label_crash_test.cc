@@ -213,6 +213,7 @@ TEST_F(LabelCrashTest, KilledDuringAnyByteOfTheLastWriteNothingIsLostOrAppliedTw
     }
   }
   EXPECT_GT(runs, 100);  // every byte of a dozen or so different last records
+  RecordProperty("restarts", runs);
 }
 
 }  // namespace
