@@ -2,7 +2,8 @@
 # Two "hosts" on one machine: network namespaces atena_a (10.77.0.1) and atena_b (10.77.0.2)
 # joined by a veth pair. The discovery server and the learner + oracle run in atena_a, the agent
 # in atena_b, all with the atena_multihost profile — the README's multi-host setup, verified
-# without a second machine. Needs root (ip netns); removes the namespaces on exit.
+# without a second machine. Needs root (ip netns); removes the namespaces on exit. With packet loss
+# and delay, and measured: deploy/loss-test.sh.
 # Usage: sudo deploy/multihost-netns.sh [episodes, default 30]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,7 +35,9 @@ mh=(--config "$PWD/deploy/config/r2r.textproto" --dds-profile atena_multihost --
   --log-level warn)
 logs="$data/logs"
 mkdir -p "$logs"
-ip netns exec atena_a fastdds discovery -i 0 -l 10.77.0.1 -p 11811 > "$logs/netns_discovery.log" 2>&1 &
+# The server takes the profile's datagram limit too: clients receive no datagram larger than that.
+ip netns exec atena_a fastdds discovery -i 0 -l 10.77.0.1 -p 11811 \
+  -x "atena_discovery_server@$PWD/deploy/dds/profiles.xml" > "$logs/netns_discovery.log" 2>&1 &
 sleep 1
 ip netns exec atena_a "$bin/atena-learner" --checkpoint "$data/r2r.ckpt" "${mh[@]}" > "$logs/netns_learner.log" 2>&1 &
 ip netns exec atena_a "$bin/atena-oracle" --world "$data/world" "${mh[@]}" > "$logs/netns_oracle.log" 2>&1 &

@@ -2,6 +2,8 @@
 <!--
   ATENA Fast DDS profiles, loaded by every process at start (common/dds/node.cc): from
   the file given by - -dds-profiles, else $ATENA_DDS_PROFILES, else this file next to the sources.
+  Measured with deploy/loss-test.sh (two network namespaces, netem-nfq loss and delay) and
+  tests/system/dds_loss_test.cc (Fast DDS's lossy test transport).
 
   Participants
     atena_loopback (default)  shared memory + UDPv4 bound to 127.0.0.1 only; builtin transports off,
@@ -9,19 +11,55 @@
     atena_multihost           UDPv4 on every interface + shared memory between local processes,
                               discovery through a Fast DDS discovery server (`fastdds discovery`);
                               the server address comes from - -discovery-server host:port.
+    atena_discovery_server    for `fastdds discovery -i 0 -l IP -p PORT -x atena_discovery_server@FILE`
+                              (deploy/multihost-netns.sh, deploy/loss-test.sh): the multi-host UDP
+                              transport, so the server too sends no datagram its clients cannot take.
 
+  Datagram size (maxMessageSize). Fast DDS 2.9 takes the smallest maxMessageSize of a participant's
+  transports as the size of every RTPS message it sends (shared memory included), splits larger
+  samples into DATA_FRAG fragments of that size and repairs each fragment on its own; a UDP
+  socket's receive buffer is also that large (a longer datagram is cut).
+    multi-host 1400 bytes: one datagram per Ethernet frame (1500 MTU - 20 IP - 8 UDP = 1472), with
+      room for a tunnel or PPPoE header. With the UDP default (65500) a 1.8 MB Weights sample went
+      out as ~64 KB datagrams that IP splits into ~45 fragments each; losing any fragment loses the
+      datagram, so at 2-20 % loss almost nothing arrived (issue 11: 5 episodes in 300 s at 20 % +
+      50 ms). Measured at 20 % loss + 50 ms each way, 30 sync episodes: 1200 B 48.4 s, 1400 B 45.8 s,
+      1472 B 42.8 s (0 IP fragments in each; heartbeats at 50 ms). With this file, 100 sync
+      episodes: fault-free 8.6 s, 50 ms delay 21.7 s, 20 % loss + 50 ms 113.8 s, 2 % loss 17.8 s,
+      all with predictions equal to the fault-free run's. A path with a smaller MTU (WireGuard
+      1420 → 1392) needs a smaller value here.
+    loopback 32768 bytes: lo has a 64 KiB MTU, so nothing is fragmented; the cost of small messages
+      is per-message work, and the value also sizes shared-memory messages. Measured in one
+      process (two participants, 1.8 MB Weights write→take median; 300 × 60 KB trajectories):
+      1400 B 86 ms / 39 MB/s, 8192 B 12 ms / 150-250 MB/s, 16384-65000 B 3-6 ms / 260-580 MB/s
+      (no difference above the noise of a loaded 2-core machine). 65000 B once let a full socket
+      drop 21 whole 64 KB datagrams; 32 KB halves what each such drop costs to repair.
+  UDP socket buffers 4 MiB (net.core.rmem_max/wmem_max cap them; 4 MiB on Debian 12): a 1.8 MB
+  sample arrives as ~1,300 datagrams in a burst, far more than the 208 KiB default receive buffer
+  holds while the receive thread catches up. Measured, 30 fault-free sync episodes between
+  namespaces: default buffers 25,486 datagrams dropped by full sockets (111 MB sent), 4 MiB none
+  (69 MB).
   Shared-memory segments are 32 MiB: the largest sample is a Weights message of ~1.8 MB (the whole
   policy when ATENA adapts group "all"); with Fast DDS's default 512 KiB segments, throughput and
   latency collapse for samples that size (measured: 8-32 MiB segments move 64 KiB samples at
   ~226 MB/s, median 0.33 ms), and the warning about it is hidden at the default log level.
+
+  Discovery. initialAnnouncements 10 at 50 ms (default 5 at 100 ms): a participant's first
+  announcements are repeated densely, so one lost on a lossy link costs 50 ms. leaseAnnouncement
+  500 ms (default 3 s): Fast DDS 2.9 sends its first announcement before its receivers are
+  registered, and a peer that answers within a few milliseconds is not heard again until that
+  peer's next periodic announcement; more initial announcements do not help (a peer answers a
+  participant it already knows with nothing). Measured, 15 joins of a participant to a running
+  one on loopback, time to match: default 130-2870 ms (6 of 15 over 1.6 s), 20 at 50 ms alike
+  (65-3130 ms), leaseAnnouncement 500 ms 64-867 ms. Cost: ~69 KB/s of loopback traffic per idle
+  participant instead of ~10 KB/s (its announcement goes to the 32 probed ports).
 
   Endpoints (one writer and one reader profile per topic; see idl/atena.idl)
     trajectory, label, ack, label_ack
                              RELIABLE + KEEP_ALL with explicit limits (64 instances = agents or
                              labelers; 256 trajectories / 1024 labels or acks each, unacknowledged):
                              nothing is dropped while the writer lives; a full writer history
-                             blocks write() up to 1 s, and the caller retries. Heartbeats every
-                             50 ms so that acknowledgements free the histories quickly.
+                             blocks write() up to 1 s, and the caller retries.
     weights                  RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per model: a late agent gets
                              the current weights.
     label_request            RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per (learner, slot): each slot's
@@ -29,6 +67,13 @@
                              that starts late sees the pending queue. Slots are reused, so instances
                              are bounded by the peak number of requests open at once.
     status                   RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per process.
+  Every writer heartbeats every 20 ms (default 3 s). A reader asks for what it misses only when a
+  heartbeat comes, so at 3 s each lost datagram stalls its sample for seconds, and a KEEP_ALL
+  history fills with samples delivered but not yet acknowledged. Fast DDS sends periodic
+  heartbeats only while some sample is unacknowledged, so an idle writer sends none. Measured at
+  20 % loss + 50 ms, 30 sync episodes: 50 ms 45.8 s and 136 MB, 20 ms 36.7-38.4 s and 172-174 MB,
+  10 ms 35.6 s and 183 MB; nackSupressionDuration 50 ms and a zero heartbeatResponseDelay on the
+  readers changed nothing but the bytes (+35 % for the latter), so the readers keep the defaults.
   Samples have unbounded sequences, so histories use DYNAMIC_REUSABLE memory (preallocating the
   generated types' nominal maximum would reserve megabytes per slot).
 -->
@@ -48,16 +93,29 @@
         </interfaceWhiteList>
         <!-- lo has no multicast: discovery probes these many participant ports on 127.0.0.1 -->
         <maxInitialPeersRange>32</maxInitialPeersRange>
+        <maxMessageSize>32768</maxMessageSize>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>atena_udp_any</transport_id>
         <type>UDPv4</type>
+        <maxMessageSize>1400</maxMessageSize>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
 
     <participant profile_name="atena_loopback" is_default_profile="true">
       <rtps>
         <builtin>
+          <discovery_config>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>50000000</nanosec></period>
+            </initialAnnouncements>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          </discovery_config>
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </initialPeersList>
@@ -75,10 +133,30 @@
         <builtin>
           <discovery_config>
             <discoveryProtocol>CLIENT</discoveryProtocol>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>50000000</nanosec></period>
+            </initialAnnouncements>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
           </discovery_config>
         </builtin>
         <userTransports>
           <transport_id>atena_shm</transport_id>
+          <transport_id>atena_udp_any</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+
+    <!-- The server's id and address come from its flags (-i, -l, -p), which override the profile. -->
+    <participant profile_name="atena_discovery_server">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>SERVER</discoveryProtocol>
+          </discovery_config>
+        </builtin>
+        <userTransports>
           <transport_id>atena_udp_any</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
@@ -104,9 +182,7 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
       <times>
-        <!-- Readers acknowledge on heartbeats: at Fast DDS's default 3 s a KEEP_ALL history fills
-             with samples already delivered but not yet acknowledged, and write() blocks. -->
-        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
@@ -146,9 +222,7 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
       <times>
-        <!-- Readers acknowledge on heartbeats: at Fast DDS's default 3 s a KEEP_ALL history fills
-             with samples already delivered but not yet acknowledged, and write() blocks. -->
-        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
@@ -188,9 +262,7 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
       <times>
-        <!-- Readers acknowledge on heartbeats: at Fast DDS's default 3 s a KEEP_ALL history fills
-             with samples already delivered but not yet acknowledged, and write() blocks. -->
-        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
@@ -230,9 +302,7 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
       <times>
-        <!-- Readers acknowledge on heartbeats: at Fast DDS's default 3 s a KEEP_ALL history fills
-             with samples already delivered but not yet acknowledged, and write() blocks. -->
-        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
@@ -269,8 +339,7 @@
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <times>
-        <!-- A lost fragment of a Weights sample is repaired on the next heartbeat. -->
-        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
@@ -306,6 +375,9 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
+      </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_label_request_reader">
@@ -340,6 +412,9 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
+      </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_status_reader">

@@ -1,0 +1,182 @@
+#!/usr/bin/env bash
+# The service over a lossy, slow network, measured: for each setting LOSS:DELAY (percent of
+# packets dropped, milliseconds of delay, each way), two fresh network namespaces joined by a
+# veth — the discovery server, the learner and the scripted oracle in one, a sync agent in the
+# other, all with the atena_multihost profile — run EPISODES episodes, and one table row says
+#   wall_s    seconds from the agent's start to its exit (discovery included)
+#   episodes  episodes the agent completed; applied  weights updates it applied
+#   timeouts  sync waits that gave up (the agent then went on with older weights)
+#   MB a>b / MB b>a   bytes sent on the veth (learner side → agent side, and back)
+#   dropped   packets the loss emulation dropped (both directions)
+#   ipfrag    IP fragments sent (a datagram larger than the path MTU is split; one lost fragment
+#             loses the datagram); rcvbuf  datagrams a full socket receive buffer discarded
+#   preds     whether the predictions equal the fault-free run's, byte for byte
+# The fault-free setting 0:0 always runs first: it is the reference. Loss and delay come from
+# netem-nfq (../shared/tools/netem-nfq: this kernel has no sch_netem) on the ingress of both veth
+# ends, where IP fragments are still separate packets. Needs root, iptables and
+# libnetfilter-queue-dev. Everything it starts is stopped, and the namespaces removed, on exit or
+# Ctrl-C. Artefacts (logs, predictions, summaries): the --out directory.
+# Usage: sudo deploy/loss-test.sh [--episodes N] [--timeout S] [--profiles XML] [--out DIR]
+#                                 [LOSS:DELAY ...]      (default: 0:0 0:50 20:50 2:0)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+repo="$PWD"
+episodes=100
+timeout_s=1200
+profiles="$repo/deploy/dds/profiles.xml"
+out=""
+settings=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --episodes) episodes="$2"; shift 2 ;;
+    --timeout) timeout_s="$2"; shift 2 ;;
+    --profiles) profiles="$(realpath "$2")"; shift 2 ;;
+    --out) out="$2"; shift 2 ;;
+    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
+    [0-9]*:[0-9]*) settings+=("$1"); shift ;;
+    *) echo "loss-test.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+[ ${#settings[@]} -gt 0 ] || settings=(0:0 0:50 20:50 2:0)
+[ "${settings[0]}" = 0:0 ] || settings=(0:0 "${settings[@]}")
+[ "$(id -u)" = 0 ] || { echo "loss-test.sh: needs root (ip netns, iptables)" >&2; exit 2; }
+command -v iptables >/dev/null || { echo "loss-test.sh: apt-get install iptables" >&2; exit 2; }
+data="$(realpath "${ATENA_DATA_DIR:-data}")"
+bin="$repo/build/bin"
+for f in "$bin/atena-learner" "$bin/atena-oracle" "$bin/atena-agent" "$data/r2r.ckpt" "$data/world"; do
+  [ -e "$f" ] || { echo "loss-test.sh: $f is missing (deploy/quickstart.sh builds and makes it)" >&2; exit 2; }
+done
+out="${out:-$(mktemp -d /tmp/atena-loss.XXXXXX)}"
+mkdir -p "$out"
+out="$(realpath "$out")"
+
+nfq_src="${NETEM_NFQ_SRC:-$repo/../shared/tools/netem-nfq/nfq-netem.c}"
+nfq="$out/nfq-netem"
+if [ ! -x "$nfq" ]; then
+  [ -f "$nfq_src" ] || { echo "loss-test.sh: $nfq_src not found (set NETEM_NFQ_SRC)" >&2; exit 2; }
+  cc -O2 -o "$nfq" "$nfq_src" -lnetfilter_queue -lnfnetlink ||
+    { echo "loss-test.sh: building nfq-netem failed (apt-get install libnetfilter-queue-dev)" >&2; exit 2; }
+fi
+
+# The server binary itself: the `fastdds discovery` wrapper is a Python process that ignores the
+# SIGINT of a background job and, killed, leaves the server running in the deleted namespace.
+server="$(command -v fast-discovery-server || true)"
+[ -n "$server" ] || { echo "loss-test.sh: fast-discovery-server not found (apt-get install fastdds-tools)" >&2; exit 2; }
+
+A=atena_lt_a B=atena_lt_b VA=atena_lta VB=atena_ltb IPA=10.78.0.1 IPB=10.78.0.2
+# A domain of its own: the namespaces share /dev/shm with the host, and Fast DDS names its
+# shared-memory ports after the domain.
+export ATENA_DOMAIN_ID="${ATENA_DOMAIN_ID:-77}"
+pids=()
+stop_pid() {  # SIGINT, then SIGKILL after 15 s
+  local pid="$1"
+  kill -0 "$pid" 2>/dev/null || { wait "$pid" 2>/dev/null || true; return 0; }
+  kill -INT "$pid" 2>/dev/null || true
+  for _ in $(seq 150); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+  kill -KILL "$pid" 2>/dev/null || true
+  wait "$pid" 2>/dev/null || true
+}
+teardown() {
+  local i
+  for ((i = ${#pids[@]} - 1; i >= 0; i--)); do stop_pid "${pids[$i]}"; done
+  pids=()
+  ip netns del "$A" 2>/dev/null || true
+  ip netns del "$B" 2>/dev/null || true
+}
+trap teardown EXIT
+trap 'exit 130' INT TERM
+
+setup() {  # $1 loss percent, $2 delay ms, $3 run directory
+  teardown
+  ip netns add "$A"
+  ip netns add "$B"
+  ip link add "$VA" type veth peer name "$VB"
+  ip link set "$VA" netns "$A"
+  ip link set "$VB" netns "$B"
+  ip -n "$A" addr add "$IPA/24" dev "$VA"
+  ip -n "$B" addr add "$IPB/24" dev "$VB"
+  for ns in "$A" "$B"; do ip -n "$ns" link set lo up; done
+  ip -n "$A" link set "$VA" up
+  ip -n "$B" link set "$VB" up
+  if [ "$1" != 0 ] || [ "$2" != 0 ]; then
+    local loss
+    loss="$(awk -v p="$1" 'BEGIN { printf "%.4f", p / 100 }')"
+    for side in "$A:$VA:1" "$B:$VB:2"; do
+      IFS=: read -r ns dev seed <<<"$side"
+      ip netns exec "$ns" iptables -t mangle -A PREROUTING -i "$dev" -j NFQUEUE --queue-num 1
+      ip netns exec "$ns" "$nfq" 1 "$loss" "$2" "$seed" "$3/nfq_$ns.json" >"$3/nfq_$ns.log" 2>&1 &
+      pids+=($!)
+    done
+  fi
+}
+
+tx_bytes() {  # $1 namespace, $2 device
+  ip netns exec "$1" awk -v d="$2:" '$1 == d { print $10 }' /proc/net/dev
+}
+snmp() {  # $1 namespace, $2 protocol ("Ip:", "Udp:"), $3 counter name
+  ip netns exec "$1" awk -v p="$2" -v k="$3" \
+    '$1 == p && !h { for (i = 2; i <= NF; i++) if ($i == k) c = i; h = 1; next } $1 == p && h { print $c }' /proc/net/snmp
+}
+
+json_num() {  # $1 file, $2 key: the number, or "-"
+  [ -f "$1" ] || { echo -; return; }
+  python3 -c 'import json,sys; v=json.load(open(sys.argv[1])).get(sys.argv[2]); print("-" if v is None else int(v))' "$1" "$2" \
+    2>/dev/null || echo -
+}
+
+ref_preds=""
+printf '%-8s %8s %8s %8s %8s %8s %8s %8s %8s %8s %6s\n' setting wall_s episodes applied timeouts "MB a>b" "MB b>a" \
+  dropped ipfrag rcvbuf preds
+for setting in "${settings[@]}"; do
+  loss="${setting%%:*}" delay="${setting##*:}"
+  run="$out/loss${loss}_delay${delay}"
+  rm -rf "$run"
+  mkdir -p "$run/state"
+  setup "$loss" "$delay" "$run"
+  mh=(--config "$repo/deploy/config/r2r.textproto" --dds-profiles "$profiles" --dds-profile atena_multihost
+    --discovery-server "$IPA:11811" --state-dir "$run/state" --log-level warn)
+  # The server gets the profile's datagram limit too: it relays discovery data to the clients,
+  # whose receive buffers are only that large.
+  server_xml=()
+  grep -q 'profile_name="atena_discovery_server"' "$profiles" && server_xml=(-x "atena_discovery_server@$profiles")
+  ip netns exec "$A" "$server" -i 0 -l "$IPA" -p 11811 "${server_xml[@]}" >"$run/discovery.log" 2>&1 &
+  pids+=($!)
+  sleep 1
+  ip netns exec "$A" "$bin/atena-learner" "${mh[@]}" --checkpoint "$data/r2r.ckpt" \
+    --summary "$run/learner.json" >"$run/learner.log" 2>&1 &
+  pids+=($!)
+  ip netns exec "$A" "$bin/atena-oracle" "${mh[@]}" --world "$data/world" \
+    --summary "$run/oracle.json" >"$run/oracle.log" 2>&1 &
+  pids+=($!)
+  t0=$(date +%s.%N)
+  ip netns exec "$B" "$bin/atena-agent" "${mh[@]}" --checkpoint "$data/r2r.ckpt" --world "$data/world" \
+    --max-episodes "$episodes" --predictions "$run/preds.json" --summary "$run/agent.json" \
+    >"$run/agent.log" 2>&1 &
+  agent=$!
+  pids+=($agent)
+  deadline=$(($(date +%s) + timeout_s))
+  while kill -0 "$agent" 2>/dev/null && [ "$(date +%s)" -lt "$deadline" ]; do sleep 0.2; done
+  if kill -0 "$agent" 2>/dev/null; then
+    echo "($setting: the agent did not finish in $timeout_s s; stopped, its partial summary is kept)" >&2
+  fi
+  stop_pid "$agent"
+  wall=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
+  ab=$(tx_bytes "$A" "$VA") ba=$(tx_bytes "$B" "$VB")
+  ipfrag=$(($(snmp "$A" Ip: FragCreates) + $(snmp "$B" Ip: FragCreates)))
+  rcvbuf=$(($(snmp "$A" Udp: RcvbufErrors) + $(snmp "$B" Udp: RcvbufErrors)))
+  dropped=0
+  teardown  # stops the learner, oracle and emulation (which writes its final counts)
+  for ns in "$A" "$B"; do
+    d=$(json_num "$run/nfq_$ns.json" dropped)
+    [ "$d" = - ] || dropped=$((dropped + d))
+  done
+  if [ "$setting" = 0:0 ] && [ -z "$ref_preds" ]; then ref_preds="$run/preds.json"; fi
+  same=no
+  if [ -f "$run/preds.json" ] && cmp -s "$run/preds.json" "$ref_preds"; then same=yes; fi
+  printf '%-8s %8s %8s %8s %8s %8.1f %8.1f %8s %8s %8s %6s\n' "$setting" "$wall" \
+    "$(json_num "$run/agent.json" episodes)" "$(json_num "$run/agent.json" weights_applied)" \
+    "$(json_num "$run/agent.json" sync_timeouts)" \
+    "$(awk -v b="$ab" 'BEGIN { print b / 1e6 }')" "$(awk -v b="$ba" 'BEGIN { print b / 1e6 }')" \
+    "$dropped" "$ipfrag" "$rcvbuf" "$same"
+done
+echo "(artefacts: $out)"
