@@ -15,7 +15,8 @@
 # netem-nfq (../shared/tools/netem-nfq: this kernel has no sch_netem) on the ingress of both veth
 # ends, where IP fragments are still separate packets. Needs root, iptables and
 # libnetfilter-queue-dev. Everything it starts is stopped, and the namespaces removed, on exit or
-# Ctrl-C. Artefacts (logs, predictions, summaries): the --out directory.
+# Ctrl-C. Artefacts (logs, predictions, summaries): the --out directory. One run at a time: the
+# namespaces (atena_lt_a, atena_lt_b) have fixed names.
 # Usage: sudo deploy/loss-test.sh [--episodes N] [--timeout S] [--profiles XML] [--out DIR]
 #                                 [LOSS:DELAY ...]      (default: 0:0 0:50 20:50 2:0)
 set -euo pipefail
@@ -32,7 +33,7 @@ while [ $# -gt 0 ]; do
     --timeout) timeout_s="$2"; shift 2 ;;
     --profiles) profiles="$(realpath "$2")"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
-    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
     [0-9]*:[0-9]*) settings+=("$1"); shift ;;
     *) echo "loss-test.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac

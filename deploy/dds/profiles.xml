@@ -45,11 +45,11 @@
   ~226 MB/s, median 0.33 ms), and the warning about it is hidden at the default log level.
 
   Discovery. initialAnnouncements 10 at 50 ms (default 5 at 100 ms): a participant's first
-  announcements are repeated densely, so one lost on a lossy link costs 50 ms. leaseAnnouncement
-  500 ms (default 3 s): Fast DDS 2.9 sends its first announcement before its receivers are
-  registered, and a peer that answers within a few milliseconds is not heard again until that
-  peer's next periodic announcement; more initial announcements do not help (a peer answers a
-  participant it already knows with nothing). Measured, 15 joins of a participant to a running
+  announcement lost on a lossy link is followed by another 50 ms later. leaseAnnouncement 500 ms
+  (default 3 s): Fast DDS 2.9 sends its first announcement before its receivers are registered
+  (issue 11), and a peer that answers within a few milliseconds is not heard again until that
+  peer's next periodic announcement; more initial announcements do not help, since a peer answers
+  a participant it already knows with nothing (PDPListener in 2.9.1). Measured, 15 joins of a participant to a running
   one on loopback, time to match: default 130-2870 ms (6 of 15 over 1.6 s), 20 at 50 ms alike
   (65-3130 ms), leaseAnnouncement 500 ms 64-867 ms. Cost: ~69 KB/s of loopback traffic per idle
   participant instead of ~10 KB/s (its announcement goes to the 32 probed ports).
