@@ -98,8 +98,12 @@ void AgentService::SenderLoop() {
       }
       if (sender_abort_.load()) return;
       // No learner: what is written now would reach nobody (volatile). Wait for one; its epoch
-      // (in its weights) re-queues everything then, so this copy can go.
-      if (ports_.trajectories->matched() == 0) break;
+      // (in its weights) re-queues this one then.
+      if (ports_.trajectories->matched() == 0) {
+        std::lock_guard<std::mutex> lock(mu_);
+        unsent_.insert(m.episode_uid);
+        break;
+      }
     }
   }
 }
@@ -110,16 +114,21 @@ void AgentService::OnEpoch(uint64_t epoch) {
   epoch_seen_ = epoch;
   std::vector<uint64_t> again;
   {
+    // The first learner this process hears of: what went out while it was matched reached it;
+    // only what found nobody (and a resumed run's leftovers) goes again. A later epoch is a
+    // restarted or replacement learner: everything unacknowledged goes again.
     std::lock_guard<std::mutex> lock(mu_);
-    again = outbox_->Unacked();
-    send_q_.clear();
+    for (uint64_t uid : outbox_->Unacked())
+      if (!first || unsent_.count(uid) || outbox_->resumed()) again.push_back(uid);
+    unsent_.clear();
+    if (!first) send_q_.clear();
   }
   if (again.empty()) return;
   if (!first || stats_.episodes > 0 || outbox_->resumed())
     spdlog::info("{}: learner epoch {}: sending {} unacknowledged trajectories again", options_.agent_id, epoch,
                  again.size());
   stats_.resent += static_cast<long>(again.size());
-  Enqueue(again);
+  Enqueue(again);  // a copy already queued is skipped by the sender once acknowledged
 }
 
 bool AgentService::HaveWeights(uint64_t epoch, uint64_t version) const {

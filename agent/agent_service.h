@@ -20,6 +20,7 @@
 #include <thread>
 #include <functional>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -138,6 +139,7 @@ class AgentService {
   std::mutex mu_;
   std::condition_variable cv_;
   std::deque<uint64_t> send_q_;
+  std::set<uint64_t> unsent_;  // given up while no learner was matched
   bool sender_stop_ = false;
   std::atomic<bool> sender_abort_{false};
   std::atomic<long> sent_{0}, publish_retries_{0};

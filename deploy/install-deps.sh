@@ -11,6 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev
   tmux iproute2
+  iptables libnetfilter-queue-dev  # deploy/loss-test.sh: netem-nfq, the userspace loss/delay stand-in
 )
 
 missing=()

@@ -143,14 +143,14 @@ for setting in "${settings[@]}"; do
   ip netns exec "$A" "$server" -i 0 -l "$IPA" -p 11811 "${server_xml[@]}" >"$run/discovery.log" 2>&1 &
   pids+=($!)
   sleep 1
-  ip netns exec "$A" "$bin/atena-learner" "${mh[@]}" --checkpoint "$data/r2r.ckpt" \
+  ip netns exec "$A" "$bin/atena-learner" "${mh[@]}" --fresh --checkpoint "$data/r2r.ckpt" \
     --summary "$run/learner.json" >"$run/learner.log" 2>&1 &
   pids+=($!)
   ip netns exec "$A" "$bin/atena-oracle" "${mh[@]}" --world "$data/world" \
     --summary "$run/oracle.json" >"$run/oracle.log" 2>&1 &
   pids+=($!)
   t0=$(date +%s.%N)
-  ip netns exec "$B" "$bin/atena-agent" "${mh[@]}" --checkpoint "$data/r2r.ckpt" --world "$data/world" \
+  ip netns exec "$B" "$bin/atena-agent" "${mh[@]}" --fresh --checkpoint "$data/r2r.ckpt" --world "$data/world" \
     --max-episodes "$episodes" --predictions "$run/preds.json" --summary "$run/agent.json" \
     >"$run/agent.log" 2>&1 &
   agent=$!

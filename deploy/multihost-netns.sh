@@ -39,7 +39,7 @@ mkdir -p "$logs"
 ip netns exec atena_a fastdds discovery -i 0 -l 10.77.0.1 -p 11811 \
   -x "atena_discovery_server@$PWD/deploy/dds/profiles.xml" > "$logs/netns_discovery.log" 2>&1 &
 sleep 1
-ip netns exec atena_a "$bin/atena-learner" --checkpoint "$data/r2r.ckpt" "${mh[@]}" > "$logs/netns_learner.log" 2>&1 &
+ip netns exec atena_a "$bin/atena-learner" --fresh --checkpoint "$data/r2r.ckpt" "${mh[@]}" > "$logs/netns_learner.log" 2>&1 &
 ip netns exec atena_a "$bin/atena-oracle" --world "$data/world" "${mh[@]}" > "$logs/netns_oracle.log" 2>&1 &
-ip netns exec atena_b "$bin/atena-agent" --checkpoint "$data/r2r.ckpt" --world "$data/world" --max-episodes "$n" \
+ip netns exec atena_b "$bin/atena-agent" --fresh --checkpoint "$data/r2r.ckpt" --world "$data/world" --max-episodes "$n" \
   "${mh[@]}" --summary "$data/netns_agent.json"

@@ -40,6 +40,7 @@ const FlagTable kConsoleFlags = atena::config::Concat(
     {{{"--id", "console.id", "Labeler id, unique per console (empty: console-<pid>)"},
       {"--grace", "console.grace_s", "Seconds a decision waits in the outbox (undo; --scripted: 0 unless given)"},
       {"--journal", "console.journal", "Decision journal (empty: <state-dir>/atena-console-<id>.journal)"},
+      {"--resend", "console.resend_s", "Seconds between resends of a decision the learner has not confirmed"},
       {"--history", "console.history", "Decisions kept visible"}},
      atena::config::DataFlagRows(),
      {{"--flip-rate", "oracle.flip_rate", "--scripted: probability of a wrong label"},

@@ -32,6 +32,8 @@ const FlagTable kOracleFlags = atena::config::Concat(
       {"--id", "oracle.id", "Labeler id"},
       {"--summary", "oracle.summary",
        "Write the counters as JSON on exit (empty: <state-dir>/atena-oracle-<id>.summary.json)"},
+      {"--resend", "oracle.resend_s", "Seconds between resends of an answer the learner has not confirmed"},
+      {"--grace", "oracle.grace_s", "Seconds an answer waits (undo window) before it is sent"},
       {"--journal", "oracle.journal",
        "Decision journal: answers the learner has not confirmed are sent again after a restart "
        "(empty: <state-dir>/atena-oracle-<id>.journal)"}},

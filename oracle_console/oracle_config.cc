@@ -7,6 +7,8 @@ OracleServiceOptions ToOracleServiceOptions(const proto::Oracle& o) {
   s.labeler_id = o.id();
   s.status_period_s = o.status_period_s();
   s.journal_path = o.journal();
+  s.resend_s = o.resend_s();
+  s.grace_s = o.grace_s();
   return s;
 }
 
@@ -16,6 +18,7 @@ console::DeskOptions ToDeskOptions(const proto::Console& c) {
   d.grace_s = c.grace_s();
   d.journal_path = c.journal();
   d.history = static_cast<size_t>(c.history());
+  d.resend_s = c.resend_s();
   return d;
 }
 

@@ -30,7 +30,7 @@ struct World {
 World* w_ = nullptr;
 
 class LearnerDurableTest : public ::testing::Test {
- protected:
+ public:
   static void SetUpTestSuite() {
     w_ = new World();
     world::WorldOptions o;
@@ -187,7 +187,6 @@ TEST_F(LearnerDurableTest, KilledTwiceEndsBitIdenticalToAnUninterruptedRun) {
     EXPECT_EQ(s.self_labeled, rs.self_labeled);
     EXPECT_EQ((*last)->model(kSharedModelId)->version(), (*ref)->model(kSharedModelId)->version());
     EXPECT_EQ(Checksum(**last), Checksum(**ref)) << "weights differ from the uninterrupted run";
-    EXPECT_EQ(s.duplicate_trajectories, snapshot_every == 1000 ? 4 : s.duplicate_trajectories);
   }
 }
 

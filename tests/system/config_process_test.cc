@@ -111,6 +111,7 @@ TEST(ConfigDefaults, RoleOptionsEqualTheSchema) {
   EXPECT_EQ(l.status_period_s, el.status_period_s);
   EXPECT_EQ(l.republish_after_s, el.republish_after_s);
   EXPECT_EQ(l.exit_after, el.exit_after);
+  EXPECT_EQ(l.snapshot_every, el.snapshot_every);
 
   const AgentOptions a = ToAgentOptions(d.agent(), d.data()), ea;
   EXPECT_EQ(a.agent_id, ea.agent_id);
@@ -127,12 +128,15 @@ TEST(ConfigDefaults, RoleOptionsEqualTheSchema) {
   EXPECT_EQ(o.labeler_id, eo.labeler_id);
   EXPECT_EQ(o.status_period_s, eo.status_period_s);
   EXPECT_EQ(o.journal_path, eo.journal_path);
+  EXPECT_EQ(o.resend_s, eo.resend_s);
+  EXPECT_EQ(o.grace_s, eo.grace_s);
 
   // The console's id and journal default to what only the main knows (its pid, the state
   // directory): the schema leaves them empty.
   const console::DeskOptions c = ToDeskOptions(d.console()), ec;
   EXPECT_EQ(c.grace_s, ec.grace_s);
   EXPECT_EQ(c.history, ec.history);
+  EXPECT_EQ(c.resend_s, ec.resend_s);
   EXPECT_EQ(c.journal_path, ec.journal_path);
   EXPECT_TRUE(c.labeler_id.empty());
 }

@@ -67,7 +67,8 @@ TEST(ConsoleTmux, LabelsTypedInTheConsoleAreExactlyTheOnesApplied) {
   testing::TempDir dir;
   const std::string world = dir.file("world"), ckpt = dir.file("policy.ckpt");
   testing::MakeWorldAndCheckpoint(world, ckpt);
-  const std::vector<std::string> env{"ATENA_DOMAIN_ID=160"};
+  // Its own state directory: journals (learner, console) must not outlive the test (nor meet another run's).
+  const std::vector<std::string> env{"ATENA_DOMAIN_ID=160", "ATENA_STATE_DIR=" + dir.file("state")};
   testing::Process learner, agent;
   // Every episode goes to a person (--sampling all) and waits for them.
   ASSERT_TRUE(learner.Start("atena-learner",

@@ -194,7 +194,7 @@ TEST_F(ServiceProcessTest, LateAgentGetsCurrentWeightsAndARestartedLearnerCarrie
   ASSERT_EQ(offline.Wait(120), 0) << offline.Output();
   const auto off = Json(File("r_off.json"));
   EXPECT_EQ(off["episodes"], 10);
-  EXPECT_EQ(off["backlogged"], 10);   // all ten finished while no learner was there
+  EXPECT_EQ(off["resent"], 10);       // all ten waited in the outbox for a learner epoch
   EXPECT_EQ(off["backlog_left"], 0);  // and the restarted learner took them
   EXPECT_EQ(off["initial_version"], 0);
   {
@@ -208,7 +208,10 @@ TEST_F(ServiceProcessTest, LateAgentGetsCurrentWeightsAndARestartedLearnerCarrie
   const auto next = Json(File("r_next.json")), l2s = Json(File("r_l2.json"));
   EXPECT_GE(next["initial_version"].get<int>(), v2);  // carried on from where the first learner stopped
   EXPECT_GT(next["final_version"].get<int>(), next["initial_version"].get<int>());
-  EXPECT_EQ(l2s["received"], 15);  // the backlog of ten and the five new episodes
+  // The durable learner's counters continue across its restart: the first learner's 21 episodes,
+  // then the backlog of ten and the five new ones.
+  EXPECT_EQ(l2s["received"], 21 + 15);
+  EXPECT_GT(l2s["epoch"].get<uint64_t>(), Json(File("r_l1.json"))["epoch"].get<uint64_t>());
 }
 
 TEST_F(ServiceProcessTest, TwoLabelersNeverLabelAnEpisodeTwice) {
@@ -235,14 +238,18 @@ TEST_F(ServiceProcessTest, TwoLabelersNeverLabelAnEpisodeTwice) {
   EXPECT_EQ(l["human_answered"], 20);  // each episode's update applied once, from the first label
   EXPECT_EQ(l["updates"], 20);
   EXPECT_EQ(l["pending_human"], 0);
-  // Every label the two consoles sent was either the first for its episode (applied) or ignored.
+  // Every decision the two consoles made was either the first for its episode (applied) or reached
+  // the learner and was answered as a duplicate / unknown (resends of unconfirmed decisions add to
+  // those counts, never to the updates).
   auto answered = [](const std::string& out) {
     const size_t at = out.find(" answered");
     const size_t start = out.rfind(' ', at - 1);
     return at == std::string::npos ? -1 : std::stoi(out.substr(start + 1, at - start - 1));
   };
   const int sent = answered(c1.Output()) + answered(c2.Output());
-  EXPECT_EQ(sent, 20 + l["labels_unmatched"].get<int>()) << c1.Output() << c2.Output();
+  EXPECT_GE(sent, 20) << c1.Output() << c2.Output();
+  EXPECT_GE(l["duplicate_labels"].get<int>() + l["labels_unmatched"].get<int>(), sent - 20)
+      << c1.Output() << c2.Output();
 }
 
 // A test publisher writes wire samples directly (what a buggy or hostile peer could send).
