@@ -366,3 +366,34 @@ TEST_F(ServiceLocalTest, TrajectoryOfTheWrongFeatureWidthIsRejectedAndAckedNotAp
 
 }  // namespace
 }  // namespace atena
+
+namespace atena {
+namespace {
+
+// A second agent started with an id that is live would cross the first one's acks: refused.
+TEST_F(ServiceLocalTest, AnAgentWhoseIdIsLiveIsRefused) {
+  Bus bus;
+  const AgentPorts ap = bus.Agent();
+  Writer<StatusMsg>* other = bus.status.NewWriter();
+  StatusMsg beat;
+  beat.id = "agent-1";
+  beat.instance = 7;
+  beat.role = kRoleAgent;
+  beat.health = "ok";
+  beat.unix_ms = UnixMs();
+  ASSERT_TRUE(other->Write(beat).ok());
+  AgentCore core(Base(), Ctx(), Graphs());
+  auto outbox = AgentOutbox::Open("", "agent-1", 0, 0, OutboxStart::kFresh);
+  ASSERT_TRUE(outbox.ok());
+  AgentOptions ao;
+  ao.unique_check_s = 0.3;
+  AgentService agent(&core, Graphs(), ap, ao, outbox->get());
+  auto r = agent.Run(Stream(3, 2), kNever);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(r.message().find("another agent with id 'agent-1'"), std::string::npos) << r.message();
+  EXPECT_EQ(agent.stats().episodes, 0);
+}
+
+}  // namespace
+}  // namespace atena
