@@ -97,12 +97,20 @@ void AgentService::SenderLoop() {
         break;
       }
       if (sender_abort_.load()) return;
-      // No learner: what is written now would reach nobody (volatile). Wait for one; its epoch
-      // (in its weights) re-queues this one then.
-      if (ports_.trajectories->matched() == 0) {
+      // No learner: what is written now would reach nobody (volatile). Wait for one (this
+      // sample first: order is kept); if it was acknowledged meanwhile, it is done.
+      while (ports_.trajectories->matched() == 0 && !sender_abort_.load()) {
+        {
+          std::lock_guard<std::mutex> lock(mu_);
+          if (outbox_->Find(m.episode_uid) == nullptr) break;
+          unsent_.insert(m.episode_uid);
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      }
+      {
         std::lock_guard<std::mutex> lock(mu_);
-        unsent_.insert(m.episode_uid);
-        break;
+        if (outbox_->Find(m.episode_uid) == nullptr) break;
+        unsent_.erase(m.episode_uid);
       }
     }
   }
@@ -196,8 +204,13 @@ void AgentService::DrainAcks() {
       std::lock_guard<std::mutex> lock(mu_);
       // Another run of this agent id (an older one, or a process refused at start): not ours.
       if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id()) continue;
-      Status st = outbox_->MarkAcked(a.episode_uid);
-      if (!st.ok()) spdlog::warn("{}: outbox: {}", options_.agent_id, st.message());
+      // Sync: a "pending" ack (durable, waiting for a label) does not end the episode; if the
+      // learner restarts before the final ack reaches us, resending it is how we ask again (the
+      // learner answers a done episode with its stored result).
+      if (!a.pending || !options_.sync) {
+        Status st = outbox_->MarkAcked(a.episode_uid);
+        if (!st.ok()) spdlog::warn("{}: outbox: {}", options_.agent_id, st.message());
+      }
     }
     ++stats_.acks;
     if (a.duplicate) ++stats_.duplicate_acks;
@@ -249,6 +262,9 @@ bool AgentService::AwaitUpdate(uint64_t uid, const std::atomic<bool>& stop) {
   Final f;
   for (;;) {
     DrainAcks();
+    // Weights are read meanwhile too: a new learner epoch in them (a restart while this episode
+    // was in flight) is what sends the episode again.
+    DrainWeights();
     if (auto it = finals_.find(uid); it != finals_.end()) {
       f = it->second;
       finals_.erase(it);

@@ -194,7 +194,6 @@ TEST_F(ServiceProcessTest, LateAgentGetsCurrentWeightsAndARestartedLearnerCarrie
   ASSERT_EQ(offline.Wait(120), 0) << offline.Output();
   const auto off = Json(File("r_off.json"));
   EXPECT_EQ(off["episodes"], 10);
-  EXPECT_EQ(off["resent"], 10);       // all ten waited in the outbox for a learner epoch
   EXPECT_EQ(off["backlog_left"], 0);  // and the restarted learner took them
   EXPECT_EQ(off["initial_version"], 0);
   {
