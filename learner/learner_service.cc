@@ -545,6 +545,8 @@ void LearnerService::PublishStatus(bool force) {
 }
 
 void LearnerService::TakeLabels() {
+  std::vector<LabelMsg> batch;
+  std::set<Key> in_batch;
   while (auto r = ports_.labels->TryTake()) {
     if (journal_failed_) return;
     if (!r->ok()) {
@@ -555,6 +557,12 @@ void LearnerService::TakeLabels() {
     if (r->value().disposed) continue;
     const LabelMsg& l = r->value().value;
     const Key key{l.agent_id, l.episode_uid};
+    if (in_batch.count(key)) {  // a second console's answer in the same batch
+      std::lock_guard<std::mutex> lock(stats_mu_);
+      ++stats_.duplicate_labels;
+      SendLabelAck(l, LabelOutcome::kDuplicate);
+      continue;
+    }
     if (pending_.count(key) == 0) {
       auto d = done_.find(key);
       const bool labelled = d != done_.end() && d->second.human;
@@ -567,11 +575,15 @@ void LearnerService::TakeLabels() {
       SendLabelAck(l, labelled ? LabelOutcome::kDuplicate : LabelOutcome::kUnknown);
       continue;
     }
-    // Durable before it has any effect: the request closes (and the console's decision is
-    // confirmed) only once a restart would apply this label too.
-    if (!Log(WalKind::kLabel, EncodeLabel(l)) || !SyncLog()) return;
-    ProcessLabel(l);
+    if (!Log(WalKind::kLabel, EncodeLabel(l))) return;
+    in_batch.insert(key);
+    batch.push_back(l);
+    if (batch.size() >= 64) break;
   }
+  // Durable before it has any effect (one sync for the batch): the request closes, and the
+  // console's decision is confirmed, only once a restart would apply this label too.
+  if (batch.empty() || !SyncLog()) return;
+  for (const auto& l : batch) ProcessLabel(l);
 }
 
 void LearnerService::TakeTrajectories() {
