@@ -11,24 +11,28 @@
 # be identical to the last byte; async runs cannot be (weights arrive when they arrive), so there
 # only nothing may be lost or applied twice, and no navigation step may stall >= 100 ms.
 #
-# Kill points: sync — after the agent's K-th finished episode (its outbox predictions.jsonl), plus
-# a random 0-19 ms so that kills land in every phase of an episode; async — the agent the same way,
-# the learner and the oracle at random gaps of 0-2 s after the process killed last is serving again
-# (the async agent finishes navigating long before the learner has caught up, and the learner is
-# what has to survive).
+# Kill points (never before the process killed last serves again): sync — after the agent's K-th
+# finished episode (its outbox predictions.jsonl), plus a random 0-19 ms so that kills land in
+# every phase of an episode; async — the agent the same way, the learner and the oracle at random
+# gaps of 0-2 s (the async agent finishes navigating long before the learner has caught up, and
+# the learner is what has to survive).
 #
 # Usage: deploy/soak.sh [--episodes N] [--kills-learner N] [--kills-agent N] [--kills-oracle N]
 #                       [--seed S] [--mode sync|async|both] [--out DIR] [--domain D] [--timeout S]
+#                       [--udp-only] [--report-only]
 #   --episodes 1000  --kills-learner 10 --kills-agent 3 --kills-oracle 3  --seed 1 (kill schedule)
 #   --mode both  --out $ATENA_DATA_DIR/soak  --domain 200 (ref: D, kill: D+1; async: D+2, D+3)
 #   --timeout 1800 (seconds per run; a run that takes longer is reported as hung)
 #   --report-only: print the tables of the runs already in --out (same --episodes and --mode)
+#   --udp-only: loopback UDP without shared memory (deploy/dds/profiles.xml minus its SHM
+#     transport, written to <out>/profiles-udp.xml): with Fast DDS 2.9's shared-memory transport a
+#     process restarted after kill -9 can stay unreachable, which hides everything else
 # Exit status 0 when every check passes. Processes, logs and summaries: <out>/<mode>/<ref|kill>/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 episodes=1000 kills_learner=10 kills_agent=3 kills_oracle=3 seed=1 mode=both domain=200 timeout_s=1800
-report_only=0
+report_only=0 udp_only=0
 data="${ATENA_DATA_DIR:-data}"
 out=""
 usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; }
@@ -44,6 +48,7 @@ while [ $# -gt 0 ]; do
     --domain) domain="$2"; shift 2 ;;
     --timeout) timeout_s="$2"; shift 2 ;;
     --report-only) report_only=1; shift ;;
+    --udp-only) udp_only=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) echo "soak: unknown argument '$1' (--help lists them)" >&2; exit 2 ;;
   esac
@@ -67,6 +72,15 @@ for f in "$bin/atena-learner" "$bin/atena-agent" "$bin/atena-oracle" "$ckpt" "$w
 done
 command -v protoc > /dev/null || { echo "soak: protoc is needed to read the learner's snapshot" >&2; exit 2; }
 mkdir -p "$out"
+if [ "$udp_only" = 1 ]; then
+  profiles="${ATENA_DDS_PROFILES:-deploy/dds/profiles.xml}"
+  grep -q '<transport_id>atena_shm</transport_id>' "$profiles" ||
+    { echo "soak: $profiles names no atena_shm transport to leave out" >&2; exit 2; }
+  # The shared-memory transport leaves the participants' transport lists (its descriptor stays).
+  awk '/<userTransports>/{u=1} /<\/userTransports>/{u=0} !(u && /<transport_id>atena_shm<\/transport_id>/)' \
+    "$profiles" > "$out/profiles-udp.xml"
+  export ATENA_DDS_PROFILES="$out/profiles-udp.xml"
+fi
 
 # ---- processes ------------------------------------------------------------------------------
 # One background process per role; every incarnation logs to its own file (<role>.<n>.log).
@@ -167,7 +181,7 @@ run() {
       local due=0
       # No kill before the process killed last serves again (its log says so): every incarnation
       # gets to work. Timed kills count from that moment.
-      if [ -z "$last_kill" ] && grep -q "${READY[$last_role]}" "$run_dir/logs/$last_role.${INCARNATION[$last_role]}.log"; then
+      if [ -z "$last_kill" ] && grep -qs "${READY[$last_role]}" "$run_dir/logs/$last_role.${INCARNATION[$last_role]}.log"; then
         last_kill=$now
       fi
       if [ -z "$last_kill" ]; then
