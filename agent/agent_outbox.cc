@@ -102,12 +102,13 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
     if (!j.ok()) return j.status();
     try {
       if (j->at("agent_id").get<std::string>() != agent_id)
-        return Status::FailedPrecondition(run_path + " belongs to agent '" + j->at("agent_id").get<std::string>() +
-                                          "', not '" + agent_id + "'");
+        return Status::FailedPrecondition(run_path + " belongs to agent '" +
+                                          j->at("agent_id").get<std::string>() + "', not '" + agent_id + "'");
       if (j->at("stream_fingerprint").get<uint64_t>() != stream_fingerprint)
         return Status::FailedPrecondition(
-            run_path + ": the interrupted run streamed other episodes (seed, split, data or --max-episodes "
-                       "changed); resume with the same settings, or pass --fresh");
+            run_path +
+            ": the interrupted run streamed other episodes (seed, split, data or --max-episodes "
+            "changed); resume with the same settings, or pass --fresh");
       o->run_id_ = j->at("run_id").get<uint32_t>();
     } catch (const std::exception& e) {
       return Status::Corruption(run_path + ": " + e.what());
@@ -172,10 +173,12 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
   // A trajectory made durable just before a kill (or a power loss), whose prediction line never
   // was: the prediction follows from the trajectory.
   for (auto it = logged.find(o->preds_.size()); it != logged.end(); it = logged.find(o->preds_.size())) {
-    ATENA_RETURN_IF_ERROR(WriteAll(o->preds_fd_, PredictionsToJson({it->second})[0].dump() + "\n", preds_path));
+    ATENA_RETURN_IF_ERROR(
+        WriteAll(o->preds_fd_, PredictionsToJson({it->second})[0].dump() + "\n", preds_path));
     o->preds_.push_back(it->second);
   }
-  if (::fdatasync(o->preds_fd_) != 0) return Status::IoError(preds_path + ": sync failed: " + std::strerror(errno));
+  if (::fdatasync(o->preds_fd_) != 0)
+    return Status::IoError(preds_path + ": sync failed: " + std::strerror(errno));
   return o;
 }
 

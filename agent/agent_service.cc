@@ -133,8 +133,8 @@ void AgentService::OnEpoch(uint64_t epoch) {
   }
   if (again.empty()) return;
   if (!first || stats_.episodes > 0 || outbox_->resumed())
-    spdlog::info("{}: learner epoch {}: sending {} unacknowledged trajectories again", options_.agent_id, epoch,
-                 again.size());
+    spdlog::info("{}: learner epoch {}: sending {} unacknowledged trajectories again", options_.agent_id,
+                 epoch, again.size());
   stats_.resent += static_cast<long>(again.size());
   Enqueue(again);  // a copy already queued is skipped by the sender once acknowledged
 }
@@ -187,8 +187,8 @@ void AgentService::DrainWeights() {
     return;
   }
   if (newest->epoch != weights_epoch_ && weights_epoch_ != 0)
-    spdlog::info("{}: following learner {} (epoch {}) at v{}", options_.agent_id, newest->learner_id, newest->epoch,
-                 newest->weights.version);
+    spdlog::info("{}: following learner {} (epoch {}) at v{}", options_.agent_id, newest->learner_id,
+                 newest->epoch, newest->weights.version);
   weights_epoch_ = newest->epoch;
   ++stats_.weights_applied;
   stats_.version = core_->version();
@@ -248,9 +248,9 @@ Status AgentService::CheckUnique(const std::atomic<bool>& stop) {
       if (s.health == "stopping") continue;
       const uint64_t now = UnixMs();
       if (s.unix_ms + 10000 < now) continue;  // an old beat of a process gone
-      return Status::FailedPrecondition("another agent with id '" + options_.agent_id +
-                                        "' is running (heard " + std::to_string(now - std::min(now, s.unix_ms)) +
-                                        " ms ago); give each agent its own --id");
+      return Status::FailedPrecondition(
+          "another agent with id '" + options_.agent_id + "' is running (heard " +
+          std::to_string(now - std::min(now, s.unix_ms)) + " ms ago); give each agent its own --id");
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
@@ -302,8 +302,8 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
   const int first = static_cast<int>(outbox_->predictions().size());
   stats_.resumed_at = first;
   if (first > n)
-    return Status::FailedPrecondition("the outbox holds " + std::to_string(first) + " finished episodes, the stream " +
-                                      std::to_string(n));
+    return Status::FailedPrecondition("the outbox holds " + std::to_string(first) +
+                                      " finished episodes, the stream " + std::to_string(n));
   // A resumed run: what the previous process never had acknowledged goes out first; in sync mode
   // its updates are awaited, so the next episode runs with the weights it would have had.
   if (outbox_->unacked() > 0) {
@@ -383,10 +383,12 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
       }
       const auto t_done = Clock::now();
       stats_.wait_ms.push_back(MsBetween(t_pub, t_done));
-      if (core_->version() != before) stats_.update_ms.push_back(MsBetween(t1, t_done));  // episode end → applied
+      if (core_->version() != before)
+        stats_.update_ms.push_back(MsBetween(t1, t_done));  // episode end → applied
     } else {
       stats_.wait_ms.push_back(0.0);
-      stats_.max_stall_ms = std::max(stats_.max_stall_ms, MsBetween(t_start, Clock::now()) - MsBetween(t0, t1));
+      stats_.max_stall_ms =
+          std::max(stats_.max_stall_ms, MsBetween(t_start, Clock::now()) - MsBetween(t0, t1));
     }
     PublishStatus("ok", false);
     if (progress) progress(i + 1, n);
@@ -406,8 +408,9 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
   stats_.unacknowledged = stats_.backlog_left > 0;
   stats_.publish_retries = publish_retries_.load();
   if (stats_.unacknowledged)
-    spdlog::warn("{}: {} trajectories not acknowledged by a learner; they stay in {} for --resume", options_.agent_id,
-                 stats_.backlog_left, outbox_->dir().empty() ? "memory (lost: no state directory)" : outbox_->dir());
+    spdlog::warn("{}: {} trajectories not acknowledged by a learner; they stay in {} for --resume",
+                 options_.agent_id, stats_.backlog_left,
+                 outbox_->dir().empty() ? "memory (lost: no state directory)" : outbox_->dir());
   stats_.version = core_->version();
   PublishStatus("stopping", true);
   return outbox_->predictions();

@@ -16,12 +16,12 @@
 #include <atomic>
 #include <condition_variable>
 #include <deque>
-#include <mutex>
-#include <thread>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "agent/agent_outbox.h"
@@ -70,14 +70,14 @@ struct AgentStats {
   long weights_stale = 0;     // older than what the agent runs
   long versions_skipped = 0;  // async: versions superseded before the agent looked
   long acks = 0, sync_timeouts = 0, publish_retries = 0;
-  long resent = 0;             // trajectories sent again (a new learner epoch)
-  long duplicate_acks = 0;     // the learner had the episode already
-  long outbox_full_waits = 0;  // episodes that waited for room in the outbox
-  long backlog_left = 0;       // unacknowledged at exit (kept in the outbox for --resume)
-  long resumed_at = 0;         // first episode navigated by this process
-  double max_stall_ms = 0;     // longest time an episode spent outside navigation (async)
-  uint64_t initial_version = 0;                                // weights version of the first episode
-  bool unacknowledged = false;  // exited before the learner acknowledged every trajectory
+  long resent = 0;               // trajectories sent again (a new learner epoch)
+  long duplicate_acks = 0;       // the learner had the episode already
+  long outbox_full_waits = 0;    // episodes that waited for room in the outbox
+  long backlog_left = 0;         // unacknowledged at exit (kept in the outbox for --resume)
+  long resumed_at = 0;           // first episode navigated by this process
+  double max_stall_ms = 0;       // longest time an episode spent outside navigation (async)
+  uint64_t initial_version = 0;  // weights version of the first episode
+  bool unacknowledged = false;   // exited before the learner acknowledged every trajectory
   uint64_t version = 0;
   std::vector<double> nav_ms;     // per episode
   std::vector<double> wait_ms;    // sync: time blocked per episode (0 in async)

@@ -44,7 +44,8 @@ const FlagTable kAgentFlags = atena::config::Concat(
        "Unacknowledged trajectories held before navigation pauses for the learner (nothing is dropped)"},
       {"--resume", "agent.resume", "Continue the interrupted run in the outbox directory (same episode ids)"},
       {"--fresh", "agent.fresh", "Discard an unfinished run in the outbox directory and start over"},
-      {"--outbox-dir", "agent.outbox_dir", "Outbox and incremental predictions (empty: <state-dir>/agent-<id>)"},
+      {"--outbox-dir", "agent.outbox_dir",
+       "Outbox and incremental predictions (empty: <state-dir>/agent-<id>)"},
       {"--drain-timeout", "agent.drain_timeout_s",
        "After the last episode: seconds to wait for the learner to acknowledge everything"},
       {"--predictions", "agent.predictions", "Write the predictions (atena-eval format)"},
@@ -79,7 +80,8 @@ int main(int argc, char** argv) {
   const std::string summary_out = atena::config::PathOrDefault(
       ac.summary(), cfg->state_dir(), "atena-agent-" + ao.agent_id + ".summary.json");
   const std::string& predictions_out = ac.predictions();
-  if (ac.resume() && ac.fresh()) return Fail(atena::Status::InvalidArgument("--resume and --fresh exclude each other"));
+  if (ac.resume() && ac.fresh())
+    return Fail(atena::Status::InvalidArgument("--resume and --fresh exclude each other"));
   const std::string outbox_dir =
       atena::config::PathOrDefault(ac.outbox_dir(), cfg->state_dir(), "agent-" + ao.agent_id);
 
@@ -108,8 +110,8 @@ int main(int argc, char** argv) {
                   : (ac.fresh() ? atena::OutboxStart::kFresh : atena::OutboxStart::kRefuseExisting));
   if (!outbox.ok()) return Fail(outbox.status());
   if ((*outbox)->resumed())
-    spdlog::info("{}: resuming run {:08x} at episode {} of {} ({} unacknowledged)", ao.agent_id, (*outbox)->run_id(),
-                 (*outbox)->predictions().size(), episodes.size(), (*outbox)->unacked());
+    spdlog::info("{}: resuming run {:08x} at episode {} of {} ({} unacknowledged)", ao.agent_id,
+                 (*outbox)->run_id(), (*outbox)->predictions().size(), episodes.size(), (*outbox)->unacked());
 
   auto nopt = atena::app::ToNodeOptions(cfg->dds(), "atena-agent " + ao.agent_id);
   if (!nopt.ok()) return Fail(nopt.status());
@@ -150,8 +152,9 @@ int main(int argc, char** argv) {
   auto progress_summary = [&](int done, int total) {
     if (done % 25 != 0) return;
     const atena::AgentStats& s = agent.stats();
-    nlohmann::json partial{{"agent_id", ao.agent_id}, {"mode", mode},          {"episodes_done", done},
-                           {"episodes_total", total}, {"version", s.version},  {"resent", s.resent},
+    nlohmann::json partial{{"agent_id", ao.agent_id}, {"mode", mode},
+                           {"episodes_done", done},   {"episodes_total", total},
+                           {"version", s.version},    {"resent", s.resent},
                            {"in_progress", true},     {"unacknowledged", (*outbox)->unacked()}};
     (void)atena::WriteFileAtomically(summary_out, partial.dump(2) + "\n", false);
   };
@@ -208,8 +211,9 @@ int main(int argc, char** argv) {
     if (!st.ok()) return Fail(st);
   }
   if (s.unacknowledged)
-    return Fail(atena::Status::Unavailable(std::to_string(s.backlog_left) +
-                                           " trajectories were not acknowledged by a learner; they are kept in " +
-                                           outbox_dir + ": run again with --resume to deliver them"));
+    return Fail(
+        atena::Status::Unavailable(std::to_string(s.backlog_left) +
+                                   " trajectories were not acknowledged by a learner; they are kept in " +
+                                   outbox_dir + ": run again with --resume to deliver them"));
   return atena::app::kExitOk;
 }

@@ -47,10 +47,13 @@ const FlagTable kLearnerFlags = atena::config::Concat(
       {"--state", "learner.state_file",
        "Shared model: resume from this file when it exists (and the journal is empty), save the adapted "
        "policy there on exit"},
-      {"--durable", "learner.durable", "Write-ahead log + snapshots: a killed learner continues where it was"},
+      {"--durable", "learner.durable",
+       "Write-ahead log + snapshots: a killed learner continues where it was"},
       {"--journal-dir", "learner.journal_dir", "Journal directory (empty: <state-dir>/learner-<id>)"},
-      {"--snapshot-every", "learner.snapshot_every", "Snapshot (and compact the log) after this many records"},
-      {"--fresh", "learner.fresh", "Start from the checkpoint; an existing journal is moved to <journal-dir>.previous"}},
+      {"--snapshot-every", "learner.snapshot_every",
+       "Snapshot (and compact the log) after this many records"},
+      {"--fresh", "learner.fresh",
+       "Start from the checkpoint; an existing journal is moved to <journal-dir>.previous"}},
      atena::config::DdsFlagRows(),
      atena::config::LogFlagRows()});
 
@@ -69,7 +72,8 @@ int main(int argc, char** argv) {
   const atena::adapt::SamplingConfig sc = atena::config::ToSamplingConfig(lc.sampling(), cfg->seed());
   atena::LearnerOptions lo = atena::ToLearnerOptions(lc);
   if (lc.durable())
-    lo.journal_dir = atena::config::PathOrDefault(lc.journal_dir(), cfg->state_dir(), "learner-" + lo.learner_id);
+    lo.journal_dir =
+        atena::config::PathOrDefault(lc.journal_dir(), cfg->state_dir(), "learner-" + lo.learner_id);
   for (const atena::Status& s : {atena::adapt::ValidateAdaptConfig(ac),
                                  atena::adapt::ValidateSamplingConfig(sc), atena::ValidateLearnerOptions(lo)})
     if (!s.ok()) return Fail(s);
@@ -94,13 +98,15 @@ int main(int argc, char** argv) {
     std::error_code ec;
     std::filesystem::remove_all(lo.journal_dir + ".previous", ec);
     std::filesystem::rename(lo.journal_dir, lo.journal_dir + ".previous", ec);
-    if (ec) return Fail(atena::Status::IoError(lo.journal_dir + ": cannot move the journal aside: " + ec.message()));
+    if (ec)
+      return Fail(
+          atena::Status::IoError(lo.journal_dir + ": cannot move the journal aside: " + ec.message()));
   }
   std::optional<atena::LearnerState> resume;
   // The journal, when it has anything, is the newer truth: --state seeds only an empty one.
   std::error_code ec_unused;
-  const bool journal_has_state = !lo.journal_dir.empty() &&
-                                 (std::filesystem::exists(lo.journal_dir + "/snapshot.pb") ||
+  const bool journal_has_state =
+      !lo.journal_dir.empty() && (std::filesystem::exists(lo.journal_dir + "/snapshot.pb") ||
                                   std::filesystem::file_size(lo.journal_dir + "/wal.log", ec_unused) > 8);
   if (!state_file.empty() && std::filesystem::exists(state_file) && !journal_has_state) {
     auto state = atena::LoadLearnerState(state_file);
@@ -121,8 +127,8 @@ int main(int argc, char** argv) {
   auto law = atena::dds::DdsWriter<atena::LabelAckMsg>::Create(node->get());
   auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
   auto pr = atena::dds::DdsReader<atena::StatusMsg>::Create(node->get());
-  for (const atena::Status& s :
-       {tr.status(), lr.status(), rw.status(), ww.status(), aw.status(), law.status(), sw.status(), pr.status()})
+  for (const atena::Status& s : {tr.status(), lr.status(), rw.status(), ww.status(), aw.status(),
+                                 law.status(), sw.status(), pr.status()})
     if (!s.ok()) return Fail(s);
   atena::LearnerPorts ports{*tr, *lr, *rw, *ww, *aw, *law, *sw, *pr};
   auto learner =

@@ -54,11 +54,11 @@ struct TrajectoryMsg {
 // one instance per request ever made. A reader that sees a slot change episode treats the
 // previous one as closed (it may miss the closing sample under KEEP_LAST 1).
 struct LabelRequestMsg {
-  std::string learner_id;    // key
-  uint32_t slot = 0;         // key
+  std::string learner_id;  // key
+  uint32_t slot = 0;       // key
   std::string agent_id;
   uint64_t episode_uid = 0;
-  bool open = true;          // false: answered (closed_by = labeler id) or timed out ("timeout")
+  bool open = true;  // false: answered (closed_by = labeler id) or timed out ("timeout")
   std::string closed_by;
   uint64_t learner_epoch = 0;
   Task dataset = Task::kR2R;
@@ -127,7 +127,7 @@ struct LabelAckMsg {
 };
 
 struct StatusMsg {
-  std::string id;  // key
+  std::string id;         // key
   uint64_t instance = 0;  // random per process: tells two processes started with one id apart
   std::string role;
   std::string health;

@@ -66,7 +66,8 @@ Result<TrajectoryMsg> DecodeTrajectory(std::string_view bytes) {
   if (!r.ParseFromArray(bytes.data(), static_cast<int>(bytes.size())))
     return Status::Corruption("trajectory record: not a TrajectoryRecord (" + std::to_string(bytes.size()) +
                               " bytes)");
-  const std::string who = "trajectory record of '" + r.agent_id() + "' episode " + std::to_string(r.episode_uid());
+  const std::string who =
+      "trajectory record of '" + r.agent_id() + "' episode " + std::to_string(r.episode_uid());
   auto bad = [&](const std::string& what) { return Status::Corruption(who + ": " + what); };
   if (r.agent_id().empty()) return bad("empty agent_id");
   if (r.instr_id().empty()) return bad("empty instr_id");
@@ -92,13 +93,16 @@ Result<TrajectoryMsg> DecodeTrajectory(std::string_view bytes) {
     const proto::StepRecord& p = r.steps(i);
     const int k = p.num_candidates(), f = p.feature_dim();
     const std::string step = "step " + std::to_string(i) + ": ";
-    if (k < 1 || k > kMaxCandidates || f < 0 || f > kMaxDim) return bad(step + "bad candidate count or feature dim");
+    if (k < 1 || k > kMaxCandidates || f < 0 || f > kMaxDim)
+      return bad(step + "bad candidate count or feature dim");
     if (p.features_size() != k * f) return bad(step + "features are not K×F");
     if (p.probs_size() != k || p.cand_vp_size() != k) return bad(step + "probs or candidates are not K long");
-    if (p.candidate_ids_size() != 0 && p.candidate_ids_size() != k) return bad(step + "candidate ids are not K long");
+    if (p.candidate_ids_size() != 0 && p.candidate_ids_size() != k)
+      return bad(step + "candidate ids are not K long");
     if (p.action() < 0 || p.action() >= k) return bad(step + "action outside the candidates");
     if (p.state_size() > kMaxDim) return bad(step + "state too long");
-    if (!AllFinite(p.features()) || !AllFinite(p.probs()) || !AllFinite(p.state()) || !std::isfinite(p.entropy()))
+    if (!AllFinite(p.features()) || !AllFinite(p.probs()) || !AllFinite(p.state()) ||
+        !std::isfinite(p.entropy()))
       return bad(step + "non-finite values");
     StepRecord& s = t.steps[static_cast<size_t>(i)];
     s.features = Eigen::Map<const RowMatrixXf>(p.features().data(), k, f);
@@ -115,7 +119,8 @@ Result<TrajectoryMsg> DecodeTrajectory(std::string_view bytes) {
   const int orow = r.object_rows(), ocol = r.object_cols();
   if (orow < 0 || ocol < 0 || ocol > kMaxDim || static_cast<int64_t>(orow) * ocol != r.objects_size())
     return bad("objects are not rows×cols");
-  if (r.ground_probs_size() != 0 && r.ground_probs_size() != orow) return bad("ground probs are not one per object");
+  if (r.ground_probs_size() != 0 && r.ground_probs_size() != orow)
+    return bad("ground probs are not one per object");
   if (!AllFinite(r.objects()) || !AllFinite(r.ground_probs())) return bad("non-finite object values");
   t.objects = Eigen::Map<const RowMatrixXf>(r.objects().data(), orow, ocol);
   t.ground_probs = Eigen::Map<const Eigen::VectorXf>(r.ground_probs().data(), r.ground_probs_size());
