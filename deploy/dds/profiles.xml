@@ -6,11 +6,18 @@
   tests/system/dds_loss_test.cc (Fast DDS's lossy test transport).
 
   Participants
-    atena_loopback (default)  shared memory + UDPv4 bound to 127.0.0.1 only; builtin transports off,
-                              so no packet leaves the machine (discovery included).
-    atena_multihost           UDPv4 on every interface + shared memory between local processes,
-                              discovery through a Fast DDS discovery server (`fastdds discovery`);
-                              the server address comes from - -discovery-server host:port.
+    atena_loopback (default)  UDPv4 bound to 127.0.0.1 only; builtin transports off, so no packet
+                              leaves the machine (discovery included).
+    atena_multihost           UDPv4 on every interface, discovery through a Fast DDS discovery
+                              server (`fastdds discovery`); the server address comes from
+                              - -discovery-server host:port.
+  No shared memory. Fast DDS 2.9's shared-memory transport does not survive kill -9 of a peer: the
+  dead process's port is left "not ok", the restarted process (same participant id, same port) is
+  matched but never receives, and long runs stalled (deploy/soak.sh, issue 11; upstream
+  eProsima/Fast-DDS#5469, #4728). Cost, measured with deploy/bench-service.sh 100 on an idle
+  machine, shared memory → UDP only: see the README's Faults section. To trade that safety for
+  speed, copy this file, add <transport_id>atena_shm</transport_id> (defined below) to the
+  participant's userTransports, and pass it with - -dds-profiles.
     atena_discovery_server    for `fastdds discovery -i 0 -l IP -p PORT -x atena_discovery_server@FILE`
                               (deploy/multihost-netns.sh, deploy/loss-test.sh): the multi-host UDP
                               transport, so the server too sends no datagram its clients cannot take.
@@ -39,7 +46,7 @@
   holds while the receive thread catches up. Measured, 30 fault-free sync episodes between
   namespaces: default buffers 25,486 datagrams dropped by full sockets (111 MB sent), 4 MiB none
   (69 MB).
-  Shared-memory segments are 32 MiB: the largest sample is a Weights message of ~1.8 MB (the whole
+  Shared-memory segments (atena_shm, opt-in, see above) are 32 MiB: the largest sample is a Weights message of ~1.8 MB (the whole
   policy when ATENA adapts group "all"); with Fast DDS's default 512 KiB segments, throughput and
   latency collapse for samples that size (measured: 8-32 MiB segments move 64 KiB samples at
   ~226 MB/s, median 0.33 ms), and the warning about it is hidden at the default log level.
@@ -55,11 +62,20 @@
   participant instead of ~10 KB/s (its announcement goes to the 32 probed ports).
 
   Endpoints (one writer and one reader profile per topic; see idl/atena.idl)
-    trajectory, label, ack, label_ack
-                             RELIABLE + KEEP_ALL with explicit limits (64 instances = agents or
-                             labelers; 256 trajectories / 1024 labels or acks each, unacknowledged):
+    trajectory, label        RELIABLE + KEEP_ALL with explicit limits (64 instances = agents or
+                             labelers; 256 trajectories / 1024 labels each, unacknowledged):
                              nothing is dropped while the writer lives; a full writer history
-                             blocks write() up to 1 s, and the caller retries.
+                             blocks write() up to 1 s, and the caller retries. Only the agent's
+                             sender thread / the console writes these, never navigation.
+    ack, label_ack           RELIABLE + KEEP_LAST 1024 per agent / labeler: the learner's one worker
+                             must never wait for a reader. With KEEP_ALL every reader of the topic
+                             (all agents read all acks) must acknowledge a sample before it leaves
+                             the history, so one stopped agent or console (SIGSTOP, a hung
+                             terminal) filled it and then blocked the learner 1 s per write, for
+                             everyone, until its lease expired. An ack can now be replaced only
+                             after 1024 newer ones for the same agent/labeler went unacknowledged
+                             by some reader; both are idempotent answers to resends (an agent
+                             resends what stays unacknowledged, a console resends its label).
     weights                  RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per model: a late agent gets
                              the current weights.
     label_request            RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per (learner, slot): each slot's
@@ -121,7 +137,6 @@
           </initialPeersList>
         </builtin>
         <userTransports>
-          <transport_id>atena_shm</transport_id>
           <transport_id>atena_udp_loopback</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
@@ -141,7 +156,6 @@
           </discovery_config>
         </builtin>
         <userTransports>
-          <transport_id>atena_shm</transport_id>
           <transport_id>atena_udp_any</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
@@ -246,7 +260,7 @@
     <!-- label_ack: learner → consoles / scripted oracle (a label is durable) -->
     <data_writer profile_name="atena_label_ack_writer">
       <topic>
-        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
         <resourceLimitsQos>
           <max_samples>65536</max_samples>
           <max_instances>64</max_instances>
@@ -286,7 +300,7 @@
     <!-- ack: learner → agents -->
     <data_writer profile_name="atena_ack_writer">
       <topic>
-        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
         <resourceLimitsQos>
           <max_samples>65536</max_samples>
           <max_instances>64</max_instances>
