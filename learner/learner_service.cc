@@ -25,14 +25,14 @@ constexpr double kReliableWriteTimeoutS = 10;
 uint64_t Fingerprint(const model::Policy<float>& base, const adapt::AdaptConfig& a,
                      const adapt::SamplingConfig& s, const LearnerOptions& o) {
   std::string k = std::string(adapt::MethodName(a.method));
-  for (double v : {a.lambda, a.gamma, a.lr_human, a.lr_self, a.weight_decay, a.tent_lr, a.fstta_slow_lr, a.fstta_ema,
-                   a.fstta_lr_clamp_lo, a.fstta_lr_clamp_hi, s.delta, s.fraction})
+  for (double v : {a.lambda, a.gamma, a.lr_human, a.lr_self, a.weight_decay, a.tent_lr, a.fstta_slow_lr,
+                   a.fstta_ema, a.fstta_lr_clamp_lo, a.fstta_lr_clamp_hi, s.delta, s.fraction})
     k += "|" + std::to_string(v);
   k += "|" + a.group + "|" + std::to_string(a.persistent_optimizer) + std::to_string(a.detach_state) + "|" +
        std::to_string(a.head_seed) + "|" + std::to_string(a.fstta_fast_steps) + "|" +
        std::to_string(a.fstta_slow_episodes) + "|" + adapt::SamplingName(s.kind) + "|" +
-       std::to_string(s.total_episodes) + "|" + std::to_string(s.seed) + "|" + std::to_string(o.model_per_agent) +
-       "|" + std::to_string(o.timeout_to_self);
+       std::to_string(s.total_episodes) + "|" + std::to_string(s.seed) + "|" +
+       std::to_string(o.model_per_agent) + "|" + std::to_string(o.timeout_to_self);
   uint64_t h = Checksum64(k.data(), k.size());
   const auto& ps = base.params();
   for (int i = 0; i < ps.size(); ++i) {
@@ -64,8 +64,8 @@ void ToTensor(const model::Param<float>& p, proto::NamedTensor* t) {
   t->mutable_data()->Add(p.value.data(), p.value.data() + p.value.size());
 }
 
-Status FromTensors(const google::protobuf::RepeatedPtrField<proto::NamedTensor>& ts, model::ParamSet<float>* ps,
-                   const std::string& what) {
+Status FromTensors(const google::protobuf::RepeatedPtrField<proto::NamedTensor>& ts,
+                   model::ParamSet<float>* ps, const std::string& what) {
   if (ts.empty()) return Status::Ok();
   if (ps == nullptr || ps->size() != ts.size())
     return Status::Corruption(what + ": holds " + std::to_string(ts.size()) + " tensors, the model has " +
@@ -134,9 +134,11 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(const model::Poli
     if (!s->Log(WalKind::kStart, EncodeStart(s->fingerprint_, s->stats_.epoch)) || !s->SyncLog())
       return Status::IoError("learner journal " + options.journal_dir + ": cannot record the start");
     if (s->stats_.replayed > 0 || !s->pending_.empty())
-      spdlog::info("learner: recovered from {}: {} log records replayed, weights v{}, {} episode(s) waiting for a label",
-                   options.journal_dir, s->stats_.replayed,
-                   s->models_.empty() ? 0 : s->models_.begin()->second.core->version(), s->pending_.size());
+      spdlog::info(
+          "learner: recovered from {}: {} log records replayed, weights v{}, {} episode(s) waiting for a "
+          "label",
+          options.journal_dir, s->stats_.replayed,
+          s->models_.empty() ? 0 : s->models_.begin()->second.core->version(), s->pending_.size());
   }
   // Publish (the recovered or version-0 weights) so that late agents always find a current
   // instance, then the requests still open: consoles that lost them see them again.
@@ -235,12 +237,21 @@ void LearnerService::PublishWeights(Model* m, const std::string& model_id) {
   }
 }
 
+void LearnerService::PublishChanged() {
+  for (auto& [id, m] : models_)
+    if (m.dirty) {
+      m.dirty = false;
+      PublishWeights(&m, id);
+    }
+}
+
 void LearnerService::Finish(Model* m, const std::string& model_id, const TrajectoryMsg& t,
                             std::optional<bool> label, AckRoute route) {
   const auto t0 = Clock::now();
   const adapt::UpdateResult r = m->core->Apply(t.traj, label);
-  if (r.updated && !replaying_) PublishWeights(m, model_id);
-  Remember(Key{t.agent_id, t.episode_uid}, Done{model_id, m->core->version(), r.updated, route, label.has_value()});
+  if (r.updated && !replaying_) m->dirty = true;  // published once per batch: PublishChanged
+  Remember(Key{t.agent_id, t.episode_uid},
+           Done{model_id, m->core->version(), r.updated, route, label.has_value()});
   Acknowledge(t, model_id, m->core->version(), r.updated, route);
   std::lock_guard<std::mutex> lock(stats_mu_);
   if (r.updated) ++stats_.updates;
@@ -248,8 +259,9 @@ void LearnerService::Finish(Model* m, const std::string& model_id, const Traject
   stats_.last_ms = NowMs();
 }
 
-void LearnerService::Acknowledge(const TrajectoryMsg& t, const std::string& model_id, uint64_t weights_version,
-                                 bool updated, AckRoute route, bool pending, bool duplicate) {
+void LearnerService::Acknowledge(const TrajectoryMsg& t, const std::string& model_id,
+                                 uint64_t weights_version, bool updated, AckRoute route, bool pending,
+                                 bool duplicate) {
   if (replaying_) return;
   AckMsg ack;
   ack.agent_id = t.agent_id;
@@ -286,17 +298,19 @@ bool LearnerService::AckIfKnown(const TrajectoryMsg& t) {
   bool known = false;
   if (auto p = pending_.find(key); p != pending_.end()) {
     auto m = models_.find(p->second.model_id);
-    Acknowledge(t, p->second.model_id, m == models_.end() ? 0 : m->second.core->version(), false, AckRoute::kHuman,
-                true, true);
+    Acknowledge(t, p->second.model_id, m == models_.end() ? 0 : m->second.core->version(), false,
+                AckRoute::kHuman, true, true);
     known = true;
   } else if (auto d = done_.find(key); d != done_.end()) {
-    Acknowledge(t, d->second.model_id, d->second.weights_version, d->second.updated, d->second.route, false, true);
+    Acknowledge(t, d->second.model_id, d->second.weights_version, d->second.updated, d->second.route, false,
+                true);
     known = true;
   } else if (auto f = forgotten_below_.find({t.agent_id, RunOf(t.episode_uid)});
              f != forgotten_below_.end() && IndexOf(t.episode_uid) < f->second) {
     const std::string model_id = ModelIdFor(t.agent_id);
     auto m = models_.find(model_id);
-    Acknowledge(t, model_id, m == models_.end() ? 0 : m->second.core->version(), false, AckRoute::kNone, false, true);
+    Acknowledge(t, model_id, m == models_.end() ? 0 : m->second.core->version(), false, AckRoute::kNone,
+                false, true);
     known = true;
   }
   if (known) {
@@ -304,6 +318,20 @@ bool LearnerService::AckIfKnown(const TrajectoryMsg& t) {
     ++stats_.duplicate_trajectories;
   }
   return known;
+}
+
+void LearnerService::AnswerRejected(const TrajectoryMsg& t) {
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    ++stats_.decode_rejected;
+  }
+  // An episode the learner already has keeps its answer: a garbled resend must not override it.
+  if (AckIfKnown(t)) return;
+  const std::string model_id = ModelIdFor(t.agent_id);
+  auto m = models_.find(model_id);
+  // Not journaled, not remembered: a refused sample changes nothing, and the same bytes sent
+  // again get the same answer.
+  Acknowledge(t, model_id, m == models_.end() ? 0 : m->second.core->version(), false, AckRoute::kNone);
 }
 
 bool LearnerService::Log(WalKind kind, const std::string& body) {
@@ -410,7 +438,8 @@ void LearnerService::SendLabelAck(const LabelMsg& l, LabelOutcome outcome) {
   a.learner_epoch = stats_.epoch;
   Status st = WriteReliably(ports_.label_acks, a, "label ack for " + l.labeler_id);
   if (st.ok()) return;
-  spdlog::warn("learner: label ack to {} failed: {} (the console resends its label)", l.labeler_id, st.message());
+  spdlog::warn("learner: label ack to {} failed: {} (the console resends its label)", l.labeler_id,
+               st.message());
   std::lock_guard<std::mutex> lock(stats_mu_);
   ++stats_.publish_errors;
 }
@@ -442,7 +471,8 @@ uint32_t LearnerService::AcquireSlot() {
   return static_cast<uint32_t>(slots_.size() - 1);
 }
 
-void LearnerService::CloseRequest(uint32_t slot, const std::string& agent_id, uint64_t uid, const std::string& by) {
+void LearnerService::CloseRequest(uint32_t slot, const std::string& agent_id, uint64_t uid,
+                                  const std::string& by) {
   if (slot < slots_.size()) slots_[slot] = false;
   if (replaying_) return;
   LabelRequestMsg closed;
@@ -455,7 +485,8 @@ void LearnerService::CloseRequest(uint32_t slot, const std::string& agent_id, ui
   closed.learner_epoch = stats_.epoch;
   Status st = WriteReliably(ports_.requests, closed, "closing the label request of " + agent_id);
   if (!st.ok()) {
-    spdlog::warn("learner: closing the label request of {} episode {} failed: {}", agent_id, uid, st.message());
+    spdlog::warn("learner: closing the label request of {} episode {} failed: {}", agent_id, uid,
+                 st.message());
     std::lock_guard<std::mutex> lock(stats_mu_);
     ++stats_.publish_errors;
   }
@@ -500,6 +531,7 @@ void LearnerService::ExpireHuman(Clock::time_point now) {
   }
   if (!SyncLog()) return;
   for (const Key& k : due) ProcessTimeout(k);
+  PublishChanged();
 }
 
 void LearnerService::HandlePeer(const StatusMsg& s) {
@@ -523,25 +555,25 @@ void LearnerService::PublishStatus(bool force) {
   ModelRef model;  // none with a model per agent: each agent's heartbeat says which version it runs
   if (!options_.model_per_agent)
     model = {kSharedModelId, models_.empty() ? 0 : models_.begin()->second.core->version()};
-  heartbeat_.Beat(
-      now, journal_failed_ ? "degraded" : "ok",
-      std::string(adapt::MethodName(adapt_.method)) + (options_.model_per_agent ? ", model per agent" : "") +
-          (journal_failed_ ? ", journal failed" : ""),
-      model,
-      {{"received", static_cast<double>(st.received)},
-       {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
-       {"self_labeled", static_cast<double>(st.self_labeled)},
-       {"human_requested", static_cast<double>(st.human_requested)},
-       {"human_answered", static_cast<double>(st.human_answered)},
-       {"pending_human", static_cast<double>(pending_.size())},
-       {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
-       {"updates", static_cast<double>(st.updates)},
-       {"duplicate_trajectories", static_cast<double>(st.duplicate_trajectories)},
-       {"duplicate_labels", static_cast<double>(st.duplicate_labels)},
-       {"epoch", static_cast<double>(st.epoch)},
-       {"human_share", st.human_share()},
-       {"models", static_cast<double>(models_.size())}},
-      true);
+  heartbeat_.Beat(now, journal_failed_ ? "degraded" : "ok",
+                  std::string(adapt::MethodName(adapt_.method)) +
+                      (options_.model_per_agent ? ", model per agent" : "") +
+                      (journal_failed_ ? ", journal failed" : ""),
+                  model,
+                  {{"received", static_cast<double>(st.received)},
+                   {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
+                   {"self_labeled", static_cast<double>(st.self_labeled)},
+                   {"human_requested", static_cast<double>(st.human_requested)},
+                   {"human_answered", static_cast<double>(st.human_answered)},
+                   {"pending_human", static_cast<double>(pending_.size())},
+                   {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
+                   {"updates", static_cast<double>(st.updates)},
+                   {"duplicate_trajectories", static_cast<double>(st.duplicate_trajectories)},
+                   {"duplicate_labels", static_cast<double>(st.duplicate_labels)},
+                   {"epoch", static_cast<double>(st.epoch)},
+                   {"human_share", st.human_share()},
+                   {"models", static_cast<double>(models_.size())}},
+                  true);
 }
 
 void LearnerService::TakeLabels() {
@@ -584,6 +616,7 @@ void LearnerService::TakeLabels() {
   // console's decision is confirmed, only once a restart would apply this label too.
   if (batch.empty() || !SyncLog()) return;
   for (const auto& l : batch) ProcessLabel(l);
+  PublishChanged();
 }
 
 void LearnerService::TakeTrajectories() {
@@ -597,6 +630,10 @@ void LearnerService::TakeTrajectories() {
     }
     if (r->value().disposed) continue;
     TrajectoryMsg& t = r->value().value;
+    if (!r->value().rejected.empty()) {
+      AnswerRejected(t);
+      continue;
+    }
     if (AckIfKnown(t)) continue;
     if (!in_batch.insert(Key{t.agent_id, t.episode_uid}).second) {
       std::lock_guard<std::mutex> lock(stats_mu_);
@@ -610,6 +647,7 @@ void LearnerService::TakeTrajectories() {
   // One sync for the whole batch (group commit), then act: nothing is acknowledged before.
   if (batch.empty() || !SyncLog()) return;
   for (auto& t : batch) ProcessTrajectory(std::move(t));
+  PublishChanged();
 }
 
 void LearnerService::Poll() {
@@ -642,8 +680,10 @@ void LearnerService::Run(const std::atomic<bool>& stop) {
   if (journal_) {
     MaybeSnapshot(true);
     if (!pending_.empty())
-      spdlog::info("learner: stopping with {} episode(s) waiting for a label; they are in {} and resume at the next start",
-                   pending_.size(), journal_->dir());
+      spdlog::info(
+          "learner: stopping with {} episode(s) waiting for a label; they are in {} and resume at the next "
+          "start",
+          pending_.size(), journal_->dir());
   } else if (!pending_.empty()) {
     spdlog::warn("learner: stopping with {} episode(s) still waiting for a label (not durable: abandoned)",
                  pending_.size());
@@ -713,7 +753,8 @@ void LearnerService::MaybeSnapshot(bool force) {
   if (!force && journal_->records_since_snapshot() < options_.snapshot_every) return;
   proto::LearnerSnapshot s = MakeSnapshot();
   Status st = journal_->WriteSnapshot(&s);
-  if (!st.ok()) spdlog::warn("learner: snapshot failed (the log keeps growing, nothing lost): {}", st.message());
+  if (!st.ok())
+    spdlog::warn("learner: snapshot failed (the log keeps growing, nothing lost): {}", st.message());
 }
 
 Status LearnerService::RestoreSnapshot(const proto::LearnerSnapshot& s) {
@@ -741,8 +782,8 @@ Status LearnerService::RestoreSnapshot(const proto::LearnerSnapshot& s) {
   }
   for (const auto& de : s.done()) {
     if (de.route() > 2) return Status::Corruption(what + ": unknown route");
-    Remember(Key{de.agent_id(), de.episode_uid()},
-             Done{de.model_id(), de.weights_version(), de.updated(), static_cast<AckRoute>(de.route()), de.human()});
+    Remember(Key{de.agent_id(), de.episode_uid()}, Done{de.model_id(), de.weights_version(), de.updated(),
+                                                        static_cast<AckRoute>(de.route()), de.human()});
   }
   for (const auto& f : s.forgotten()) forgotten_below_[{f.agent_id(), f.run_id()}] = f.below();
   const auto& c = s.counters();

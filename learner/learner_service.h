@@ -1,7 +1,7 @@
 // The learner role over the channel seam. One worker thread (Run) does everything; the readers'
 // callbacks only enqueue and wake it. Per trajectory: validate against the model, route (feedback
 // sampler: human or self), and
-//   self   apply the update now, publish Weights (when they changed) and the EpisodeAck;
+//   self   apply the update now, send the EpisodeAck, and after the batch the changed Weights;
 //   human  publish a LabelRequest and park the trajectory; other episodes keep flowing. When its
 //          Label arrives the update is applied with the current weights; after `label_timeout_s`
 //          the episode falls back to the self label, or is skipped (counted and logged).
@@ -129,6 +129,7 @@ class LearnerService {
     std::unique_ptr<LearnerCore> core;
     int seen = 0;  // episodes routed so far (the sampler's stream index)
     WeightsMsg msg;
+    bool dirty = false;  // updated since its weights were last published
     std::chrono::steady_clock::time_point published{};
   };
   struct Pending {
@@ -150,7 +151,7 @@ class LearnerService {
   // The model serving `agent_id`'s episodes, and its id.
   Result<Model*> ModelFor(const std::string& agent_id);
   std::string ModelIdFor(const std::string& agent_id) const;
-  // Applies the update, publishes weights if they changed, acks the agent.
+  // Applies the update (its weights go out with the batch: PublishChanged) and acks the agent.
   void Finish(Model* m, const std::string& model_id, const TrajectoryMsg& t, std::optional<bool> label,
               AckRoute route);
   // Every trajectory is acknowledged (applied, skipped, rejected, or pending a label), so that
@@ -161,6 +162,11 @@ class LearnerService {
   template <typename T>
   Status WriteReliably(Writer<T>* w, const T& m, const std::string& what);
   void PublishWeights(Model* m, const std::string& model_id);
+  // Once per processed batch, each changed model's latest weights: a Weights sample is the whole
+  // policy (1.8 MB), and an agent applies only the newest one it has, so publishing every
+  // intermediate version of a batch cost each agent a copy it discards (8 async agents: the
+  // learner spent most of its time pushing those copies).
+  void PublishChanged();
   void PublishStatus(bool force);
   double NowMs() const;
 
@@ -181,6 +187,9 @@ class LearnerService {
   bool SyncLog();
   // What the learner knows of an episode (pending, done, forgotten), as the ack of a duplicate.
   bool AckIfKnown(const TrajectoryMsg& t);
+  // A trajectory that failed decoding (only its identity is known): acknowledged as not
+  // applied, so that its agent goes on instead of waiting out its timeout.
+  void AnswerRejected(const TrajectoryMsg& t);
   void Remember(const Key& key, Done d);
   void ProcessTrajectory(TrajectoryMsg&& t);
   void ProcessLabel(const LabelMsg& l);

@@ -107,8 +107,14 @@ struct Bus {
   Writer<TrajectoryMsg>* agent = traj.NewWriter();
   Writer<LabelMsg>* console = labels.NewWriter();
   LearnerPorts Ports() {
-    return {traj.NewReader(), labels.NewReader(), requests.NewWriter(), weights.NewWriter(), acks.NewWriter(),
-            label_acks.NewWriter(), nullptr, nullptr};
+    return {traj.NewReader(),
+            labels.NewReader(),
+            requests.NewWriter(),
+            weights.NewWriter(),
+            acks.NewWriter(),
+            label_acks.NewWriter(),
+            nullptr,
+            nullptr};
   }
 };
 
@@ -143,7 +149,9 @@ void Feed(LearnerService* l, Bus* bus, size_t from, size_t to) {
   }
 }
 
-uint64_t Checksum(const LearnerService& l) { return WeightsChecksum(l.model(kSharedModelId)->ExportWeights()); }
+uint64_t Checksum(const LearnerService& l) {
+  return WeightsChecksum(l.model(kSharedModelId)->ExportWeights());
+}
 
 TEST_F(LearnerDurableTest, KilledTwiceEndsBitIdenticalToAnUninterruptedRun) {
   const size_t n = w_->trajs.size();
@@ -168,7 +176,8 @@ TEST_F(LearnerDurableTest, KilledTwiceEndsBitIdenticalToAnUninterruptedRun) {
       EXPECT_GT((*l)->stats().epoch, epoch) << "epochs grow across restarts";
       epoch = (*l)->stats().epoch;
       // The agent resends what it may not have had acknowledged: the last two of before.
-      for (size_t i = from >= 2 ? from - 2 : from; i < from; ++i) ASSERT_TRUE(bus.agent->Write(w_->trajs[i]).ok());
+      for (size_t i = from >= 2 ? from - 2 : from; i < from; ++i)
+        ASSERT_TRUE(bus.agent->Write(w_->trajs[i]).ok());
       (*l)->Poll();
       for (const AckMsg& a : TakeAll(bus.ack_tap)) {
         EXPECT_TRUE(a.duplicate) << a.episode_uid;
@@ -220,6 +229,70 @@ TEST_F(LearnerDurableTest, DuplicateTrajectoriesAndLabelsAreAcknowledgedNotAppli
   ASSERT_EQ(static_cast<long>(again.size()), before.human_answered + 1);
   for (size_t i = 0; i + 1 < again.size(); ++i) EXPECT_EQ(again[i].outcome, LabelOutcome::kDuplicate);
   EXPECT_EQ(again.back().outcome, LabelOutcome::kUnknown);
+}
+
+// A trajectory refused at decoding still gets its answer (not applied), so that its sender moves
+// on at once; an episode already known keeps the answer it had.
+TEST_F(LearnerDurableTest, ARefusedTrajectoryIsAnsweredNotApplied) {
+  testing::TempDir dir;
+  Bus bus;
+  auto l = Start(&bus, dir.file("j"));
+  ASSERT_TRUE(l.ok()) << l.message();
+  Feed(l->get(), &bus, 0, 3);
+  TakeAll(bus.ack_tap);
+  const LearnerStats before = (*l)->stats();
+  const uint64_t sum = Checksum(**l);
+
+  TrajectoryMsg garbled;
+  garbled.agent_id = "agent-9";
+  garbled.episode_uid = EpisodeUid(0x77, 4);
+  bus.traj.Inject(Received<TrajectoryMsg>{garbled, false, "step 0: π has 3 entries, not K"});
+  TrajectoryMsg known = garbled;
+  known.agent_id = w_->trajs[0].agent_id;
+  known.episode_uid = w_->trajs[0].episode_uid;
+  bus.traj.Inject(Received<TrajectoryMsg>{known, false, "no steps"});
+  (*l)->Poll();
+
+  const auto acks = TakeAll(bus.ack_tap);
+  ASSERT_EQ(acks.size(), 2u);
+  EXPECT_EQ(acks[0].agent_id, "agent-9");
+  EXPECT_EQ(acks[0].episode_uid, garbled.episode_uid);
+  EXPECT_FALSE(acks[0].updated);
+  EXPECT_FALSE(acks[0].pending);
+  EXPECT_EQ(acks[0].route, AckRoute::kNone);
+  EXPECT_EQ(acks[1].episode_uid, known.episode_uid);
+  EXPECT_TRUE(acks[1].duplicate);
+  const LearnerStats after = (*l)->stats();
+  EXPECT_EQ(after.decode_rejected, before.decode_rejected + 2);
+  EXPECT_EQ(after.received, before.received);
+  EXPECT_EQ(after.updates, before.updates);
+  EXPECT_EQ(Checksum(**l), sum);
+}
+
+// One Weights sample per processed batch, carrying the newest version: agents apply only the
+// newest they have, and each sample is the whole policy.
+TEST_F(LearnerDurableTest, ABatchOfUpdatesPublishesItsWeightsOnce) {
+  testing::TempDir dir;
+  Bus bus;
+  adapt::SamplingConfig none = Sampling();
+  none.kind = adapt::Sampling::kNone;
+  LearnerOptions o;
+  o.journal_dir = dir.file("j");
+  auto l = LearnerService::Create(*w_->policy, Adapt(), none, bus.Ports(), o);
+  ASSERT_TRUE(l.ok()) << l.message();
+  ASSERT_EQ(TakeAll(bus.weights_tap).size(), 1u);  // the start's v0
+  for (size_t i = 0; i < 10; ++i) ASSERT_TRUE(bus.agent->Write(w_->trajs[i]).ok());
+  (*l)->Poll();
+  const LearnerStats st = (*l)->stats();
+  ASSERT_EQ(st.self_labeled, 10);
+  ASSERT_GT(st.updates, 1);
+  const auto published = TakeAll(bus.weights_tap);
+  ASSERT_EQ(published.size(), 1u);
+  EXPECT_EQ(published[0].weights.version, (*l)->model(kSharedModelId)->version());
+  EXPECT_EQ(published[0].weights.version, static_cast<uint64_t>(st.updates));
+  const auto acks = TakeAll(bus.ack_tap);
+  ASSERT_EQ(acks.size(), 10u);
+  for (const auto& a : acks) EXPECT_LE(a.weights_version, published[0].weights.version);
 }
 
 TEST_F(LearnerDurableTest, AnEpisodeWaitingForALabelSurvivesARestart) {
