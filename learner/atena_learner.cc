@@ -2,6 +2,8 @@
 // (self-prediction head, or a person through a LabelRequest), applies the method's update and
 // publishes the new Weights; runs until SIGINT/SIGTERM. Method and hyperparameters as atena-bench.
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <iostream>
 #include <optional>
@@ -144,6 +146,19 @@ int main(int argc, char** argv) {
                nopt->domain_id);
   (*learner)->Run(signals.flag());
   spdlog::info("{}: stopping (signal {})", lo.learner_id, signals.signal());
+  // The last acks, label acks and weights may still be in flight (--exit-after returns right
+  // after the last update): deleting the writers now would lose them. A reader that is gone
+  // costs at most the timeout, once.
+  {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+    auto left = [&] {
+      return std::max(0.0,
+                      std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count());
+    };
+    for (atena::Status f :
+         {(*aw)->Flush(left()), (*law)->Flush(left()), (*ww)->Flush(left()), (*rw)->Flush(left())})
+      if (!f.ok()) spdlog::warn("{}: {}", lo.learner_id, f.message());
+  }
 
   atena::LearnerStats s = (*learner)->stats();
   s.decode_rejected = (*tr)->rejected();

@@ -351,6 +351,17 @@ Result<StatusMsg> FromWire(const wire::Status& w) {
   return m;
 }
 
+std::optional<TrajectoryMsg> RejectedIdentity(const wire::Trajectory& w) {
+  if (!CheckSchema(w.schema_version(), "Trajectory").ok() || w.agent_id().empty()) return std::nullopt;
+  TrajectoryMsg m;
+  m.agent_id = w.agent_id();
+  m.model_id = w.model_id();
+  m.episode_uid = w.episode_uid();
+  m.episode_index = w.episode_index();
+  m.traj.instr_id = w.instr_id();
+  return m;
+}
+
 void KeyFromWire(const wire::Trajectory& w, TrajectoryMsg* m) { m->agent_id = w.agent_id(); }
 void KeyFromWire(const wire::LabelRequest& w, LabelRequestMsg* m) {
   m->learner_id = w.learner_id();

@@ -4,6 +4,8 @@
 // are the role's (learner/validate.h).
 #pragma once
 
+#include <optional>
+
 #include "common/core/status.h"
 #include "common/dds/key_locked_type.h"
 #include "common/service/messages.h"
@@ -23,6 +25,7 @@ struct WireOf<TrajectoryMsg> {
   using PubSub = KeyLocked<wire::TrajectoryPubSubType>;
   static constexpr const char* kTopic = "atena/trajectory";
   static constexpr const char* kProfile = "atena_trajectory";
+  static constexpr bool kDeliverRejected = true;
 };
 template <>
 struct WireOf<LabelRequestMsg> {
@@ -30,6 +33,7 @@ struct WireOf<LabelRequestMsg> {
   using PubSub = KeyLocked<wire::LabelRequestPubSubType>;
   static constexpr const char* kTopic = "atena/label_request";
   static constexpr const char* kProfile = "atena_label_request";
+  static constexpr bool kDeliverRejected = false;
 };
 template <>
 struct WireOf<LabelMsg> {
@@ -37,6 +41,7 @@ struct WireOf<LabelMsg> {
   using PubSub = KeyLocked<wire::LabelPubSubType>;
   static constexpr const char* kTopic = "atena/label";
   static constexpr const char* kProfile = "atena_label";
+  static constexpr bool kDeliverRejected = false;
 };
 template <>
 struct WireOf<WeightsMsg> {
@@ -44,6 +49,7 @@ struct WireOf<WeightsMsg> {
   using PubSub = KeyLocked<wire::WeightsPubSubType>;
   static constexpr const char* kTopic = "atena/weights";
   static constexpr const char* kProfile = "atena_weights";
+  static constexpr bool kDeliverRejected = false;
 };
 template <>
 struct WireOf<AckMsg> {
@@ -51,6 +57,7 @@ struct WireOf<AckMsg> {
   using PubSub = KeyLocked<wire::EpisodeAckPubSubType>;
   static constexpr const char* kTopic = "atena/ack";
   static constexpr const char* kProfile = "atena_ack";
+  static constexpr bool kDeliverRejected = false;
 };
 template <>
 struct WireOf<LabelAckMsg> {
@@ -58,6 +65,7 @@ struct WireOf<LabelAckMsg> {
   using PubSub = KeyLocked<wire::LabelAckPubSubType>;
   static constexpr const char* kTopic = "atena/label_ack";
   static constexpr const char* kProfile = "atena_label_ack";
+  static constexpr bool kDeliverRejected = false;
 };
 template <>
 struct WireOf<StatusMsg> {
@@ -65,6 +73,7 @@ struct WireOf<StatusMsg> {
   using PubSub = KeyLocked<wire::StatusPubSubType>;
   static constexpr const char* kTopic = "atena/status";
   static constexpr const char* kProfile = "atena_status";
+  static constexpr bool kDeliverRejected = false;
 };
 
 // ToWire reuses `out`'s buffers (sequences keep their capacity across calls).
@@ -83,6 +92,10 @@ Result<WeightsMsg> FromWire(const wire::Weights& w);
 Result<AckMsg> FromWire(const wire::EpisodeAck& w);
 Result<StatusMsg> FromWire(const wire::Status& w);
 Result<LabelAckMsg> FromWire(const wire::LabelAck& w);
+
+// A sample that failed FromWire, for a topic with kDeliverRejected: its identity when it has a
+// current schema and a sender to answer (else nothing: an error is all the reader can say).
+std::optional<TrajectoryMsg> RejectedIdentity(const wire::Trajectory& w);
 
 // Key fields only (for disposed instances).
 void KeyFromWire(const wire::Trajectory& w, TrajectoryMsg* m);

@@ -129,7 +129,7 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
       if (info.instance_state == eprosima::fastdds::dds::ALIVE_INSTANCE_STATE) continue;
       auto it = keys_.find(info.instance_handle);
       if (it == keys_.end()) continue;  // never seen alive here: nothing to withdraw
-      Received<T> gone{std::move(it->second), true};
+      Received<T> gone{std::move(it->second), true, {}};
       keys_.erase(it);
       return Result<Received<T>>(std::move(gone));
     }
@@ -137,10 +137,16 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
     if (!m.ok()) {
       ++rejected_;
       spdlog::warn("rejected a sample on {}: {}", WireOf<T>::kTopic, m.message());
+      if constexpr (WireOf<T>::kDeliverRejected) {
+        if (auto id = RejectedIdentity(wire_)) {
+          Received<T> r{std::move(*id), false, m.message()};
+          return Result<Received<T>>(std::move(r));
+        }
+      }
       return Result<Received<T>>(m.status());
     }
     KeyFromWire(wire_, &keys_[info.instance_handle]);  // for a later dispose notice
-    return Result<Received<T>>(Received<T>{std::move(m).value(), false});
+    return Result<Received<T>>(Received<T>{std::move(m).value(), false, {}});
   }
 
   void SetNotify(std::function<void()> notify) override {

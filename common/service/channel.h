@@ -18,6 +18,7 @@
 
 #include <functional>
 #include <optional>
+#include <string>
 
 #include "common/core/status.h"
 
@@ -27,6 +28,11 @@ template <typename T>
 struct Received {
   T value;
   bool disposed = false;
+  // Non-empty: the sample failed validation, and this says why; only its identity is filled
+  // (for a Trajectory: agent, episode uid, instr_id). Delivered only for topics whose sender
+  // waits for an answer (dds::WireOf<T>::kDeliverRejected): an agent must learn that its
+  // episode was refused rather than wait out its timeout. Other readers get an error instead.
+  std::string rejected;
 };
 
 template <typename T>

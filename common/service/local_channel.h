@@ -46,7 +46,7 @@ class LocalTopic {
    public:
     explicit LocalWriter(LocalTopic* t) : topic_(t) {}
     Status Write(const T& s) override {
-      topic_->Fan(Received<T>{s, false});
+      topic_->Fan(Received<T>{s, false, {}});
       return Status::Ok();
     }
     int matched() const override { return topic_->readers(); }
@@ -66,6 +66,9 @@ class LocalTopic {
     writers_.push_back(std::make_unique<LocalWriter>(this));
     return writers_.back().get();
   }
+  // Delivers `r` as a transport would, to every reader (tests: a sample the DDS reader refused,
+  // which a local writer cannot produce).
+  void Inject(Received<T> r) { Fan(r); }
   int readers() const {
     std::lock_guard<std::mutex> lock(mu_);
     return static_cast<int>(readers_.size());

@@ -204,9 +204,25 @@ TEST(DdsChannel, DatasetTravelsAsItsNameAndAnUnknownNameIsRejected) {
   while (!(taken = (*r)->TryTake()) && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_TRUE(taken.has_value());
-  ASSERT_FALSE(taken->ok());
-  EXPECT_NE(taken->message().find("unknown task 'soon'"), std::string::npos) << taken->message();
+  // A trajectory's sender waits for an answer: the refusal comes with who sent which episode.
+  ASSERT_TRUE(taken->ok()) << taken->message();
+  const Received<TrajectoryMsg>& refused = taken->value();
+  EXPECT_NE(refused.rejected.find("unknown task 'soon'"), std::string::npos) << refused.rejected;
+  EXPECT_EQ(refused.value.agent_id, bad.agent_id());
+  EXPECT_EQ(refused.value.episode_uid, bad.episode_uid());
+  EXPECT_TRUE(refused.value.traj.steps.empty());
   EXPECT_EQ((*r)->rejected(), 1);
+
+  // Another schema: nothing in it can be trusted, not even who sent it.
+  bad.schema_version(kWireSchemaVersion + 1);
+  ASSERT_TRUE(raw.Write(bad));
+  taken.reset();
+  const auto deadline2 = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (!(taken = (*r)->TryTake()) && std::chrono::steady_clock::now() < deadline2)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_TRUE(taken.has_value());
+  EXPECT_FALSE(taken->ok());
+  EXPECT_EQ((*r)->rejected(), 2);
 }
 
 // Label requests carry the dataset too (the console shows the object only for REVERIE); a closing
