@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Measures the distributed service on this machine (loopback, shared memory + UDPv4 127.0.0.1):
+# Measures the distributed service on this machine (loopback, UDPv4 127.0.0.1):
 #   1. episode end → updated weights applied at the agent: one sync agent, every episode
 #      self-labeled (--sampling none), N episodes; p50 / p90 / p99 from the agent's own clock;
 #   2. learner throughput (episodes/s, first trajectory to last update) with 1, 4 and 8 async

@@ -53,10 +53,11 @@ Result<std::unique_ptr<LearnerJournal>> LearnerJournal::Open(const std::string& 
   JournalRecovery rec;
   const std::string snap_path = dir + "/snapshot.pb";
   const auto mismatch = [&](uint64_t found) {
-    return Status::FailedPrecondition(
-        "learner journal " + dir + " was written by a learner with other settings (fingerprint " + Hex(found) +
-        ", this learner's is " + Hex(fingerprint) +
-        ": method, hyperparameters, sampling or checkpoint differ); move it away or give another state directory");
+    return Status::FailedPrecondition("learner journal " + dir +
+                                      " was written by a learner with other settings (fingerprint " +
+                                      Hex(found) + ", this learner's is " + Hex(fingerprint) +
+                                      ": method, hyperparameters, sampling or checkpoint differ); move it "
+                                      "away or give another state directory");
   };
   if (std::filesystem::exists(snap_path)) {
     auto bytes = ReadTextFile(snap_path);
@@ -65,8 +66,9 @@ Result<std::unique_ptr<LearnerJournal>> LearnerJournal::Open(const std::string& 
     if (!s.ParseFromString(*bytes))
       return Status::Corruption(snap_path + ": not a learner snapshot (protobuf parse failed)");
     if (s.format_version() != kLearnerSnapshotFormatVersion)
-      return Status::Corruption(snap_path + ": snapshot format version " + std::to_string(s.format_version()) +
-                                ", this build reads " + std::to_string(kLearnerSnapshotFormatVersion));
+      return Status::Corruption(snap_path + ": snapshot format version " +
+                                std::to_string(s.format_version()) + ", this build reads " +
+                                std::to_string(kLearnerSnapshotFormatVersion));
     if (SnapshotChecksum(s) != s.checksum()) return Status::Corruption(snap_path + ": checksum mismatch");
     if (s.fingerprint() != fingerprint) return mismatch(s.fingerprint());
     j->seq_ = s.last_seq();
@@ -79,16 +81,17 @@ Result<std::unique_ptr<LearnerJournal>> LearnerJournal::Open(const std::string& 
   if (!log.ok()) return log.status();
   j->log_ = std::move(log).value();
   if (report.torn_bytes > 0)
-    rec.notes.push_back("cut " + std::to_string(report.torn_bytes) + " bytes of a torn log tail (" + report.detail +
-                        "); those records were never acknowledged");
+    rec.notes.push_back("cut " + std::to_string(report.torn_bytes) + " bytes of a torn log tail (" +
+                        report.detail + "); those records were never acknowledged");
   const uint64_t after = rec.snapshot ? rec.snapshot->last_seq() : 0;
   for (auto& r : records) {
-    if (r.payload.size() < 8) return Status::Corruption(dir + "/wal.log: a record without its sequence number");
+    if (r.payload.size() < 8)
+      return Status::Corruption(dir + "/wal.log: a record without its sequence number");
     WalEntry e;
     e.seq = GetU64(r.payload);
     e.kind = static_cast<WalKind>(r.type);
     e.body = r.payload.substr(8);
-    if (e.kind < WalKind::kStart || e.kind > WalKind::kTimeout)
+    if (e.kind < WalKind::kStart || e.kind > WalKind::kDuplicate)
       return Status::Corruption(dir + "/wal.log: record " + std::to_string(e.seq) + " of unknown kind " +
                                 std::to_string(r.type));
     j->seq_ = std::max(j->seq_, e.seq);
@@ -121,9 +124,9 @@ Status LearnerJournal::WriteSnapshot(proto::LearnerSnapshot* s) {
   s->set_format_version(kLearnerSnapshotFormatVersion);
   s->set_fingerprint(fingerprint_);
   s->set_last_seq(seq_);
-  s->set_saved_unix_ms(static_cast<uint64_t>(
-      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-          .count()));
+  s->set_saved_unix_ms(static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                                 std::chrono::system_clock::now().time_since_epoch())
+                                                 .count()));
   s->set_checksum(SnapshotChecksum(*s));
   std::string bytes;
   if (!s->SerializeToString(&bytes)) return Status::Internal(dir_ + ": snapshot serialization failed");

@@ -32,6 +32,10 @@ enum class WalKind : uint8_t {
   kTrajectory = 2,  // body: TrajectoryRecord
   kLabel = 3,       // body: LabelRecord
   kTimeout = 4,     // body: LabelRecord naming the episode (labeler "timeout")
+  // A resend answered without effect; body: one byte, 't' trajectory, 'l' label, 'u' label for
+  // no pending episode. Only the counters replay it (not synced on its own: the next batch's
+  // sync makes it durable, so a kill can lose the last few counts, never an effect).
+  kDuplicate = 5,
 };
 
 struct WalEntry {
@@ -42,8 +46,8 @@ struct WalEntry {
 
 struct JournalRecovery {
   std::optional<proto::LearnerSnapshot> snapshot;
-  std::vector<WalEntry> entries;  // after the snapshot, in order
-  uint64_t last_epoch = 0;        // the newest epoch any start recorded (0: a fresh journal)
+  std::vector<WalEntry> entries;   // after the snapshot, in order
+  uint64_t last_epoch = 0;         // the newest epoch any start recorded (0: a fresh journal)
   std::vector<std::string> notes;  // e.g. a torn log tail that was cut
 };
 

@@ -313,10 +313,7 @@ bool LearnerService::AckIfKnown(const TrajectoryMsg& t) {
                 false, true);
     known = true;
   }
-  if (known) {
-    std::lock_guard<std::mutex> lock(stats_mu_);
-    ++stats_.duplicate_trajectories;
-  }
+  if (known) CountDuplicate('t');
   return known;
 }
 
@@ -332,6 +329,14 @@ void LearnerService::AnswerRejected(const TrajectoryMsg& t) {
   // Not journaled, not remembered: a refused sample changes nothing, and the same bytes sent
   // again get the same answer.
   Acknowledge(t, model_id, m == models_.end() ? 0 : m->second.core->version(), false, AckRoute::kNone);
+}
+
+void LearnerService::CountDuplicate(char what) {
+  if (!replaying_) Log(WalKind::kDuplicate, std::string(1, what));
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  ++(what == 't'   ? stats_.duplicate_trajectories
+     : what == 'l' ? stats_.duplicate_labels
+                   : stats_.labels_unmatched);
 }
 
 bool LearnerService::Log(WalKind kind, const std::string& body) {
@@ -590,18 +595,14 @@ void LearnerService::TakeLabels() {
     const LabelMsg& l = r->value().value;
     const Key key{l.agent_id, l.episode_uid};
     if (in_batch.count(key)) {  // a second console's answer in the same batch
-      std::lock_guard<std::mutex> lock(stats_mu_);
-      ++stats_.duplicate_labels;
+      CountDuplicate('l');
       SendLabelAck(l, LabelOutcome::kDuplicate);
       continue;
     }
     if (pending_.count(key) == 0) {
       auto d = done_.find(key);
       const bool labelled = d != done_.end() && d->second.human;
-      {
-        std::lock_guard<std::mutex> lock(stats_mu_);
-        ++(labelled ? stats_.duplicate_labels : stats_.labels_unmatched);
-      }
+      CountDuplicate(labelled ? 'l' : 'u');
       spdlog::info("learner: label from {} for {} episode {} {}", l.labeler_id, l.agent_id, l.episode_uid,
                    labelled ? "is a duplicate (labelled already)" : "matches no pending request");
       SendLabelAck(l, labelled ? LabelOutcome::kDuplicate : LabelOutcome::kUnknown);
@@ -636,8 +637,7 @@ void LearnerService::TakeTrajectories() {
     }
     if (AckIfKnown(t)) continue;
     if (!in_batch.insert(Key{t.agent_id, t.episode_uid}).second) {
-      std::lock_guard<std::mutex> lock(stats_mu_);
-      ++stats_.duplicate_trajectories;  // its ack follows the first copy's
+      CountDuplicate('t');  // its ack follows the first copy's
       continue;
     }
     if (!Log(WalKind::kTrajectory, EncodeTrajectory(t))) return;
@@ -835,6 +835,13 @@ Status LearnerService::Recover(const JournalRecovery& rec) {
         ProcessLabel(*l);
         break;
       }
+      case WalKind::kDuplicate:
+        if (e.body.size() != 1 || (e.body[0] != 't' && e.body[0] != 'l' && e.body[0] != 'u')) {
+          st = Status::Corruption(where + ": a duplicate record of unknown kind");
+          break;
+        }
+        CountDuplicate(e.body[0]);
+        break;
       case WalKind::kTimeout: {
         auto l = DecodeLabel(e.body);
         if (!l.ok()) {

@@ -191,6 +191,9 @@ class LearnerService {
   // applied, so that its agent goes on instead of waiting out its timeout.
   void AnswerRejected(const TrajectoryMsg& t);
   void Remember(const Key& key, Done d);
+  // Counts a resend answered without effect ('t' trajectory, 'l' label, 'u' unmatched label),
+  // journaled so that the counts survive a kill.
+  void CountDuplicate(char what);
   void ProcessTrajectory(TrajectoryMsg&& t);
   void ProcessLabel(const LabelMsg& l);
   void ProcessTimeout(const Key& key);

@@ -1,6 +1,7 @@
 // The durable learner: a learner destroyed without a clean stop (what kill -9 leaves: a synced
 // log, no final snapshot) and started again from its journal ends with bit-identical weights to
-// one that never stopped; resent trajectories and labels are acknowledged, never applied twice;
+// one that never stopped; resent trajectories and labels are acknowledged, never applied twice
+// (and counted, across a restart too);
 // an episode waiting for a label survives the restart; a torn log tail loses only what was never
 // acknowledged; a journal of other settings is refused.
 #include <gtest/gtest.h>
@@ -229,6 +230,17 @@ TEST_F(LearnerDurableTest, DuplicateTrajectoriesAndLabelsAreAcknowledgedNotAppli
   ASSERT_EQ(static_cast<long>(again.size()), before.human_answered + 1);
   for (size_t i = 0; i + 1 < again.size(); ++i) EXPECT_EQ(again[i].outcome, LabelOutcome::kDuplicate);
   EXPECT_EQ(again.back().outcome, LabelOutcome::kUnknown);
+
+  // The counts are journaled: a learner killed now (no final snapshot) restarts with them.
+  l->reset();
+  Bus bus2;
+  auto back = Start(&bus2, dir.file("j"));
+  ASSERT_TRUE(back.ok()) << back.message();
+  const LearnerStats replayed = (*back)->stats();
+  EXPECT_EQ(replayed.duplicate_trajectories, 10);
+  EXPECT_EQ(replayed.duplicate_labels, before.human_answered);
+  EXPECT_EQ(replayed.labels_unmatched, 1);
+  EXPECT_EQ(replayed.updates, before.updates);
 }
 
 // A trajectory refused at decoding still gets its answer (not applied), so that its sender moves
