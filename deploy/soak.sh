@@ -19,20 +19,17 @@
 #
 # Usage: deploy/soak.sh [--episodes N] [--kills-learner N] [--kills-agent N] [--kills-oracle N]
 #                       [--seed S] [--mode sync|async|both] [--out DIR] [--domain D] [--timeout S]
-#                       [--udp-only] [--report-only]
+#                       [--report-only]
 #   --episodes 1000  --kills-learner 10 --kills-agent 3 --kills-oracle 3  --seed 1 (kill schedule)
 #   --mode both  --out $ATENA_DATA_DIR/soak  --domain 200 (ref: D, kill: D+1; async: D+2, D+3)
 #   --timeout 1800 (seconds per run; a run that takes longer is reported as hung)
 #   --report-only: print the tables of the runs already in --out (same --episodes and --mode)
-#   --udp-only: loopback UDP without shared memory (deploy/dds/profiles.xml minus its SHM
-#     transport, written to <out>/profiles-udp.xml): with Fast DDS 2.9's shared-memory transport a
-#     process restarted after kill -9 can stay unreachable, which hides everything else
 # Exit status 0 when every check passes. Processes, logs and summaries: <out>/<mode>/<ref|kill>/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 episodes=1000 kills_learner=10 kills_agent=3 kills_oracle=3 seed=1 mode=both domain=200 timeout_s=1800
-report_only=0 udp_only=0
+report_only=0
 data="${ATENA_DATA_DIR:-data}"
 out=""
 usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; }
@@ -48,7 +45,7 @@ while [ $# -gt 0 ]; do
     --domain) domain="$2"; shift 2 ;;
     --timeout) timeout_s="$2"; shift 2 ;;
     --report-only) report_only=1; shift ;;
-    --udp-only) udp_only=1; shift ;;
+    --udp-only) echo "soak: --udp-only is the default now (deploy/dds/profiles.xml has no shared memory)" >&2; shift ;;
     -h|--help) usage; exit 0 ;;
     *) echo "soak: unknown argument '$1' (--help lists them)" >&2; exit 2 ;;
   esac
@@ -72,15 +69,6 @@ for f in "$bin/atena-learner" "$bin/atena-agent" "$bin/atena-oracle" "$ckpt" "$w
 done
 command -v protoc > /dev/null || { echo "soak: protoc is needed to read the learner's snapshot" >&2; exit 2; }
 mkdir -p "$out"
-if [ "$udp_only" = 1 ]; then
-  profiles="${ATENA_DDS_PROFILES:-deploy/dds/profiles.xml}"
-  grep -q '<transport_id>atena_shm</transport_id>' "$profiles" ||
-    { echo "soak: $profiles names no atena_shm transport to leave out" >&2; exit 2; }
-  # The shared-memory transport leaves the participants' transport lists (its descriptor stays).
-  awk '/<userTransports>/{u=1} /<\/userTransports>/{u=0} !(u && /<transport_id>atena_shm<\/transport_id>/)' \
-    "$profiles" > "$out/profiles-udp.xml"
-  export ATENA_DDS_PROFILES="$out/profiles-udp.xml"
-fi
 
 # ---- processes ------------------------------------------------------------------------------
 # One background process per role; every incarnation logs to its own file (<role>.<n>.log).
@@ -321,7 +309,7 @@ report() {
   row "agent: left unacknowledged" "$(field "$ra" backlog_left)" "$(field "$ka" backlog_left)" "=0"
   row "agent: trajectories resent (all processes)" "$(log_sum "$r" agent 'sending [0-9]* unacknowledged')" \
     "$(log_sum "$k" agent 'sending [0-9]* unacknowledged')" info
-  row "learner: resends answered as duplicates (*)" "$(field "$rl" duplicate_trajectories)" \
+  row "learner: resends answered as duplicates" "$(field "$rl" duplicate_trajectories)" \
     "$(field "$kl" duplicate_trajectories)" info
   row "learner: log records replayed (all starts)" "$(log_sum "$r" learner '[0-9]* log records replayed')" \
     "$(log_sum "$k" learner '[0-9]* log records replayed')" info
@@ -332,8 +320,8 @@ report() {
     "$(( $(field "$kl" timeouts_self) + $(field "$kl" timeouts_skipped) ))" "=0"
   row "learner: still waiting for a label" "$(field "$rl" pending_human)" "$(field "$kl" pending_human)" "=0"
   row "labels lost = requested-applied-timeouts-open" "$(labels_lost "$rl")" "$(labels_lost "$kl")" "=0"
-  row "learner: duplicate labels, not applied (*)" "$(field "$rl" duplicate_labels)" "$(field "$kl" duplicate_labels)" info
-  row "learner: labels for no pending episode (*)" "$(field "$rl" labels_unmatched)" "$(field "$kl" labels_unmatched)" info
+  row "learner: duplicate labels, not applied" "$(field "$rl" duplicate_labels)" "$(field "$kl" duplicate_labels)" info
+  row "learner: labels for no pending episode" "$(field "$rl" labels_unmatched)" "$(field "$kl" labels_unmatched)" info
   row "oracle (last process): confirmed / answered" "$(field "$r/oracle.json" confirmed)/$(field "$r/oracle.json" answered)" \
     "$(field "$k/oracle.json" confirmed)/$(field "$k/oracle.json" answered)" info
   echo "  -- applied twice"
@@ -358,7 +346,6 @@ report() {
   row "wall s (start to the agent's exit)" "$r_wall" "$k_wall" info
   row "longest wait between two episodes, s" "$r_gap" "$k_gap" info
   row "problems" "${r_problems:-none}" "${k_problems:-none}" "=none"
-  echo "  (*) counted since the learner's last snapshot: not journaled, so a kill -9 loses these counts"
 }
 
 modes=()

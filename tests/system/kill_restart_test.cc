@@ -269,17 +269,16 @@ std::string SnapshotWeights(const std::string& path) {
   return out.str();
 }
 
-// The agent is not killed here: a restarted agent was seen (1 run in 3, under load) whose readers
-// matched none of the learner's writers for over a minute while its trajectory writer worked —
-// it navigated on v0 without acks. That is an open discovery problem after kill -9 (see the issue
-// 11 closing note); deploy/soak.sh kills the agent too and reports what it finds.
-TEST_F(KillRestartTest, SyncRunWithTheLearnerKilledTwiceEndsWhereAnUninterruptedRunEnds) {
+// The agent restarted after kill -9 used to stay unmatched by the learner's writers for over a
+// minute (1 run in 3, under load): Fast DDS 2.9's shared-memory transport, which the profiles no
+// longer use (deploy/dds/profiles.xml).
+TEST_F(KillRestartTest, SyncRunWithLearnerAndAgentKilledEndsWhereAnUninterruptedRunEnds) {
   const Run ref{"ref", 180}, killed{"killed", 181};
   const Outcome a = RunWithKills(ref, LearnerArgs(ref), OracleArgs(ref), AgentArgs(ref), {});
   ASSERT_EQ(a.agent.value("episodes_done", 0), kEpisodes) << a.logs;
   const Outcome b = RunWithKills(killed, LearnerArgs(killed), OracleArgs(killed), AgentArgs(killed),
-                                 {{10, "learner", true}, {30, "learner", true}});
-  ASSERT_EQ(b.kills_at.size(), 2u) << b.logs;
+                                 {{10, "learner", true}, {20, "agent", false}, {30, "learner", true}});
+  ASSERT_EQ(b.kills_at.size(), 3u) << b.logs;
 
   EXPECT_FALSE(a.predictions.empty());
   EXPECT_EQ(a.predictions, b.predictions) << "predictions differ from the uninterrupted run\n" << b.logs;
