@@ -11,6 +11,7 @@
 #include "agent/agent_config.h"
 #include "agent/agent_service.h"
 #include "common/app/exit_codes.h"
+#include "common/app/heap.h"
 #include "common/app/logging.h"
 #include "common/app/percentiles.h"
 #include "common/app/process_flags.h"
@@ -57,6 +58,7 @@ const FlagTable kAgentFlags = atena::config::Concat(
 }  // namespace
 
 int main(int argc, char** argv) {
+  atena::app::BoundHeapGrowth();
   atena::app::SignalStop signals;  // first: before any thread
   CLI::App app{"ATENA agent: navigates episodes and streams trajectories to the learner over DDS"};
   atena::config::ConfigFlags flags;

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "common/app/exit_codes.h"
+#include "common/app/heap.h"
 #include "common/app/logging.h"
 #include "common/app/process_flags.h"
 #include "common/app/signals.h"
@@ -62,6 +63,7 @@ const FlagTable kLearnerFlags = atena::config::Concat(
 }  // namespace
 
 int main(int argc, char** argv) {
+  atena::app::BoundHeapGrowth();
   atena::app::SignalStop signals;  // first: before any thread
   CLI::App app{"ATENA learner: test-time adaptation service over DDS"};
   atena::config::ConfigFlags flags;

@@ -15,6 +15,7 @@
 #include <optional>
 
 #include "common/app/exit_codes.h"
+#include "common/app/heap.h"
 #include "common/app/logging.h"
 #include "common/app/process_flags.h"
 #include "common/app/signals.h"
@@ -38,7 +39,8 @@ namespace console = atena::console;
 using atena::config::FlagTable;
 const FlagTable kConsoleFlags = atena::config::Concat(
     {{{"--id", "console.id", "Labeler id, unique per console (empty: console-<pid>)"},
-      {"--grace", "console.grace_s", "Seconds a decision waits in the outbox (undo; --scripted: 0 unless given)"},
+      {"--grace", "console.grace_s",
+       "Seconds a decision waits in the outbox (undo; --scripted: 0 unless given)"},
       {"--journal", "console.journal", "Decision journal (empty: <state-dir>/atena-console-<id>.journal)"},
       {"--resend", "console.resend_s", "Seconds between resends of a decision the learner has not confirmed"},
       {"--history", "console.history", "Decisions kept visible"}},
@@ -141,6 +143,7 @@ int RunInteractive(const ConsoleRun& r, const atena::Dataset* ds, int domain, co
 }  // namespace
 
 int main(int argc, char** argv) {
+  app::BoundHeapGrowth();
   app::SignalStop signals;  // first: before any thread
   ConsoleRun r;
   if (auto rc = ParseFlags(argc, argv, &r)) return *rc;

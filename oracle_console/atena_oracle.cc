@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "common/app/exit_codes.h"
+#include "common/app/heap.h"
 #include "common/app/logging.h"
 #include "common/app/process_flags.h"
 #include "common/app/signals.h"
@@ -43,6 +44,7 @@ const FlagTable kOracleFlags = atena::config::Concat(
 }  // namespace
 
 int main(int argc, char** argv) {
+  atena::app::BoundHeapGrowth();
   atena::app::SignalStop signals;  // first: before any thread
   CLI::App app{"ATENA scripted oracle: answers label requests from ground truth over DDS"};
   atena::config::ConfigFlags flags;
@@ -83,9 +85,10 @@ int main(int argc, char** argv) {
                                       atena::OraclePorts{*rr, *lw, *sw, *ar}, signals.flag());
   if (!run.ok()) return Fail(run.status());
   const atena::OracleStats s = *run;
-  std::printf("%s: %ld requests, %ld answered (%ld flipped, %ld confirmed by the learner), %ld withdrawn, "
-              "%ld unanswerable\n",
-              oo.labeler_id.c_str(), s.requests, s.answered, s.flipped, s.confirmed, s.withdrawn, s.unknown);
+  std::printf(
+      "%s: %ld requests, %ld answered (%ld flipped, %ld confirmed by the learner), %ld withdrawn, "
+      "%ld unanswerable\n",
+      oo.labeler_id.c_str(), s.requests, s.answered, s.flipped, s.confirmed, s.withdrawn, s.unknown);
   st = atena::WriteJsonFile(summary_out,
                             {{"requests", s.requests},
                              {"answered", s.answered},

@@ -67,15 +67,19 @@
                              nothing is dropped while the writer lives; a full writer history
                              blocks write() up to 1 s, and the caller retries. Only the agent's
                              sender thread / the console writes these, never navigation.
-    ack, label_ack           RELIABLE + KEEP_LAST 1024 per agent / labeler: the learner's one worker
+    ack, label_ack           RELIABLE + KEEP_LAST 256 per agent / labeler: the learner's one worker
                              must never wait for a reader. With KEEP_ALL every reader of the topic
                              (all agents read all acks) must acknowledge a sample before it leaves
                              the history, so one stopped agent or console (SIGSTOP, a hung
                              terminal) filled it and then blocked the learner 1 s per write, for
                              everyone, until its lease expired. An ack can now be replaced only
-                             after 1024 newer ones for the same agent/labeler went unacknowledged
+                             after 256 newer ones for the same agent/labeler went unacknowledged
                              by some reader; both are idempotent answers to resends (an agent
                              resends what stays unacknowledged, a console resends its label).
+                             The depth is memory: KEEP_LAST keeps that many per instance even
+                             when all are acknowledged. Measured (deploy/memory-soak.sh, 12,000
+                             episodes, 4 agents, 2 labelers): depth 1024 took the learner from
+                             33 to 46 MB of heap before it levelled off.
     weights                  RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per model: a late agent gets
                              the current weights.
     label_request            RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per (learner, slot): each slot's
@@ -260,7 +264,7 @@
     <!-- label_ack: learner → consoles / scripted oracle (a label is durable) -->
     <data_writer profile_name="atena_label_ack_writer">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>256</depth></historyQos>
         <resourceLimitsQos>
           <max_samples>65536</max_samples>
           <max_instances>64</max_instances>
@@ -300,7 +304,7 @@
     <!-- ack: learner → agents -->
     <data_writer profile_name="atena_ack_writer">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>256</depth></historyQos>
         <resourceLimitsQos>
           <max_samples>65536</max_samples>
           <max_instances>64</max_instances>

@@ -1,0 +1,12 @@
+#include "common/app/heap.h"
+
+#include <malloc.h>
+
+namespace atena::app {
+
+void BoundHeapGrowth() {
+  // Setting the threshold explicitly is also what turns glibc's dynamic adjustment off.
+  mallopt(M_MMAP_THRESHOLD, 256 * 1024);
+}
+
+}  // namespace atena::app
