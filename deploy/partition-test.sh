@@ -179,6 +179,11 @@ pids+=($!)
 ATENA_STATE_DIR="$out/state-oracle" ip netns exec "$A" "$bin/atena-oracle" "${mh[@]}" --world "$data/world" \
   --summary "$out/oracle.json" >"$out/oracle.log" 2>&1 &
 pids+=($!)
+sleep 1
+for i in 1 2; do  # a learner or oracle that cannot start would make every number below meaningless
+  role=oracle; [ "$i" = 2 ] || role=learner
+  kill -0 "${pids[$i]}" 2>/dev/null || { tail -n 3 "$out/$role.log" >&2; die "the $role exited at start (its log above)"; }
+done
 t0=$(date +%s.%N)
 ATENA_STATE_DIR="$out/state-agent" ip netns exec "$B" "$bin/atena-agent" "${mh[@]}" --mode async --fresh \
   --checkpoint "$data/r2r.ckpt" --world "$data/world" --max-episodes "$episodes" \
