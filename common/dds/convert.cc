@@ -219,48 +219,6 @@ Result<LabelMsg> FromWire(const wire::Label& w) {
   return m;
 }
 
-void ToWire(const WeightsMsg& m, wire::Weights* out) {
-  out->schema_version(kWireSchemaVersion);
-  out->model_id(m.model_id);
-  out->learner_id(m.learner_id);
-  out->epoch(m.epoch);
-  out->version(m.weights.version);
-  out->tensors().resize(m.weights.names.size());
-  for (size_t i = 0; i < m.weights.names.size(); ++i) {
-    const auto& v = m.weights.values[i];
-    wire::Tensor& t = out->tensors()[i];
-    t.name(m.weights.names[i]);
-    t.rows(static_cast<uint32_t>(v.rows()));
-    t.cols(static_cast<uint32_t>(v.cols()));
-    t.values().assign(v.data(), v.data() + v.size());
-  }
-  out->checksum(m.checksum);
-}
-
-Result<WeightsMsg> FromWire(const wire::Weights& w) {
-  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "Weights"));
-  const std::string who = "Weights '" + w.model_id() + "' v" + std::to_string(w.version());
-  if (w.model_id().empty()) return Status::Error(who + ": empty model_id");
-  if (w.tensors().size() > kMaxTensors) return Status::Error(who + ": too many tensors");
-  WeightsMsg m;
-  m.model_id = w.model_id();
-  m.learner_id = w.learner_id();
-  m.epoch = w.epoch();
-  m.weights.version = w.version();
-  m.weights.names.reserve(w.tensors().size());
-  m.weights.values.reserve(w.tensors().size());
-  for (const auto& t : w.tensors()) {
-    if (static_cast<size_t>(t.rows()) * t.cols() != t.values().size())
-      return Status::Error(who + ": tensor " + t.name() + " is not rows×cols");
-    if (!AllFinite(t.values())) return Status::Error(who + ": tensor " + t.name() + " is not finite");
-    m.weights.names.push_back(t.name());
-    m.weights.values.emplace_back(Eigen::Map<const model::Mat<float>>(t.values().data(), t.rows(), t.cols()));
-  }
-  m.checksum = w.checksum();
-  if (WeightsChecksum(m.weights) != m.checksum) return Status::Error(who + ": checksum mismatch");
-  return m;
-}
-
 void ToWire(const AckMsg& m, wire::EpisodeAck* out) {
   out->schema_version(kWireSchemaVersion);
   out->agent_id(m.agent_id);

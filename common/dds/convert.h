@@ -80,7 +80,6 @@ struct WireOf<StatusMsg> {
 void ToWire(const TrajectoryMsg& m, wire::Trajectory* out);
 void ToWire(const LabelRequestMsg& m, wire::LabelRequest* out);
 void ToWire(const LabelMsg& m, wire::Label* out);
-void ToWire(const WeightsMsg& m, wire::Weights* out);
 void ToWire(const AckMsg& m, wire::EpisodeAck* out);
 void ToWire(const StatusMsg& m, wire::Status* out);
 void ToWire(const LabelAckMsg& m, wire::LabelAck* out);
@@ -88,7 +87,6 @@ void ToWire(const LabelAckMsg& m, wire::LabelAck* out);
 Result<TrajectoryMsg> FromWire(const wire::Trajectory& w);
 Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w);
 Result<LabelMsg> FromWire(const wire::Label& w);
-Result<WeightsMsg> FromWire(const wire::Weights& w);
 Result<AckMsg> FromWire(const wire::EpisodeAck& w);
 Result<StatusMsg> FromWire(const wire::Status& w);
 Result<LabelAckMsg> FromWire(const wire::LabelAck& w);

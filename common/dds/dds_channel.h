@@ -26,9 +26,11 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <type_traits>
 
 #include "common/dds/convert.h"
 #include "common/dds/node.h"
+#include "common/dds/weights_parts.h"
 #include "common/service/channel.h"
 
 namespace atena::dds {
@@ -55,12 +57,17 @@ class DdsWriter final : public Writer<T>, public Endpoint, public eprosima::fast
   Status Write(const T& sample) override {
     std::lock_guard<std::mutex> lock(mu_);
     if (writer_ == nullptr) return Status::Error("writer closed");
-    ToWire(sample, &wire_);
-    auto rc = writer_->write(&wire_, eprosima::fastrtps::rtps::InstanceHandle_t());
-    if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
-      return Status::Error(std::string("DDS write on ") + WireOf<T>::kTopic + " failed (code " +
-                           std::to_string(rc()) + (rc() == 10 ? ": timeout, readers are behind" : "") + ")");
-    return Status::Ok();
+    if constexpr (std::is_same_v<T, WeightsMsg>) {
+      const WeightsPlan plan = PlanWeightsParts(sample.weights);
+      for (uint32_t p = 0; p < plan.size(); ++p) {
+        WeightsPartToWire(sample, plan, p, &wire_);
+        ATENA_RETURN_IF_ERROR(WriteWire());
+      }
+      return Status::Ok();
+    } else {
+      ToWire(sample, &wire_);
+      return WriteWire();
+    }
   }
 
   int matched() const override { return matched_.load(); }
@@ -87,6 +94,13 @@ class DdsWriter final : public Writer<T>, public Endpoint, public eprosima::fast
   }
 
  private:
+  Status WriteWire() {
+    auto rc = writer_->write(&wire_, eprosima::fastrtps::rtps::InstanceHandle_t());
+    if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+      return Status::Error(std::string("DDS write on ") + WireOf<T>::kTopic + " failed (code " +
+                           std::to_string(rc()) + (rc() == 10 ? ": timeout, readers are behind" : "") + ")");
+    return Status::Ok();
+  }
   DdsWriter() = default;
   std::mutex mu_;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
@@ -125,15 +139,25 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
           spdlog::warn("take on {} failed (code {})", WireOf<T>::kTopic, rc());
         return std::nullopt;
       }
-      if (info.valid_data) break;
-      if (info.instance_state == eprosima::fastdds::dds::ALIVE_INSTANCE_STATE) continue;
-      auto it = keys_.find(info.instance_handle);
-      if (it == keys_.end()) continue;  // never seen alive here: nothing to withdraw
-      Received<T> gone{std::move(it->second), true, {}};
-      keys_.erase(it);
-      return Result<Received<T>>(std::move(gone));
+      if (!info.valid_data) {
+        if (info.instance_state == eprosima::fastdds::dds::ALIVE_INSTANCE_STATE) continue;
+        auto it = keys_.find(info.instance_handle);
+        if (it == keys_.end()) continue;  // never seen alive here: nothing to withdraw
+        Received<T> gone{std::move(it->second), true, {}};
+        keys_.erase(it);
+        return Result<Received<T>>(std::move(gone));
+      }
+      if constexpr (std::is_same_v<T, WeightsMsg>) {
+        auto whole = assembler_.Add(wire_);
+        if (!whole) continue;  // more parts to come, or a part of a superseded set
+        return Deliver(std::move(*whole), info);
+      } else {
+        return Deliver(FromWire(wire_), info);
+      }
     }
-    auto m = FromWire(wire_);
+  }
+
+  std::optional<Result<Received<T>>> Deliver(Result<T> m, const eprosima::fastdds::dds::SampleInfo& info) {
     if (!m.ok()) {
       ++rejected_;
       spdlog::warn("rejected a sample on {}: {}", WireOf<T>::kTopic, m.message());
@@ -184,6 +208,7 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
   W wire_;  // reused: sequences keep their capacity
   std::mutex notify_mu_;
   std::map<eprosima::fastrtps::rtps::InstanceHandle_t, T> keys_;  // key fields per live instance
+  WeightsAssembler assembler_;                                    // Weights only: parts → sets
   std::function<void()> notify_;
   std::atomic<int> matched_{0};
   std::atomic<long> rejected_{0};

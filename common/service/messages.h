@@ -15,7 +15,7 @@
 namespace atena {
 
 // Wire schema version carried by every sample (see idl/atena.idl).
-inline constexpr uint32_t kWireSchemaVersion = 2;
+inline constexpr uint32_t kWireSchemaVersion = 3;
 
 // StatusMsg::role of each process kind: peers filter heartbeats by it (the learner re-sends
 // weights to lagging agents, the console shows the learners it hears).

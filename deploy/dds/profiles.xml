@@ -80,8 +80,10 @@
                              when all are acknowledged. Measured (deploy/memory-soak.sh, 12,000
                              episodes, 4 agents, 2 labelers): depth 1024 took the learner from
                              33 to 46 MB of heap before it levelled off.
-    weights                  RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per model: a late agent gets
-                             the current weights.
+    weights                  RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 8 per model: a Weights set travels
+                             as up to 8 parts of ~256 KiB (common/dds/weights_parts.h: Fast DDS 2.9
+                             repairs at most 256 missing fragments of one sample per round trip),
+                             and a late agent gets the last complete set.
     label_request            RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per (learner, slot): each slot's
                              latest state (open, or closed once answered or timed out), so a console
                              that starts late sees the pending queue. Slots are reused, so instances
@@ -344,11 +346,11 @@
     <!-- weights: learner → agents -->
     <data_writer profile_name="atena_weights_writer">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
         <resourceLimitsQos>
-          <max_samples>64</max_samples>
+          <max_samples>512</max_samples>
           <max_instances>64</max_instances>
-          <max_samples_per_instance>1</max_samples_per_instance>
+          <max_samples_per_instance>8</max_samples_per_instance>
           <allocated_samples>1</allocated_samples>
         </resourceLimitsQos>
       </topic>
@@ -363,11 +365,11 @@
     </data_writer>
     <data_reader profile_name="atena_weights_reader">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
         <resourceLimitsQos>
-          <max_samples>64</max_samples>
+          <max_samples>512</max_samples>
           <max_instances>64</max_instances>
-          <max_samples_per_instance>1</max_samples_per_instance>
+          <max_samples_per_instance>8</max_samples_per_instance>
           <allocated_samples>1</allocated_samples>
         </resourceLimitsQos>
       </topic>

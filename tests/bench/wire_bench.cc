@@ -9,6 +9,7 @@
 
 #include "common/adapt/adapter.h"
 #include "common/dds/convert.h"
+#include "common/dds/weights_parts.h"
 #include "common/nav/dataset.h"
 #include "common/nav/roles.h"
 #include "common/world/dataset_writer.h"
@@ -111,34 +112,54 @@ void BM_TrajectoryReceive(benchmark::State& state) {
   }
 }
 
+// The learner's side of one Weights set: plan the parts, convert and serialize each.
 void BM_WeightsSend(benchmark::State& state) {
   Env& env = TheEnv();
   wire::Weights w;
   wire::WeightsPubSubType type;
   eprosima::fastrtps::rtps::SerializedPayload_t payload(8 << 20);
+  int64_t bytes = 0;
+  size_t parts = 0;
   for (auto _ : state) {
     env.weights.checksum = WeightsChecksum(env.weights.weights);
-    dds::ToWire(env.weights, &w);
-    type.serialize(&w, &payload);
+    const dds::WeightsPlan plan = dds::PlanWeightsParts(env.weights.weights);
+    parts = plan.size();
+    for (uint32_t p = 0; p < plan.size(); ++p) {
+      dds::WeightsPartToWire(env.weights, plan, p, &w);
+      type.serialize(&w, &payload);
+      bytes += payload.length;
+    }
   }
-  state.counters["bytes/msg"] = payload.length;
-  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) * payload.length);
+  state.counters["parts/msg"] = static_cast<double>(parts);
+  state.SetBytesProcessed(bytes);
 }
 
+// An agent's side: deserialize every part and assemble the set (checksum included).
 void BM_WeightsReceive(benchmark::State& state) {
   Env& env = TheEnv();
   wire::Weights w;
   wire::WeightsPubSubType type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(8 << 20);
-  dds::ToWire(env.weights, &w);
-  type.serialize(&w, &payload);
-  for (auto _ : state) {
-    type.deserialize(&payload, &w);
-    auto m = dds::FromWire(w);  // includes the checksum check
-    if (!m.ok()) state.SkipWithError(m.message().c_str());
-    benchmark::DoNotOptimize(m);
+  const dds::WeightsPlan plan = dds::PlanWeightsParts(env.weights.weights);
+  std::vector<eprosima::fastrtps::rtps::SerializedPayload_t> payloads(plan.size());
+  int64_t set_bytes = 0;
+  for (uint32_t p = 0; p < plan.size(); ++p) {
+    payloads[p].reserve(2 << 20);
+    dds::WeightsPartToWire(env.weights, plan, p, &w);
+    type.serialize(&w, &payloads[p]);
+    set_bytes += payloads[p].length;
   }
-  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) * payload.length);
+  dds::WeightsAssembler assembler;
+  for (auto _ : state) {
+    std::optional<Result<WeightsMsg>> whole;
+    for (auto& payload : payloads) {
+      type.deserialize(&payload, &w);
+      whole = assembler.Add(w);
+    }
+    if (!whole || !whole->ok()) state.SkipWithError("the set did not assemble");
+    benchmark::DoNotOptimize(whole);
+  }
+  state.counters["bytes/msg"] = static_cast<double>(set_bytes);
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) * set_bytes);
 }
 
 void BM_WeightsChecksum(benchmark::State& state) {

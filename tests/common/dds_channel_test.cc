@@ -245,3 +245,57 @@ TEST(DdsChannel, LabelRequestWithAnUnknownDatasetIsRejected) {
 
 }  // namespace
 }  // namespace atena
+
+namespace atena {
+namespace {
+
+WeightsMsg BigWeights(uint64_t version) {
+  WeightsMsg m;
+  m.model_id = kSharedModelId;
+  m.learner_id = "learner";
+  m.epoch = 5;
+  m.weights.version = version;
+  // 1.8 MB, the deployed policy's Weights: several parts.
+  for (auto [rows, cols] : {std::pair{2000, 128}, {1024, 192}}) {
+    model::Mat<float> v(rows, cols);
+    for (int k = 0; k < v.size(); ++k) v.data()[k] = static_cast<float>((k * 7 + version) % 1001) * 1e-3f;
+    m.weights.names.push_back("w" + std::to_string(m.weights.names.size()));
+    m.weights.values.push_back(std::move(v));
+  }
+  m.checksum = WeightsChecksum(m.weights);
+  return m;
+}
+
+// Weights travel as parts and arrive whole; a reader that joins late gets the latest complete
+// set from the writer's history (TRANSIENT_LOCAL, depth = the most parts a set may have).
+TEST(DdsChannel, WeightsArriveWholeAndALateReaderGetsTheLatestSet) {
+  ASSERT_GT(dds::PlanWeightsParts(BigWeights(1).weights).size(), 1u);
+  auto a = MakeNode(kDomainBase + 2, "learner");
+  auto b = MakeNode(kDomainBase + 2, "agent");
+  ASSERT_TRUE(a && b);
+  auto w = dds::DdsWriter<WeightsMsg>::Create(a.get());
+  auto r = dds::DdsReader<WeightsMsg>::Create(b.get());
+  ASSERT_TRUE(w.ok() && r.ok());
+  AwaitMatch(*w, *r);
+  for (uint64_t v : {1u, 2u}) {
+    ASSERT_TRUE((*w)->Write(BigWeights(v)).ok());
+    auto got = TakeFor<WeightsMsg>(*r, 1, 10.0);
+    ASSERT_EQ(got.size(), 1u) << "v" << v;
+    EXPECT_EQ(got[0].value.weights.version, v);
+    EXPECT_EQ(got[0].value.checksum, BigWeights(v).checksum);
+    EXPECT_EQ(got[0].value.weights.values[1], BigWeights(v).weights.values[1]);
+  }
+  EXPECT_EQ((*r)->rejected(), 0);
+  auto c = MakeNode(kDomainBase + 2, "late agent");
+  ASSERT_TRUE(c);
+  auto late = dds::DdsReader<WeightsMsg>::Create(c.get());
+  ASSERT_TRUE(late.ok());
+  auto got = TakeFor<WeightsMsg>(*late, 1, 10.0);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].value.weights.version, 2u);
+  EXPECT_EQ(got[0].value.checksum, BigWeights(2).checksum);
+  EXPECT_TRUE(TakeFor<WeightsMsg>(*late, 1, 0.5).empty()) << "v1 must not follow";
+}
+
+}  // namespace
+}  // namespace atena

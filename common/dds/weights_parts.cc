@@ -1,0 +1,189 @@
+#include "common/dds/weights_parts.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace atena::dds {
+
+namespace {
+constexpr size_t kMaxTensorsPerSet = 4096;
+// A tensor's declared size is checked against what its slices carry before anything is
+// allocated, so a hostile total_rows cannot make the reader reserve gigabytes.
+
+bool AllFinite(const std::vector<float>& v) {
+  return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
+}
+
+std::string Who(const wire::Weights& w) {
+  return "Weights '" + w.model_id() + "' v" + std::to_string(w.version()) + " part " +
+         std::to_string(w.part()) + "/" + std::to_string(w.parts());
+}
+
+Status CheckPart(const wire::Weights& w) {
+  if (w.schema_version() != kWireSchemaVersion)
+    return Status::Error("Weights has wire schema " + std::to_string(w.schema_version()) +
+                         " (this build speaks " + std::to_string(kWireSchemaVersion) + ")");
+  const std::string who = Who(w);
+  if (w.model_id().empty()) return Status::Error(who + ": empty model_id");
+  if (w.parts() == 0 || w.parts() > kMaxWeightsParts) return Status::Error(who + ": bad part count");
+  if (w.part() >= w.parts()) return Status::Error(who + ": part index out of range");
+  if (w.tensors().size() > kMaxTensorsPerSet) return Status::Error(who + ": too many tensors");
+  for (const auto& t : w.tensors()) {
+    if (static_cast<uint64_t>(t.rows()) * t.cols() != t.values().size())
+      return Status::Error(who + ": tensor " + t.name() + " is not rows×cols");
+    if (static_cast<uint64_t>(t.row_offset()) + t.rows() > t.total_rows())
+      return Status::Error(who + ": tensor " + t.name() + " slice lies outside its rows");
+    if (!AllFinite(t.values())) return Status::Error(who + ": tensor " + t.name() + " is not finite");
+  }
+  return Status::Ok();
+}
+
+// The parts of one set, in order, as whole tensors (slices must follow each other row by row).
+Result<WeightsMsg> Join(const std::vector<std::optional<wire::Weights>>& parts) {
+  const wire::Weights& first = *parts.front();
+  const std::string who = "Weights '" + first.model_id() + "' v" + std::to_string(first.version());
+  // Pass 1: the layout, without allocating.
+  struct Layout {
+    std::string name;
+    uint32_t cols = 0, total_rows = 0, filled = 0;
+  };
+  std::vector<Layout> layout;
+  std::vector<size_t> target;  // per slice, in order: its tensor in `layout`
+  for (const auto& p : parts)
+    for (const auto& t : p->tensors()) {
+      const bool continues = !layout.empty() && layout.back().name == t.name() &&
+                             layout.back().filled < layout.back().total_rows &&
+                             t.row_offset() == layout.back().filled;
+      if (continues) {
+        if (t.cols() != layout.back().cols || t.total_rows() != layout.back().total_rows)
+          return Status::Error(who + ": slices of tensor " + t.name() + " disagree on its shape");
+        layout.back().filled += t.rows();
+        target.push_back(layout.size() - 1);
+        continue;
+      }
+      if (!layout.empty() && layout.back().filled != layout.back().total_rows)
+        return Status::Error(who + ": tensor " + layout.back().name + " is missing rows");
+      if (t.row_offset() != 0)
+        return Status::Error(who + ": tensor " + t.name() + " does not start at row 0");
+      if (layout.size() >= kMaxTensorsPerSet) return Status::Error(who + ": too many tensors");
+      layout.push_back({t.name(), t.cols(), t.total_rows(), t.rows()});
+      target.push_back(layout.size() - 1);
+    }
+  if (!layout.empty() && layout.back().filled != layout.back().total_rows)
+    return Status::Error(who + ": tensor " + layout.back().name + " is missing rows");
+  // Pass 2: copy (pass 1 checked that the slices cover every row of every tensor once).
+  WeightsMsg m;
+  m.model_id = first.model_id();
+  m.learner_id = first.learner_id();
+  m.epoch = first.epoch();
+  m.weights.version = first.version();
+  m.checksum = first.checksum();
+  for (const auto& l : layout) {
+    m.weights.names.push_back(l.name);
+    m.weights.values.emplace_back(l.total_rows, l.cols);
+  }
+  size_t k = 0;
+  for (const auto& p : parts)
+    for (const auto& t : p->tensors()) {
+      model::Mat<float>& dst = m.weights.values[target[k++]];
+      if (!t.values().empty())
+        std::memcpy(dst.data() + static_cast<size_t>(t.row_offset()) * t.cols(), t.values().data(),
+                    sizeof(float) * t.values().size());
+    }
+  if (WeightsChecksum(m.weights) != m.checksum) return Status::Error(who + ": checksum mismatch");
+  return m;
+}
+}  // namespace
+
+WeightsPlan PlanWeightsParts(const WeightsUpdate& w, size_t budget_floats) {
+  budget_floats = std::max<size_t>(budget_floats, 1);
+  WeightsPlan plan(1);
+  size_t room = budget_floats;
+  for (size_t i = 0; i < w.values.size(); ++i) {
+    const auto& v = w.values[i];
+    const size_t rows = static_cast<size_t>(v.rows()), cols = static_cast<size_t>(v.cols());
+    if (rows == 0 || cols == 0) {
+      plan.back().push_back({i, 0, static_cast<uint32_t>(rows)});
+      continue;
+    }
+    size_t r = 0;
+    while (r < rows) {
+      if (room < cols && !plan.back().empty()) {
+        plan.emplace_back();
+        room = budget_floats;
+      }
+      const size_t take = std::min(rows - r, std::max<size_t>(1, room / cols));
+      plan.back().push_back({i, static_cast<uint32_t>(r), static_cast<uint32_t>(take)});
+      room -= std::min(room, take * cols);
+      r += take;
+    }
+  }
+  return plan;
+}
+
+WeightsPlan PlanWeightsParts(const WeightsUpdate& w) {
+  size_t total = 0, widest_row = 0;
+  for (const auto& v : w.values) {
+    total += static_cast<size_t>(v.size());
+    widest_row = std::max(widest_row, static_cast<size_t>(v.cols()));
+  }
+  // Rows do not split, so a part can overshoot its budget by up to one row, once per tensor it
+  // starts: budget for that, then grow until the set fits.
+  size_t budget = std::max(kWeightsPartFloats, (total + kWeightsPartsPerSet - 1) / kWeightsPartsPerSet);
+  for (;;) {
+    WeightsPlan plan = PlanWeightsParts(w, budget);
+    if (plan.size() <= kWeightsPartsPerSet) return plan;
+    budget += std::max<size_t>(widest_row, budget / 8);
+  }
+}
+
+void WeightsPartToWire(const WeightsMsg& m, const WeightsPlan& plan, uint32_t part, wire::Weights* out) {
+  out->schema_version(kWireSchemaVersion);
+  out->model_id(m.model_id);
+  out->learner_id(m.learner_id);
+  out->epoch(m.epoch);
+  out->version(m.weights.version);
+  out->checksum(m.checksum);
+  out->part(part);
+  out->parts(static_cast<uint32_t>(plan.size()));
+  const auto& slices = plan[part];
+  out->tensors().resize(slices.size());
+  for (size_t k = 0; k < slices.size(); ++k) {
+    const WeightsSlice& s = slices[k];
+    const auto& v = m.weights.values[s.tensor];
+    wire::Tensor& t = out->tensors()[k];
+    t.name(m.weights.names[s.tensor]);
+    t.rows(s.rows);
+    t.cols(static_cast<uint32_t>(v.cols()));
+    t.row_offset(s.row_begin);
+    t.total_rows(static_cast<uint32_t>(v.rows()));
+    const float* from = v.data() + static_cast<size_t>(s.row_begin) * static_cast<size_t>(v.cols());
+    t.values().assign(from, from + static_cast<size_t>(s.rows) * static_cast<size_t>(v.cols()));
+  }
+}
+
+std::optional<Result<WeightsMsg>> WeightsAssembler::Add(const wire::Weights& part) {
+  if (Status st = CheckPart(part); !st.ok()) return Result<WeightsMsg>(st);
+  Set& s = sets_[part.model_id()];
+  const auto key = std::make_pair(part.epoch(), part.version());
+  const auto cur = std::make_pair(s.epoch, s.version);
+  if (!s.parts.empty() && key < cur) return std::nullopt;  // stale: a newer set is under way
+  if (s.parts.empty() || key != cur || s.checksum != part.checksum() || s.parts.size() != part.parts()) {
+    s = Set{};
+    s.epoch = part.epoch();
+    s.version = part.version();
+    s.checksum = part.checksum();
+    s.parts.resize(part.parts());
+  }
+  auto& slot = s.parts[part.part()];
+  if (!slot) ++s.have;
+  slot = part;  // a republished set: the same bytes again
+  if (s.have < s.parts.size()) return std::nullopt;
+  Result<WeightsMsg> whole = Join(s.parts);
+  s.parts.clear();  // handed out (or refused): a republish starts a new set
+  s.have = 0;
+  return whole;
+}
+
+}  // namespace atena::dds

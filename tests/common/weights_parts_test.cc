@@ -1,0 +1,180 @@
+// Weights as parts: a set split by the writer's plan comes back bit-identical from the parts in
+// any order; a tensor larger than a part is sliced by rows; no set is split wider than the
+// history depth; parts of an older set are ignored and a newer set replaces an unfinished one;
+// malformed parts and sets (overlapping or missing rows, bad counts, a lying total_rows, a wrong
+// checksum) are refused with a reason, never crash and never allocate what they claim.
+#include "common/dds/weights_parts.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <functional>
+#include <limits>
+#include <random>
+
+namespace atena::dds {
+namespace {
+
+WeightsMsg Make(std::vector<std::pair<int, int>> shapes, uint64_t version = 3, uint64_t epoch = 7) {
+  WeightsMsg m;
+  m.model_id = "shared";
+  m.learner_id = "learner";
+  m.epoch = epoch;
+  m.weights.version = version;
+  std::mt19937 rng(static_cast<uint32_t>(version * 31 + epoch));
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (size_t i = 0; i < shapes.size(); ++i) {
+    m.weights.names.push_back("t" + std::to_string(i));
+    model::Mat<float> v(shapes[i].first, shapes[i].second);
+    for (int k = 0; k < v.size(); ++k) v.data()[k] = u(rng);
+    m.weights.values.push_back(std::move(v));
+  }
+  m.checksum = WeightsChecksum(m.weights);
+  return m;
+}
+
+std::vector<wire::Weights> Parts(const WeightsMsg& m, const WeightsPlan& plan) {
+  std::vector<wire::Weights> out(plan.size());
+  for (uint32_t p = 0; p < plan.size(); ++p) WeightsPartToWire(m, plan, p, &out[p]);
+  return out;
+}
+
+void ExpectSame(const WeightsMsg& a, const WeightsMsg& b) {
+  EXPECT_EQ(a.model_id, b.model_id);
+  EXPECT_EQ(a.learner_id, b.learner_id);
+  EXPECT_EQ(a.epoch, b.epoch);
+  EXPECT_EQ(a.weights.version, b.weights.version);
+  EXPECT_EQ(a.checksum, b.checksum);
+  ASSERT_EQ(a.weights.names, b.weights.names);
+  for (size_t i = 0; i < a.weights.values.size(); ++i)
+    EXPECT_EQ(a.weights.values[i], b.weights.values[i]) << i;
+}
+
+TEST(WeightsParts, ASetSplitIntoPartsComesBackIdenticalInAnyOrder) {
+  // t1 (300×100 = 30,000 values) is larger than the 8,192-value budget: sliced by rows.
+  const WeightsMsg m = Make({{4, 5}, {300, 100}, {0, 16}, {1, 1}, {70, 64}});
+  const WeightsPlan plan = PlanWeightsParts(m.weights, 8192);
+  ASSERT_GE(plan.size(), 5u);
+  auto parts = Parts(m, plan);
+  for (const auto& p : parts) {
+    size_t values = 0;
+    for (const auto& t : p.tensors()) values += t.values().size();
+    EXPECT_LE(values, 8192u);
+  }
+  std::mt19937 rng(5);
+  for (int round = 0; round < 5; ++round) {
+    std::shuffle(parts.begin(), parts.end(), rng);
+    WeightsAssembler a;
+    for (size_t i = 0; i + 1 < parts.size(); ++i) EXPECT_FALSE(a.Add(parts[i]).has_value()) << i;
+    auto whole = a.Add(parts.back());
+    ASSERT_TRUE(whole.has_value());
+    ASSERT_TRUE(whole->ok()) << whole->message();
+    ExpectSame(**whole, m);
+  }
+}
+
+TEST(WeightsParts, TheWritersPlanNeverExceedsTheHistoryDepth) {
+  // ~1.8 MB, the deployed policy's size: 256 KiB parts.
+  const WeightsMsg deployed = Make({{2000, 128}, {128, 512}, {512, 128}, {64, 64}});
+  const WeightsPlan a = PlanWeightsParts(deployed.weights);
+  EXPECT_GT(a.size(), 1u);
+  EXPECT_LE(a.size(), kWeightsPartsPerSet);
+  // 16× larger: the parts grow instead of the count.
+  const WeightsMsg huge = Make({{32000, 128}, {100, 7}});
+  const WeightsPlan b = PlanWeightsParts(huge.weights);
+  EXPECT_LE(b.size(), kWeightsPartsPerSet);
+  WeightsAssembler as;
+  std::optional<Result<WeightsMsg>> whole;
+  for (const auto& p : Parts(huge, b)) whole = as.Add(p);
+  ASSERT_TRUE(whole && whole->ok());
+  ExpectSame(**whole, huge);
+  // An empty update is still one part.
+  WeightsMsg empty = Make({});
+  EXPECT_EQ(PlanWeightsParts(empty.weights).size(), 1u);
+  WeightsAssembler ae;
+  auto e = ae.Add(Parts(empty, PlanWeightsParts(empty.weights))[0]);
+  ASSERT_TRUE(e && e->ok());
+  EXPECT_TRUE((*e)->weights.names.empty());
+}
+
+TEST(WeightsParts, ANewerSetReplacesAnUnfinishedOneAndOlderPartsAreIgnored) {
+  const WeightsMsg v3 = Make({{100, 100}}, 3), v4 = Make({{100, 100}}, 4);
+  const WeightsPlan plan = PlanWeightsParts(v3.weights, 3000);
+  const auto p3 = Parts(v3, plan), p4 = Parts(v4, plan);
+  ASSERT_GE(p3.size(), 3u);
+  WeightsAssembler a;
+  EXPECT_FALSE(a.Add(p3[0]).has_value());
+  EXPECT_FALSE(a.Add(p4[0]).has_value());  // v4 starts: v3's parts are dropped
+  for (size_t i = 1; i < p3.size(); ++i) EXPECT_FALSE(a.Add(p3[i]).has_value()) << "stale v3 part " << i;
+  std::optional<Result<WeightsMsg>> whole;
+  for (size_t i = 1; i < p4.size(); ++i) whole = a.Add(p4[i]);
+  ASSERT_TRUE(whole && whole->ok());
+  ExpectSame(**whole, v4);
+  // A restarted learner: a new epoch outranks a higher version of the old one.
+  const WeightsMsg restarted = Make({{100, 100}}, 1, 8);
+  std::optional<Result<WeightsMsg>> r;
+  for (const auto& p : Parts(restarted, plan)) r = a.Add(p);
+  ASSERT_TRUE(r && r->ok());
+  EXPECT_EQ((*r)->epoch, 8u);
+  // The same set published again (a lagging agent) is handed out again.
+  std::optional<Result<WeightsMsg>> again;
+  for (const auto& p : Parts(restarted, plan)) again = a.Add(p);
+  ASSERT_TRUE(again && again->ok());
+}
+
+TEST(WeightsParts, MalformedPartsAndSetsAreRefusedWithAReason) {
+  const WeightsMsg m = Make({{10, 10}, {10, 10}});
+  const WeightsPlan plan = PlanWeightsParts(m.weights, 50);  // 4 parts, 2 per tensor
+  ASSERT_EQ(plan.size(), 4u);
+  const auto good = Parts(m, plan);
+  auto refused = [](WeightsAssembler* a, const std::vector<wire::Weights>& parts) -> std::string {
+    std::optional<Result<WeightsMsg>> r;
+    for (const auto& p : parts) {
+      r = a->Add(p);
+      if (r && !r->ok()) return r->message();
+    }
+    return r ? "assembled" : "incomplete";
+  };
+  struct Case {
+    const char* want;
+    std::function<void(std::vector<wire::Weights>*)> spoil;
+  };
+  const std::vector<Case> cases = {
+      {"schema", [](auto* p) { (*p)[1].schema_version(kWireSchemaVersion + 1); }},
+      {"empty model_id", [](auto* p) { (*p)[0].model_id(""); }},
+      {"bad part count", [](auto* p) { (*p)[2].parts(0); }},
+      {"part index out of range", [](auto* p) { (*p)[2].part(9); }},
+      {"not rows×cols", [](auto* p) { (*p)[1].tensors()[0].values().pop_back(); }},
+      {"outside its rows", [](auto* p) { (*p)[1].tensors()[0].row_offset(8); }},
+      {"not finite",
+       [](auto* p) { (*p)[3].tensors()[0].values()[0] = std::numeric_limits<float>::quiet_NaN(); }},
+      {"does not start at row 0", [](auto* p) { (*p)[0].tensors()[0].row_offset(3); }},
+      {"missing rows", [](auto* p) { (*p)[1].tensors()[0].name("t0x"); }},
+      {"disagree on its shape", [](auto* p) { (*p)[1].tensors()[0].total_rows(12); }},
+      {"checksum mismatch", [](auto* p) { (*p)[3].tensors()[0].values()[1] += 1.0f; }},
+      // A lying total_rows × 0 columns allocates nothing and is refused.
+      {"missing rows",
+       [](auto* p) {
+         for (auto& part : *p)
+           for (auto& t : part.tensors()) {
+             t.cols(0);
+             t.values().clear();
+             t.total_rows(4000000000u);
+           }
+       }},
+  };
+  for (const auto& c : cases) {
+    auto parts = good;
+    c.spoil(&parts);
+    WeightsAssembler a;
+    const std::string why = refused(&a, parts);
+    EXPECT_NE(why.find(c.want), std::string::npos) << "want '" << c.want << "', got '" << why << "'";
+    // The assembler is usable afterwards.
+    std::optional<Result<WeightsMsg>> r;
+    for (const auto& p : good) r = a.Add(p);
+    ASSERT_TRUE(r && r->ok()) << c.want << ": " << (r ? r->message() : "incomplete");
+  }
+}
+
+}  // namespace
+}  // namespace atena::dds
