@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <optional>
 #include <thread>
 
 #include "common/service/retry.h"
@@ -327,21 +328,42 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     }
   }
   TrajectoryMsg msg;
+  // The gap after an episode is closed when the next navigation starts (or the loop ends); what
+  // explains part of it (a backlog pause, the sync wait) is subtracted to give the stall.
+  std::optional<Clock::time_point> gap_from;
+  double gap_explained_ms = 0;
+  auto close_gap = [&](Clock::time_point now) {
+    if (!gap_from) return;
+    const double gap = MsBetween(*gap_from, now);
+    stats_.gap_ms.push_back(gap);
+    stats_.stall_ms.push_back(std::max(0.0, gap - gap_explained_ms));
+    stats_.max_stall_ms = std::max(stats_.max_stall_ms, stats_.stall_ms.back());
+    gap_from.reset();
+  };
   for (int i = first; i < n && !stop.load(); ++i) {
     const Episode& ep = *episodes[i];
-    const auto t_start = Clock::now();
+    const auto t_drain = Clock::now();
     DrainAcks();
     DrainWeights();  // between episodes: the newest complete weights, or none
-    while (static_cast<int>(outbox_->unacked()) >= options_.max_backlog && !stop.load()) {
+    stats_.weights_ms.push_back(MsBetween(t_drain, Clock::now()));
+    if (static_cast<int>(outbox_->unacked()) >= options_.max_backlog && !stop.load()) {
+      const auto t_pause = Clock::now();
       ++stats_.outbox_full_waits;  // bounded outbox: pause, never drop
-      wake_.WaitUntil(Clock::now() + std::chrono::milliseconds(100));
-      DrainAcks();
-      DrainWeights();
+      while (static_cast<int>(outbox_->unacked()) >= options_.max_backlog && !stop.load()) {
+        wake_.WaitUntil(Clock::now() + std::chrono::milliseconds(100));
+        DrainAcks();
+        DrainWeights();
+      }
+      stats_.backlog_ms.push_back(MsBetween(t_pause, Clock::now()));
+      gap_explained_ms += stats_.backlog_ms.back();
     }
     const auto t0 = Clock::now();
+    close_gap(t0);
     auto traj = core_->Navigate(ep);
     if (!traj.ok()) return traj.status();
     const auto t1 = Clock::now();
+    gap_from = t1;
+    gap_explained_ms = 0;
     stats_.nav_ms.push_back(MsBetween(t0, t1));
 
     const NavGraph* g = graphs_->find(ep.scan);
@@ -371,6 +393,7 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
       if (!st.ok()) return st.WithContext("recording episode " + ep.instr_id);
     }
     Enqueue({msg.episode_uid});
+    stats_.handoff_ms.push_back(MsBetween(t_pub, Clock::now()));
     ++stats_.episodes;
 
     if (options_.sync) {
@@ -383,16 +406,16 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
       }
       const auto t_done = Clock::now();
       stats_.wait_ms.push_back(MsBetween(t_pub, t_done));
+      gap_explained_ms += stats_.wait_ms.back();
       if (core_->version() != before)
         stats_.update_ms.push_back(MsBetween(t1, t_done));  // episode end → applied
     } else {
       stats_.wait_ms.push_back(0.0);
-      stats_.max_stall_ms =
-          std::max(stats_.max_stall_ms, MsBetween(t_start, Clock::now()) - MsBetween(t0, t1));
     }
     PublishStatus("ok", false);
     if (progress) progress(i + 1, n);
   }
+  close_gap(Clock::now());
   // Drain: wait (up to drain_timeout_s) for the learner to acknowledge everything; what is left
   // stays in the outbox for a resumed run.
   const auto drain_deadline = Clock::now() + Seconds(options_.drain_timeout_s);

@@ -70,18 +70,28 @@ struct AgentStats {
   long weights_stale = 0;     // older than what the agent runs
   long versions_skipped = 0;  // async: versions superseded before the agent looked
   long acks = 0, sync_timeouts = 0, publish_retries = 0;
-  long resent = 0;               // trajectories sent again (a new learner epoch)
-  long duplicate_acks = 0;       // the learner had the episode already
-  long outbox_full_waits = 0;    // episodes that waited for room in the outbox
-  long backlog_left = 0;         // unacknowledged at exit (kept in the outbox for --resume)
-  long resumed_at = 0;           // first episode navigated by this process
-  double max_stall_ms = 0;       // longest time an episode spent outside navigation (async)
+  long resent = 0;             // trajectories sent again (a new learner epoch)
+  long duplicate_acks = 0;     // the learner had the episode already
+  long outbox_full_waits = 0;  // episodes that waited for room in the outbox
+  long backlog_left = 0;       // unacknowledged at exit (kept in the outbox for --resume)
+  long resumed_at = 0;         // first episode navigated by this process
+  // The longest `stall_ms` (kept for the summaries that read it).
+  double max_stall_ms = 0;
   uint64_t initial_version = 0;  // weights version of the first episode
   bool unacknowledged = false;   // exited before the learner acknowledged every trajectory
   uint64_t version = 0;
   std::vector<double> nav_ms;     // per episode
   std::vector<double> wait_ms;    // sync: time blocked per episode (0 in async)
   std::vector<double> update_ms;  // sync: trajectory published → updated weights applied
+  // The navigation thread's time outside Navigate, one sample per episode: from the end of its
+  // navigation to the start of the next one's (or the end of the loop). "Async means never
+  // blocked" is about this time, so it is wall time, whatever spent it:
+  std::vector<double> gap_ms;      // all of it (sync: includes the wait for the update)
+  std::vector<double> stall_ms;    // gap_ms less backlog pauses and the sync wait: what no
+                                   // documented rule explains (the issue's "blocked" time)
+  std::vector<double> handoff_ms;  // handing the finished episode to the outbox and the sender
+  std::vector<double> weights_ms;  // reading acks and weights and applying new weights
+  std::vector<double> backlog_ms;  // one sample per pause at max_backlog (its whole length)
 };
 
 class AgentService {

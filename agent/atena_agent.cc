@@ -191,6 +191,13 @@ int main(int argc, char** argv) {
   out["nav_ms"] = atena::app::LatencyJson(s.nav_ms);
   out["wait_ms"] = atena::app::LatencyJson(s.wait_ms);
   out["update_ms"] = atena::app::LatencyJson(s.update_ms);
+  // The navigation thread between two navigations (see AgentStats): stall_ms is what the issue's
+  // "never blocked > 100 ms" bounds; a pause for a full outbox is reported on its own.
+  out["nav_thread_ms"] = {{"gap", atena::app::LatencyJson(s.gap_ms)},
+                          {"stall", atena::app::LatencyJson(s.stall_ms)},
+                          {"handoff", atena::app::LatencyJson(s.handoff_ms)},
+                          {"weights", atena::app::LatencyJson(s.weights_ms)},
+                          {"backlog_pause", atena::app::LatencyJson(s.backlog_ms)}};
   if (!preds->empty()) {
     auto eval = atena::Evaluate(ds->graphs, split, *preds, ds->objects_or_null());
     if (!eval.ok()) return Fail(eval.status());
