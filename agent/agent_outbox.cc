@@ -65,6 +65,14 @@ uint64_t StreamFingerprint(const std::vector<std::string>& instr_ids, const std:
 }
 
 AgentOutbox::~AgentOutbox() {
+  if (writer_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      writer_stop_ = true;
+    }
+    writer_cv_.notify_all();
+    writer_.join();  // after what was handed over is written: a clean exit loses nothing
+  }
   if (preds_fd_ >= 0) ::close(preds_fd_);
 }
 
@@ -162,7 +170,7 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
       if (!m.ok()) return m.status().WithContext(dir + "/outbox.log");
       const uint64_t uid = m->episode_uid;
       logged[m->episode_index] = PredictionOf(*m);
-      o->unacked_[uid] = std::move(m).value();
+      o->unacked_[uid] = Entry{std::make_shared<const TrajectoryMsg>(std::move(m).value()), true};
     } else if (r.type == kRecAcked) {
       o->unacked_.erase(GetU64(r.payload));
       ++o->acked_records_;
@@ -179,57 +187,195 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
   }
   if (::fdatasync(o->preds_fd_) != 0)
     return Status::IoError(preds_path + ": sync failed: " + std::strerror(errno));
+  // A kill -9 between an append and its sync leaves records that the page cache kept but no sync
+  // covered; they are about to be published (for the first time), so they must be durable first.
+  ATENA_RETURN_IF_ERROR(o->log_->Sync());
+  o->writer_ = std::thread([p = o.get()] { p->WriterLoop(); });
   return o;
 }
 
-Status AgentOutbox::Add(const TrajectoryMsg& m, const Prediction& p) {
-  unacked_[m.episode_uid] = m;
-  preds_.push_back(p);
-  if (dir_.empty()) return Status::Ok();
-  ATENA_RETURN_IF_ERROR(log_->Append(kRecTrajectory, EncodeTrajectory(m)));
-  ATENA_RETURN_IF_ERROR(log_->Sync());
-  // Not synced: until the outbox is compacted the trajectory above is the durable copy, and a
-  // start rebuilds a lost line from it (one fsync per episode instead of two).
-  return WriteAll(preds_fd_, PredictionsToJson({p})[0].dump() + "\n", dir_ + "/predictions.jsonl");
+// Crash consistency: why a kill -9 (or a power loss) at any point leaves a run that --resume
+// continues under the same ids without ever showing the learner two trajectories for one uid.
+//  - Published implies durable. The sender reads trajectories only through FindDurable and
+//    OnDurable, which see an episode only after the fdatasync covering its record returned OK.
+//    Open syncs what it recovered before anything is sent.
+//  - The durable episodes are a prefix of the handed-over ones. One thread appends, in hand-off
+//    order, and RecordLog recovers a valid prefix of what was appended; so a crash leaves
+//    episodes 0..k-1 for some k, and the resumed run navigates episode k next under
+//    EpisodeUid(run_id, k). Episodes k.. were never durable, hence never published: navigating
+//    them again (with other weights, so maybe another trajectory) under the same uid gives the
+//    learner its first and only trajectory for that uid.
+//  - predictions.jsonl is a prefix of the durable episodes. A line is written only after its
+//    trajectory's sync, in episode order; Open cuts a torn line and rebuilds missing lines from
+//    the log. Compaction drops only acknowledged trajectories (acknowledged implies published
+//    implies durable implies line written) and syncs the lines before dropping them.
+// Why a writer thread of the outbox's own and not the sender: the sender blocks for up to
+// publish_timeout_s on a full writer and indefinitely while no learner is matched; durability
+// bound to it would leave everything navigated during a learner outage lost to a kill, and the
+// backlog would hold non-durable episodes. Why append and sync both there (not append on the
+// navigation thread, sync here): RecordLog has one writer, and a write() into a file being
+// fdatasynced can wait for that sync (the inode lock, pages under writeback), the very block this
+// removes; the hand-off is a shared_ptr in a queue.
+void AgentOutbox::WriterLoop() {
+  std::unique_lock<std::mutex> lock(mu_);
+  for (;;) {
+    writer_cv_.wait(lock, [&] { return writer_stop_ || !pending_.empty() || !pending_acks_.empty(); });
+    if (pending_.empty() && pending_acks_.empty()) return;  // stopped, nothing left
+    std::vector<Pending> batch;
+    std::vector<uint64_t> acks;
+    batch.swap(pending_);
+    acks.swap(pending_acks_);
+    if (!failed_.ok()) {  // nothing after a failed sync can be trusted to become durable
+      idle_cv_.notify_all();
+      continue;
+    }
+    busy_ = true;
+    lock.unlock();
+    Status st = WriteBatch(batch, acks);
+    std::vector<uint64_t> durable;
+    bool compact = false;
+    std::vector<std::shared_ptr<const TrajectoryMsg>> keep;
+    lock.lock();
+    if (st.ok()) {
+      for (const auto& b : batch) {
+        auto it = unacked_.find(b.m->episode_uid);
+        if (it != unacked_.end()) it->second.durable = true;
+        durable.push_back(b.m->episode_uid);
+      }
+      // Not yet durable ones are not in the log yet: they are appended after the rewrite.
+      compact = acked_records_ >= 256 && acked_records_ > 4 * static_cast<long>(unacked_.size());
+      if (compact)
+        for (const auto& [uid, e] : unacked_)
+          if (e.durable) keep.push_back(e.m);
+    } else {
+      failed_ = st;
+    }
+    lock.unlock();
+    if (!durable.empty()) {
+      std::lock_guard<std::mutex> cb(cb_mu_);
+      if (on_durable_) on_durable_(durable);
+    }
+    if (compact) st = Compact(keep);
+    lock.lock();
+    if (!st.ok() && failed_.ok()) failed_ = st;
+    busy_ = false;
+    idle_cv_.notify_all();
+  }
 }
 
-Status AgentOutbox::MarkAcked(uint64_t uid) {
-  if (unacked_.erase(uid) == 0) return Status::Ok();
-  if (dir_.empty()) return Status::Ok();
-  ATENA_RETURN_IF_ERROR(log_->Append(kRecAcked, U64(uid)));
-  ++acked_records_;
-  if (acked_records_ >= 256 && acked_records_ > 4 * static_cast<long>(unacked_.size())) return Compact();
+Status AgentOutbox::WriteBatch(const std::vector<Pending>& batch, const std::vector<uint64_t>& acks) {
+  // Trajectories first: an acknowledgement taken with this batch may name one of them (it cannot
+  // have been published yet, but the log must not read "acked, then sent" either way).
+  for (const auto& b : batch) ATENA_RETURN_IF_ERROR(log_->Append(kRecTrajectory, EncodeTrajectory(*b.m)));
+  for (uint64_t uid : acks) {
+    ATENA_RETURN_IF_ERROR(log_->Append(kRecAcked, U64(uid)));
+    ++acked_records_;
+  }
+  if (batch.empty()) return Status::Ok();
+  std::function<void()> hook;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    hook = before_sync_hook_;
+  }
+  if (hook) hook();
+  ATENA_RETURN_IF_ERROR(log_->Sync());
+  // Not synced: until the outbox is compacted the trajectories above are the durable copies, and
+  // a start rebuilds a lost line from them (one fsync per batch instead of two).
+  std::string lines;
+  for (const auto& b : batch) lines += PredictionsToJson({b.p})[0].dump() + "\n";
+  return WriteAll(preds_fd_, lines, dir_ + "/predictions.jsonl");
+}
+
+Status AgentOutbox::Add(TrajectoryMsg m, const Prediction& p) {
+  auto shared = std::make_shared<const TrajectoryMsg>(std::move(m));
+  const uint64_t uid = shared->episode_uid;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!failed_.ok()) return failed_;
+    unacked_[uid] = Entry{shared, dir_.empty()};
+    if (!dir_.empty()) pending_.push_back(Pending{shared, p});
+  }
+  preds_.push_back(p);
+  if (!dir_.empty()) {
+    writer_cv_.notify_one();
+    return Status::Ok();
+  }
+  std::lock_guard<std::mutex> cb(cb_mu_);
+  if (on_durable_) on_durable_({uid});
   return Status::Ok();
 }
 
-Status AgentOutbox::Compact() {
+void AgentOutbox::SetOnDurable(std::function<void(const std::vector<uint64_t>&)> on_durable) {
+  std::lock_guard<std::mutex> cb(cb_mu_);
+  on_durable_ = std::move(on_durable);
+}
+
+void AgentOutbox::SetBeforeSyncHookForTest(std::function<void()> hook) {
+  std::lock_guard<std::mutex> lock(mu_);
+  before_sync_hook_ = std::move(hook);
+}
+
+Status AgentOutbox::MarkAcked(uint64_t uid) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (unacked_.erase(uid) == 0 || dir_.empty()) return Status::Ok();
+    if (!failed_.ok()) return failed_;
+    pending_acks_.push_back(uid);
+  }
+  writer_cv_.notify_one();
+  return Status::Ok();
+}
+
+Status AgentOutbox::Flush() {
+  std::unique_lock<std::mutex> lock(mu_);
+  idle_cv_.wait(lock, [&] {
+    return !failed_.ok() || dir_.empty() || (pending_.empty() && pending_acks_.empty() && !busy_);
+  });
+  return failed_;
+}
+
+Status AgentOutbox::Compact(const std::vector<std::shared_ptr<const TrajectoryMsg>>& keep) {
   // The trajectories dropped below are the durable copies of their predictions until now.
   if (::fdatasync(preds_fd_) != 0)
     return Status::IoError(dir_ + "/predictions.jsonl: sync failed: " + std::strerror(errno));
-  std::vector<LogRecord> keep;
-  keep.reserve(unacked_.size());
-  for (const auto& [uid, m] : unacked_) keep.push_back(LogRecord{kRecTrajectory, EncodeTrajectory(m)});
-  ATENA_RETURN_IF_ERROR(log_->Rewrite(keep));
+  std::vector<LogRecord> records;
+  records.reserve(keep.size());
+  for (const auto& m : keep) records.push_back(LogRecord{kRecTrajectory, EncodeTrajectory(*m)});
+  ATENA_RETURN_IF_ERROR(log_->Rewrite(records));
   acked_records_ = 0;
   return Status::Ok();
 }
 
 Status AgentOutbox::MarkFinished() {
   if (dir_.empty()) return Status::Ok();
+  ATENA_RETURN_IF_ERROR(Flush());
   run_json_["finished"] = true;
   return WriteFileAtomically(dir_ + "/run.json", run_json_.dump(2) + "\n");
 }
 
-const TrajectoryMsg* AgentOutbox::Find(uint64_t uid) const {
+bool AgentOutbox::IsUnacked(uint64_t uid) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return unacked_.count(uid) > 0;
+}
+
+std::shared_ptr<const TrajectoryMsg> AgentOutbox::FindDurable(uint64_t uid) const {
+  std::lock_guard<std::mutex> lock(mu_);
   auto it = unacked_.find(uid);
-  return it == unacked_.end() ? nullptr : &it->second;
+  return it == unacked_.end() || !it->second.durable ? nullptr : it->second.m;
 }
 
 std::vector<uint64_t> AgentOutbox::Unacked() const {
+  std::lock_guard<std::mutex> lock(mu_);
   std::vector<uint64_t> out;
   out.reserve(unacked_.size());
-  for (const auto& [uid, m] : unacked_) out.push_back(uid);
+  for (const auto& [uid, e] : unacked_)
+    if (e.durable) out.push_back(uid);
   return out;
+}
+
+size_t AgentOutbox::unacked() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return unacked_.size();
 }
 
 }  // namespace atena

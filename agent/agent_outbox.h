@@ -1,19 +1,30 @@
 // An agent's durable run: what survives a kill -9 so that a restarted agent (--resume) continues
-// at the next episode under the same episode ids and loses nothing it had done.
+// at the next episode under the same episode ids and loses nothing it had published.
 //   run.json           agent id, run id (the upper half of every episode uid), the stream's
 //                      fingerprint (a resumed run must stream the same episodes), episode count
 //   outbox.log         common/core/record_log.h: each finished trajectory (synced before it is
 //                      published), then an "acknowledged" record once the learner has it durably;
 //                      compacted when acknowledged records dominate
-//   predictions.jsonl  one prediction per finished episode, in order (atena-eval's entries)
+//   predictions.jsonl  one prediction per durable episode, in order (atena-eval's entries)
 // Without a directory the outbox lives in memory only (in-process runs, tests).
+//
+// The navigation thread never does I/O here: Add and MarkAcked only change memory and queue work
+// for the outbox's writer thread, which appends, fdatasyncs, writes the prediction lines, appends
+// acknowledgement records and compacts. A trajectory is handed to the sender (OnDurable,
+// FindDurable) only after the fdatasync that covers it returned OK. See agent_outbox.cc for why
+// this keeps a killed run consistent.
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
+#include <deque>
+#include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "common/core/record_log.h"
@@ -37,36 +48,76 @@ class AgentOutbox {
                                                    OutboxStart start);
   uint32_t run_id() const { return run_id_; }
   bool resumed() const { return resumed_; }
-  // Episodes finished so far (the next one to navigate is predictions().size()).
+  // Episodes handed over so far, durable or not (the next one to navigate is
+  // predictions().size()). Only the thread that calls Add may read it.
   const std::vector<Prediction>& predictions() const { return preds_; }
-  // Durably records a finished episode: the trajectory, then its prediction.
-  Status Add(const TrajectoryMsg& m, const Prediction& p);
-  // The learner has the episode durably: it need not be resent. Not synced (a lost mark costs one
-  // resend, which the learner answers as a duplicate).
+  // Hands a finished episode over; returns at once (no I/O). The writer thread makes it durable
+  // (the trajectory, then its prediction line) and then reports it to OnDurable. Fails only with
+  // the writer's sticky error (then nothing handed over since is durable: the run must stop).
+  Status Add(TrajectoryMsg m, const Prediction& p);
+  // Called with the uids that just became durable, in episode order, on the writer thread (in
+  // memory: at once, on the caller's). Replaced (or cleared with {}) safely at any time: a call in
+  // progress finishes first.
+  void SetOnDurable(std::function<void(const std::vector<uint64_t>&)> on_durable);
+  // The learner has the episode durably: it need not be resent. The record is written by the
+  // writer thread, not synced (a lost mark costs one resend, answered as a duplicate).
   Status MarkAcked(uint64_t uid);
-  bool IsUnacked(uint64_t uid) const { return unacked_.count(uid) > 0; }
-  const TrajectoryMsg* Find(uint64_t uid) const;
-  // Unacknowledged episode uids, oldest first.
+  bool IsUnacked(uint64_t uid) const;
+  // The trajectory, while it is durable and unacknowledged; null otherwise (also while it is not
+  // yet durable: it must not be published before).
+  std::shared_ptr<const TrajectoryMsg> FindDurable(uint64_t uid) const;
+  // Durable unacknowledged episode uids, oldest first.
   std::vector<uint64_t> Unacked() const;
-  size_t unacked() const { return unacked_.size(); }
+  // Unacknowledged episodes, durable or not (what the backlog bound counts).
+  size_t unacked() const;
   const std::string& dir() const { return dir_; }
+  // Waits until everything handed over is durable and every acknowledgement record is written;
+  // the writer's sticky error if that failed.
+  Status Flush();
   // Every episode is done and acknowledged: the next start begins a new run (this one is moved
   // to <dir>.previous).
   Status MarkFinished();
+  // Tests: runs on the writer thread after a batch is appended and before its fdatasync (a slow
+  // disk, or a kill between the append and the sync).
+  void SetBeforeSyncHookForTest(std::function<void()> hook);
 
  private:
+  struct Entry {
+    std::shared_ptr<const TrajectoryMsg> m;
+    bool durable = false;
+  };
+  struct Pending {
+    std::shared_ptr<const TrajectoryMsg> m;
+    Prediction p;
+  };
   AgentOutbox() = default;
-  Status Compact();
+  void WriterLoop();
+  // Writer thread, no lock held: one batch made durable (acks, trajectories, sync, lines).
+  Status WriteBatch(const std::vector<Pending>& batch, const std::vector<uint64_t>& acks);
+  Status Compact(const std::vector<std::shared_ptr<const TrajectoryMsg>>& keep);
 
   std::string dir_;
   uint32_t run_id_ = 0;
   bool resumed_ = false;
+  nlohmann::json run_json_;
+  std::vector<Prediction> preds_;  // the Add caller's thread only
+  // The files: the writer thread only, once Open has returned.
   std::unique_ptr<RecordLog> log_;
   int preds_fd_ = -1;
-  std::vector<Prediction> preds_;
-  std::map<uint64_t, TrajectoryMsg> unacked_;  // uid order = episode order within a run
-  long acked_records_ = 0;                     // in the log since the last compaction
-  nlohmann::json run_json_;
+  long acked_records_ = 0;  // in the log since the last compaction
+
+  mutable std::mutex mu_;  // guards what follows; never held during I/O
+  std::condition_variable writer_cv_, idle_cv_;
+  std::map<uint64_t, Entry> unacked_;  // uid order = episode order within a run
+  std::vector<Pending> pending_;       // handed over, not yet taken by the writer
+  std::vector<uint64_t> pending_acks_;
+  bool busy_ = false;  // the writer is working on a batch taken from the queues
+  bool writer_stop_ = false;
+  Status failed_;  // sticky
+  std::function<void()> before_sync_hook_;
+  std::mutex cb_mu_;  // held while OnDurable runs, so a replaced callback is never called after
+  std::function<void(const std::vector<uint64_t>&)> on_durable_;
+  std::thread writer_;
 
  public:
   ~AgentOutbox();

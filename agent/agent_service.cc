@@ -44,9 +44,12 @@ AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentP
   ports_.weights->SetNotify([this] { wake_.Poke(); });
   ports_.acks->SetNotify([this] { wake_.Poke(); });
   sender_ = std::thread([this] { SenderLoop(); });
+  // Only durable trajectories are published: the outbox reports each once its sync returned.
+  outbox_->SetOnDurable([this](const std::vector<uint64_t>& uids) { Enqueue(uids); });
 }
 
 AgentService::~AgentService() {
+  outbox_->SetOnDurable({});  // the outbox outlives the service
   {
     std::lock_guard<std::mutex> lock(mu_);
     sender_stop_ = true;
@@ -69,17 +72,18 @@ void AgentService::Enqueue(const std::vector<uint64_t>& uids) {
 
 void AgentService::SenderLoop() {
   for (;;) {
-    TrajectoryMsg m;
+    std::shared_ptr<const TrajectoryMsg> found;
     {
       std::unique_lock<std::mutex> lock(mu_);
       cv_.wait(lock, [&] { return sender_stop_ || !send_q_.empty(); });
       if (sender_stop_) return;
       const uint64_t uid = send_q_.front();
       send_q_.pop_front();
-      const TrajectoryMsg* found = outbox_->Find(uid);
-      if (found == nullptr) continue;  // acknowledged meanwhile
-      m = *found;
+      // Null when acknowledged meanwhile, or not yet durable (then OnDurable queues it again).
+      found = outbox_->FindDurable(uid);
+      if (found == nullptr) continue;
     }
+    TrajectoryMsg m = *found;
     m.sent_ns = static_cast<uint64_t>(
         std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count());
     // A full writer (learner behind) or none matched: keep trying, the sample stays in the outbox
@@ -103,14 +107,14 @@ void AgentService::SenderLoop() {
       while (ports_.trajectories->matched() == 0 && !sender_abort_.load()) {
         {
           std::lock_guard<std::mutex> lock(mu_);
-          if (outbox_->Find(m.episode_uid) == nullptr) break;
+          if (!outbox_->IsUnacked(m.episode_uid)) break;
           unsent_.insert(m.episode_uid);
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
       }
       {
         std::lock_guard<std::mutex> lock(mu_);
-        if (outbox_->Find(m.episode_uid) == nullptr) break;
+        if (!outbox_->IsUnacked(m.episode_uid)) break;
         unsent_.erase(m.episode_uid);
       }
     }
@@ -201,17 +205,14 @@ void AgentService::DrainAcks() {
     const AckMsg& a = r->value().value;
     if (a.agent_id != options_.agent_id) continue;
     OnEpoch(a.learner_epoch);
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      // Another run of this agent id (an older one, or a process refused at start): not ours.
-      if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id()) continue;
-      // Sync: a "pending" ack (durable, waiting for a label) does not end the episode; if the
-      // learner restarts before the final ack reaches us, resending it is how we ask again (the
-      // learner answers a done episode with its stored result).
-      if (!a.pending || !options_.sync) {
-        Status st = outbox_->MarkAcked(a.episode_uid);
-        if (!st.ok()) spdlog::warn("{}: outbox: {}", options_.agent_id, st.message());
-      }
+    // Another run of this agent id (an older one, or a process refused at start): not ours.
+    if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id()) continue;
+    // Sync: a "pending" ack (durable, waiting for a label) does not end the episode; if the
+    // learner restarts before the final ack reaches us, resending it is how we ask again (the
+    // learner answers a done episode with its stored result).
+    if (!a.pending || !options_.sync) {
+      Status st = outbox_->MarkAcked(a.episode_uid);  // memory only: the outbox writes it
+      if (!st.ok()) spdlog::warn("{}: outbox: {}", options_.agent_id, st.message());
     }
     ++stats_.acks;
     if (a.duplicate) ++stats_.duplicate_acks;
@@ -310,24 +311,13 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
   if (outbox_->unacked() > 0) {
     DrainWeights();
     if (epoch_seen_ == 0) {  // no learner epoch yet: send now, a learner's epoch resends again
-      std::vector<uint64_t> all;
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        all = outbox_->Unacked();
-      }
-      Enqueue(all);
+      Enqueue(outbox_->Unacked());
     }
     if (options_.sync) {
-      std::vector<uint64_t> wait;
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        wait = outbox_->Unacked();
-      }
-      for (uint64_t uid : wait)
+      for (uint64_t uid : outbox_->Unacked())
         if (!AwaitUpdate(uid, stop) && !stop.load()) ++stats_.sync_timeouts;
     }
   }
-  TrajectoryMsg msg;
   // The gap after an episode is closed when the next navigation starts (or the loop ends); what
   // explains part of it (a backlog pause, the sync wait) is subtracted to give the stall.
   std::optional<Clock::time_point> gap_from;
@@ -367,6 +357,7 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     stats_.nav_ms.push_back(MsBetween(t0, t1));
 
     const NavGraph* g = graphs_->find(ep.scan);
+    TrajectoryMsg msg;
     msg.agent_id = options_.agent_id;
     msg.model_id = options_.model_id;
     msg.episode_uid = EpisodeUid(outbox_->run_id(), static_cast<uint64_t>(i));
@@ -387,18 +378,16 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     p.trajectory = msg.path_ids;
     p.pred_obj_id = msg.traj.pred_obj_id;
     const auto t_pub = Clock::now();
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      Status st = outbox_->Add(msg, p);
-      if (!st.ok()) return st.WithContext("recording episode " + ep.instr_id);
-    }
-    Enqueue({msg.episode_uid});
+    const uint64_t uid = msg.episode_uid;
+    // A hand-off, no I/O: the outbox's writer makes it durable, then the sender publishes it.
+    if (Status st = outbox_->Add(std::move(msg), p); !st.ok())
+      return st.WithContext("recording episode " + ep.instr_id);
     stats_.handoff_ms.push_back(MsBetween(t_pub, Clock::now()));
     ++stats_.episodes;
 
     if (options_.sync) {
       const uint64_t before = core_->version();
-      if (!AwaitUpdate(msg.episode_uid, stop)) {
+      if (!AwaitUpdate(uid, stop)) {
         if (stop.load()) break;
         ++stats_.sync_timeouts;
         spdlog::warn("{}: no update for episode {} within {} s; going on with v{}", options_.agent_id,
@@ -416,6 +405,9 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     if (progress) progress(i + 1, n);
   }
   close_gap(Clock::now());
+  // What was navigated is made durable before the drain and before a stop returns (a clean stop
+  // loses nothing; a kill loses only what was never published).
+  if (Status st = outbox_->Flush(); !st.ok()) return st.WithContext("outbox");
   // Drain: wait (up to drain_timeout_s) for the learner to acknowledge everything; what is left
   // stays in the outbox for a resumed run.
   const auto drain_deadline = Clock::now() + Seconds(options_.drain_timeout_s);

@@ -145,7 +145,7 @@ class AgentService {
   uint64_t epoch_seen_ = 0;     // newest learner epoch seen (weights or acks)
   Heartbeat heartbeat_;
   std::map<std::string, WeightsMsg> other_weights_;
-  // The sender thread: writes queued trajectories (copied from the outbox under mu_).
+  // The sender thread: writes queued trajectories (durable ones, read from the outbox).
   std::mutex mu_;
   std::condition_variable cv_;
   std::deque<uint64_t> send_q_;

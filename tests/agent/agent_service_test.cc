@@ -1,0 +1,111 @@
+// The agent role's navigation thread in async mode never waits for the disk: with every outbox
+// fdatasync taking 150 ms, no gap between two navigations comes near it, while every trajectory
+// a reader receives was already durable, and the run ends with all of them durable.
+#include "agent/agent_service.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include "common/nav/dataset.h"
+#include "common/nav/experiment.h"
+#include "common/nav/observation.h"
+#include "common/service/channel.h"
+#include "common/service/local_channel.h"
+#include "common/world/dataset_writer.h"
+#include "common/world/world_generator.h"
+#include "tests/support/test_util.h"
+
+namespace atena {
+namespace {
+
+// The learner's side of the trajectory topic: notes whether each sample was durable when written.
+struct PublishedCheck final : Writer<TrajectoryMsg> {
+  explicit PublishedCheck(const AgentOutbox* o) : outbox(o) {}
+  Status Write(const TrajectoryMsg& m) override {
+    ++written;
+    if (outbox->FindDurable(m.episode_uid) == nullptr) ++not_durable;
+    return Status::Ok();
+  }
+  int matched() const override { return 1; }
+  Status Flush(double) override { return Status::Ok(); }
+  const AgentOutbox* outbox;
+  std::atomic<int> written{0}, not_durable{0};
+};
+
+TEST(AgentService, AsyncNavigationDoesNotWaitForTheOutboxSync) {
+  testing::TempDir dir;
+  world::WorldOptions wo;
+  wo.train_houses = 1;
+  wo.unseen_houses = 2;
+  wo.r2r = {2, 1, 6};
+  wo.reverie = {1, 1, 1};
+  wo.write_meta = false;
+  auto w = world::GenerateWorld(wo);
+  ASSERT_TRUE(w.ok()) << w.message();
+  ASSERT_TRUE(world::WriteWorld(*w, dir.file("world"), true).ok());
+  auto ds = LoadDataset(WorldSpec(dir.file("world"), Task::kR2R, {"val_unseen"}));
+  ASSERT_TRUE(ds.ok()) << ds.message();
+  const EpisodeSet& split = *ds->split("val_unseen");
+  std::vector<std::string> texts;
+  for (const auto& e : split.episodes) texts.push_back(e.instruction);
+  Tokenizer tok = Tokenizer::Build(texts, 1);
+  ObservationEncoder enc(nullptr, 8);
+  model::PolicyConfig c;
+  c.dim = 16;
+  c.num_heads = 2;
+  c.ffn_dim = 32;
+  c.vocab_size = tok.vocab_size();
+  c.candidate_dim = enc.feature_dim();
+  model::Policy<float> policy(c);
+  AgentCore core(policy, NavContext{&enc, &tok}, &ds->graphs);
+  std::vector<const Episode*> stream;
+  for (size_t i = 0; i < 12 && i < split.episodes.size(); ++i) stream.push_back(&split.episodes[i]);
+  ASSERT_GE(stream.size(), 10u);
+
+  auto outbox = AgentOutbox::Open(dir.file("agent-1"), "agent-1", 1, static_cast<long>(stream.size()),
+                                  OutboxStart::kFresh);
+  ASSERT_TRUE(outbox.ok()) << outbox.message();
+  AgentOutbox* o = outbox->get();
+  std::atomic<int> syncs{0};
+  o->SetBeforeSyncHookForTest([&] {
+    ++syncs;
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a slow disk
+  });
+  PublishedCheck published(o);
+  LocalTopic<WeightsMsg> weights;
+  LocalTopic<AckMsg> acks;
+  AgentPorts ports{&published, weights.NewReader(), acks.NewReader(), nullptr, nullptr};
+
+  AgentOptions ao;
+  ao.sync = false;
+  ao.drain_timeout_s = 0;  // no learner acknowledges: the trajectories stay in the outbox
+  ao.unique_check_s = 0;
+  std::atomic<bool> stop{false};
+  std::vector<Prediction> preds;
+  {
+    AgentService agent(&core, &ds->graphs, ports, ao, o);
+    auto r = agent.Run(stream, stop);
+    ASSERT_TRUE(r.ok()) << r.message();
+    preds = *r;
+    const AgentStats& s = agent.stats();
+    ASSERT_EQ(s.stall_ms.size(), stream.size());
+    const double longest = *std::max_element(s.stall_ms.begin(), s.stall_ms.end());
+    EXPECT_LT(longest, 100.0) << "the navigation thread waited for a 150 ms fdatasync";
+    EXPECT_EQ(s.max_stall_ms, longest);
+    EXPECT_LT(*std::max_element(s.handoff_ms.begin(), s.handoff_ms.end()), 50.0);
+    EXPECT_TRUE(s.backlog_ms.empty());
+  }
+  EXPECT_GE(syncs.load(), 1);
+  EXPECT_EQ(preds.size(), stream.size());
+  // Run returned only once everything was durable: all of it is publishable now.
+  EXPECT_EQ(o->Unacked().size(), stream.size());
+  EXPECT_EQ(published.not_durable.load(), 0) << "a trajectory was published before its sync";
+  EXPECT_GT(published.written.load(), 0);
+}
+
+}  // namespace
+}  // namespace atena
