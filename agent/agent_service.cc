@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <fstream>
 #include <optional>
 #include <thread>
 
@@ -15,6 +16,17 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double MsBetween(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
+}
+// This thread's time on a CPU and waiting in a run queue, in ms (Linux schedstat); what is left of
+// a wall-time gap is time the thread could not run at all: blocked. Empty where unreadable.
+struct SchedMs {
+  double run = 0, queued = 0;
+};
+std::optional<SchedMs> ThreadSched() {
+  std::ifstream f("/proc/thread-self/schedstat");
+  unsigned long long run = 0, queued = 0;
+  if (!(f >> run >> queued)) return std::nullopt;
+  return SchedMs{static_cast<double>(run) / 1e6, static_cast<double>(queued) / 1e6};
 }
 Clock::duration Seconds(double s) {
   return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
@@ -321,6 +333,7 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
   // The gap after an episode is closed when the next navigation starts (or the loop ends); what
   // explains part of it (a backlog pause, the sync wait) is subtracted to give the stall.
   std::optional<Clock::time_point> gap_from;
+  std::optional<SchedMs> sched_from;
   double gap_explained_ms = 0;
   auto close_gap = [&](Clock::time_point now) {
     if (!gap_from) return;
@@ -328,6 +341,12 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     stats_.gap_ms.push_back(gap);
     stats_.stall_ms.push_back(std::max(0.0, gap - gap_explained_ms));
     stats_.max_stall_ms = std::max(stats_.max_stall_ms, stats_.stall_ms.back());
+    if (auto sched = ThreadSched(); sched && sched_from) {
+      const double queued = sched->queued - sched_from->queued;
+      stats_.cpu_wait_ms.push_back(queued);
+      stats_.blocked_ms.push_back(
+          std::max(0.0, stats_.stall_ms.back() - (sched->run - sched_from->run) - queued));
+    }
     gap_from.reset();
   };
   for (int i = first; i < n && !stop.load(); ++i) {
@@ -353,6 +372,7 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     if (!traj.ok()) return traj.status();
     const auto t1 = Clock::now();
     gap_from = t1;
+    sched_from = ThreadSched();
     gap_explained_ms = 0;
     stats_.nav_ms.push_back(MsBetween(t0, t1));
 

@@ -92,6 +92,11 @@ struct AgentStats {
   std::vector<double> handoff_ms;  // handing the finished episode to the outbox and the sender
   std::vector<double> weights_ms;  // reading acks and weights and applying new weights
   std::vector<double> backlog_ms;  // one sample per pause at max_backlog (its whole length)
+  // Of stall_ms (Linux, from the thread's schedstat): time runnable but waiting for a CPU (a
+  // loaded machine), and what is left once that and the thread's own CPU time are taken off:
+  // time it could not run at all (a lock, I/O, a blocking call).
+  std::vector<double> cpu_wait_ms;
+  std::vector<double> blocked_ms;
 };
 
 class AgentService {

@@ -197,7 +197,9 @@ int main(int argc, char** argv) {
                           {"stall", atena::app::LatencyJson(s.stall_ms)},
                           {"handoff", atena::app::LatencyJson(s.handoff_ms)},
                           {"weights", atena::app::LatencyJson(s.weights_ms)},
-                          {"backlog_pause", atena::app::LatencyJson(s.backlog_ms)}};
+                          {"backlog_pause", atena::app::LatencyJson(s.backlog_ms)},
+                          {"stall_cpu_wait", atena::app::LatencyJson(s.cpu_wait_ms)},
+                          {"stall_blocked", atena::app::LatencyJson(s.blocked_ms)}};
   if (!preds->empty()) {
     auto eval = atena::Evaluate(ds->graphs, split, *preds, ds->objects_or_null());
     if (!eval.ok()) return Fail(eval.status());

@@ -98,6 +98,9 @@ TEST(AgentService, AsyncNavigationDoesNotWaitForTheOutboxSync) {
     EXPECT_EQ(s.max_stall_ms, longest);
     EXPECT_LT(*std::max_element(s.handoff_ms.begin(), s.handoff_ms.end()), 50.0);
     EXPECT_TRUE(s.backlog_ms.empty());
+    if (!s.blocked_ms.empty()) {  // Linux: the thread could run all along
+      EXPECT_LT(*std::max_element(s.blocked_ms.begin(), s.blocked_ms.end()), 100.0);
+    }
   }
   EXPECT_GE(syncs.load(), 1);
   EXPECT_EQ(preds.size(), stream.size());
