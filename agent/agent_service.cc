@@ -3,6 +3,8 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <fstream>
+#include <optional>
 #include <thread>
 
 #include "common/service/retry.h"
@@ -14,6 +16,17 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double MsBetween(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
+}
+// This thread's time on a CPU and waiting in a run queue, in ms (Linux schedstat); what is left of
+// a wall-time gap is time the thread could not run at all: blocked. Empty where unreadable.
+struct SchedMs {
+  double run = 0, queued = 0;
+};
+std::optional<SchedMs> ThreadSched() {
+  std::ifstream f("/proc/thread-self/schedstat");
+  unsigned long long run = 0, queued = 0;
+  if (!(f >> run >> queued)) return std::nullopt;
+  return SchedMs{static_cast<double>(run) / 1e6, static_cast<double>(queued) / 1e6};
 }
 Clock::duration Seconds(double s) {
   return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
@@ -43,9 +56,12 @@ AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentP
   ports_.weights->SetNotify([this] { wake_.Poke(); });
   ports_.acks->SetNotify([this] { wake_.Poke(); });
   sender_ = std::thread([this] { SenderLoop(); });
+  // Only durable trajectories are published: the outbox reports each once its sync returned.
+  outbox_->SetOnDurable([this](const std::vector<uint64_t>& uids) { Enqueue(uids); });
 }
 
 AgentService::~AgentService() {
+  outbox_->SetOnDurable({});  // the outbox outlives the service
   {
     std::lock_guard<std::mutex> lock(mu_);
     sender_stop_ = true;
@@ -68,17 +84,18 @@ void AgentService::Enqueue(const std::vector<uint64_t>& uids) {
 
 void AgentService::SenderLoop() {
   for (;;) {
-    TrajectoryMsg m;
+    std::shared_ptr<const TrajectoryMsg> found;
     {
       std::unique_lock<std::mutex> lock(mu_);
       cv_.wait(lock, [&] { return sender_stop_ || !send_q_.empty(); });
       if (sender_stop_) return;
       const uint64_t uid = send_q_.front();
       send_q_.pop_front();
-      const TrajectoryMsg* found = outbox_->Find(uid);
-      if (found == nullptr) continue;  // acknowledged meanwhile
-      m = *found;
+      // Null when acknowledged meanwhile, or not yet durable (then OnDurable queues it again).
+      found = outbox_->FindDurable(uid);
+      if (found == nullptr) continue;
     }
+    TrajectoryMsg m = *found;
     m.sent_ns = static_cast<uint64_t>(
         std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count());
     // A full writer (learner behind) or none matched: keep trying, the sample stays in the outbox
@@ -102,14 +119,14 @@ void AgentService::SenderLoop() {
       while (ports_.trajectories->matched() == 0 && !sender_abort_.load()) {
         {
           std::lock_guard<std::mutex> lock(mu_);
-          if (outbox_->Find(m.episode_uid) == nullptr) break;
+          if (!outbox_->IsUnacked(m.episode_uid)) break;
           unsent_.insert(m.episode_uid);
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
       }
       {
         std::lock_guard<std::mutex> lock(mu_);
-        if (outbox_->Find(m.episode_uid) == nullptr) break;
+        if (!outbox_->IsUnacked(m.episode_uid)) break;
         unsent_.erase(m.episode_uid);
       }
     }
@@ -200,17 +217,14 @@ void AgentService::DrainAcks() {
     const AckMsg& a = r->value().value;
     if (a.agent_id != options_.agent_id) continue;
     OnEpoch(a.learner_epoch);
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      // Another run of this agent id (an older one, or a process refused at start): not ours.
-      if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id()) continue;
-      // Sync: a "pending" ack (durable, waiting for a label) does not end the episode; if the
-      // learner restarts before the final ack reaches us, resending it is how we ask again (the
-      // learner answers a done episode with its stored result).
-      if (!a.pending || !options_.sync) {
-        Status st = outbox_->MarkAcked(a.episode_uid);
-        if (!st.ok()) spdlog::warn("{}: outbox: {}", options_.agent_id, st.message());
-      }
+    // Another run of this agent id (an older one, or a process refused at start): not ours.
+    if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id()) continue;
+    // Sync: a "pending" ack (durable, waiting for a label) does not end the episode; if the
+    // learner restarts before the final ack reaches us, resending it is how we ask again (the
+    // learner answers a done episode with its stored result).
+    if (!a.pending || !options_.sync) {
+      Status st = outbox_->MarkAcked(a.episode_uid);  // memory only: the outbox writes it
+      if (!st.ok()) spdlog::warn("{}: outbox: {}", options_.agent_id, st.message());
     }
     ++stats_.acks;
     if (a.duplicate) ++stats_.duplicate_acks;
@@ -309,42 +323,61 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
   if (outbox_->unacked() > 0) {
     DrainWeights();
     if (epoch_seen_ == 0) {  // no learner epoch yet: send now, a learner's epoch resends again
-      std::vector<uint64_t> all;
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        all = outbox_->Unacked();
-      }
-      Enqueue(all);
+      Enqueue(outbox_->Unacked());
     }
     if (options_.sync) {
-      std::vector<uint64_t> wait;
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        wait = outbox_->Unacked();
-      }
-      for (uint64_t uid : wait)
+      for (uint64_t uid : outbox_->Unacked())
         if (!AwaitUpdate(uid, stop) && !stop.load()) ++stats_.sync_timeouts;
     }
   }
-  TrajectoryMsg msg;
+  // The gap after an episode is closed when the next navigation starts (or the loop ends); what
+  // explains part of it (a backlog pause, the sync wait) is subtracted to give the stall.
+  std::optional<Clock::time_point> gap_from;
+  std::optional<SchedMs> sched_from;
+  double gap_explained_ms = 0;
+  auto close_gap = [&](Clock::time_point now) {
+    if (!gap_from) return;
+    const double gap = MsBetween(*gap_from, now);
+    stats_.gap_ms.push_back(gap);
+    stats_.stall_ms.push_back(std::max(0.0, gap - gap_explained_ms));
+    stats_.max_stall_ms = std::max(stats_.max_stall_ms, stats_.stall_ms.back());
+    if (auto sched = ThreadSched(); sched && sched_from) {
+      const double queued = sched->queued - sched_from->queued;
+      stats_.cpu_wait_ms.push_back(queued);
+      stats_.blocked_ms.push_back(
+          std::max(0.0, stats_.stall_ms.back() - (sched->run - sched_from->run) - queued));
+    }
+    gap_from.reset();
+  };
   for (int i = first; i < n && !stop.load(); ++i) {
     const Episode& ep = *episodes[i];
-    const auto t_start = Clock::now();
+    const auto t_drain = Clock::now();
     DrainAcks();
     DrainWeights();  // between episodes: the newest complete weights, or none
-    while (static_cast<int>(outbox_->unacked()) >= options_.max_backlog && !stop.load()) {
+    stats_.weights_ms.push_back(MsBetween(t_drain, Clock::now()));
+    if (static_cast<int>(outbox_->unacked()) >= options_.max_backlog && !stop.load()) {
+      const auto t_pause = Clock::now();
       ++stats_.outbox_full_waits;  // bounded outbox: pause, never drop
-      wake_.WaitUntil(Clock::now() + std::chrono::milliseconds(100));
-      DrainAcks();
-      DrainWeights();
+      while (static_cast<int>(outbox_->unacked()) >= options_.max_backlog && !stop.load()) {
+        wake_.WaitUntil(Clock::now() + std::chrono::milliseconds(100));
+        DrainAcks();
+        DrainWeights();
+      }
+      stats_.backlog_ms.push_back(MsBetween(t_pause, Clock::now()));
+      gap_explained_ms += stats_.backlog_ms.back();
     }
     const auto t0 = Clock::now();
+    close_gap(t0);
     auto traj = core_->Navigate(ep);
     if (!traj.ok()) return traj.status();
     const auto t1 = Clock::now();
+    gap_from = t1;
+    sched_from = ThreadSched();
+    gap_explained_ms = 0;
     stats_.nav_ms.push_back(MsBetween(t0, t1));
 
     const NavGraph* g = graphs_->find(ep.scan);
+    TrajectoryMsg msg;
     msg.agent_id = options_.agent_id;
     msg.model_id = options_.model_id;
     msg.episode_uid = EpisodeUid(outbox_->run_id(), static_cast<uint64_t>(i));
@@ -365,17 +398,16 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     p.trajectory = msg.path_ids;
     p.pred_obj_id = msg.traj.pred_obj_id;
     const auto t_pub = Clock::now();
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      Status st = outbox_->Add(msg, p);
-      if (!st.ok()) return st.WithContext("recording episode " + ep.instr_id);
-    }
-    Enqueue({msg.episode_uid});
+    const uint64_t uid = msg.episode_uid;
+    // A hand-off, no I/O: the outbox's writer makes it durable, then the sender publishes it.
+    if (Status st = outbox_->Add(std::move(msg), p); !st.ok())
+      return st.WithContext("recording episode " + ep.instr_id);
+    stats_.handoff_ms.push_back(MsBetween(t_pub, Clock::now()));
     ++stats_.episodes;
 
     if (options_.sync) {
       const uint64_t before = core_->version();
-      if (!AwaitUpdate(msg.episode_uid, stop)) {
+      if (!AwaitUpdate(uid, stop)) {
         if (stop.load()) break;
         ++stats_.sync_timeouts;
         spdlog::warn("{}: no update for episode {} within {} s; going on with v{}", options_.agent_id,
@@ -383,16 +415,19 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
       }
       const auto t_done = Clock::now();
       stats_.wait_ms.push_back(MsBetween(t_pub, t_done));
+      gap_explained_ms += stats_.wait_ms.back();
       if (core_->version() != before)
         stats_.update_ms.push_back(MsBetween(t1, t_done));  // episode end → applied
     } else {
       stats_.wait_ms.push_back(0.0);
-      stats_.max_stall_ms =
-          std::max(stats_.max_stall_ms, MsBetween(t_start, Clock::now()) - MsBetween(t0, t1));
     }
     PublishStatus("ok", false);
     if (progress) progress(i + 1, n);
   }
+  close_gap(Clock::now());
+  // What was navigated is made durable before the drain and before a stop returns (a clean stop
+  // loses nothing; a kill loses only what was never published).
+  if (Status st = outbox_->Flush(); !st.ok()) return st.WithContext("outbox");
   // Drain: wait (up to drain_timeout_s) for the learner to acknowledge everything; what is left
   // stays in the outbox for a resumed run.
   const auto drain_deadline = Clock::now() + Seconds(options_.drain_timeout_s);
