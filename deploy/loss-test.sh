@@ -10,13 +10,17 @@
 #   dropped   packets the loss emulation dropped (both directions)
 #   ipfrag    IP fragments sent (a datagram larger than the path MTU is split; one lost fragment
 #             loses the datagram); rcvbuf  datagrams a full socket receive buffer discarded
+#   qdrop     packets the emulation lost beyond the configured loss (NFQUEUE full, netlink
+#             overflow): must be 0, else the run measured the emulator
 #   preds     whether the predictions equal the fault-free run's, byte for byte
 # The fault-free setting 0:0 always runs first: it is the reference. Loss and delay come from
 # netem-nfq (../shared/tools/netem-nfq: this kernel has no sch_netem) on the ingress of both veth
 # ends, where IP fragments are still separate packets. Needs root, iptables and
 # libnetfilter-queue-dev. Everything it starts is stopped, and the namespaces removed, on exit or
 # Ctrl-C. Artefacts (logs, predictions, summaries): the --out directory. One run at a time: the
-# namespaces (atena_lt_a, atena_lt_b) have fixed names.
+# namespaces (atena_lt_a, atena_lt_b) have fixed names. With NETEM_NFQ_LOG=1 and
+# NETEM_NFQ_SRC=deploy/netdiag/nfq-netem-rtpslog.c the emulators also log every packet's RTPS
+# submessages (pkt_* in the run directory; deploy/netdiag/rtps_breakdown.py reads them).
 # Usage: sudo deploy/loss-test.sh [--episodes N] [--timeout S] [--profiles XML] [--out DIR]
 #                                 [LOSS:DELAY ...]      (default: 0:0 0:50 20:50 2:0)
 set -euo pipefail
@@ -33,7 +37,7 @@ while [ $# -gt 0 ]; do
     --timeout) timeout_s="$2"; shift 2 ;;
     --profiles) profiles="$(realpath "$2")"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
-    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     [0-9]*:[0-9]*) settings+=("$1"); shift ;;
     *) echo "loss-test.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -105,7 +109,8 @@ setup() {  # $1 loss percent, $2 delay ms, $3 run directory
     for side in "$A:$VA:1" "$B:$VB:2"; do
       IFS=: read -r ns dev seed <<<"$side"
       ip netns exec "$ns" iptables -t mangle -A PREROUTING -i "$dev" -j NFQUEUE --queue-num 1
-      ip netns exec "$ns" "$nfq" 1 "$loss" "$2" "$seed" "$3/nfq_$ns.json" >"$3/nfq_$ns.log" 2>&1 &
+      NFQ_LOG="${NETEM_NFQ_LOG:+$3/pkt_$ns}" \
+        ip netns exec "$ns" "$nfq" 1 "$loss" "$2" "$seed" "$3/nfq_$ns.json" >"$3/nfq_$ns.log" 2>&1 &
       pids+=($!)
     done
   fi
@@ -126,8 +131,8 @@ json_num() {  # $1 file, $2 key: the number, or "-"
 }
 
 ref_preds=""
-printf '%-8s %8s %8s %8s %8s %8s %8s %8s %8s %8s %6s\n' setting wall_s episodes applied timeouts "MB a>b" "MB b>a" \
-  dropped ipfrag rcvbuf preds
+printf '%-8s %8s %8s %8s %8s %8s %8s %8s %8s %8s %6s %6s\n' setting wall_s episodes applied timeouts "MB a>b" "MB b>a" \
+  dropped ipfrag rcvbuf qdrop preds
 for setting in "${settings[@]}"; do
   loss="${setting%%:*}" delay="${setting##*:}"
   run="$out/loss${loss}_delay${delay}"
@@ -165,19 +170,25 @@ for setting in "${settings[@]}"; do
   ab=$(tx_bytes "$A" "$VA") ba=$(tx_bytes "$B" "$VB")
   ipfrag=$(($(snmp "$A" Ip: FragCreates) + $(snmp "$B" Ip: FragCreates)))
   rcvbuf=$(($(snmp "$A" Udp: RcvbufErrors) + $(snmp "$B" Udp: RcvbufErrors)))
-  dropped=0
+  dropped=0 qdrop=0
+  for ns in "$A" "$B"; do  # queue 1: fields 6 and 7 are queue_dropped and user_dropped
+    q=$(ip netns exec "$ns" awk '$1 == 1 { print $6 + $7 }' /proc/net/netfilter/nfnetlink_queue 2>/dev/null || true)
+    qdrop=$((qdrop + ${q:-0}))
+  done
   teardown  # stops the learner, oracle and emulation (which writes its final counts)
   for ns in "$A" "$B"; do
     d=$(json_num "$run/nfq_$ns.json" dropped)
     [ "$d" = - ] || dropped=$((dropped + d))
+    o=$(json_num "$run/nfq_$ns.json" overflow)
+    [ "$o" = - ] || qdrop=$((qdrop + o))
   done
   if [ "$setting" = 0:0 ] && [ -z "$ref_preds" ]; then ref_preds="$run/preds.json"; fi
   same=no
   if [ -f "$run/preds.json" ] && cmp -s "$run/preds.json" "$ref_preds"; then same=yes; fi
-  printf '%-8s %8s %8s %8s %8s %8.1f %8.1f %8s %8s %8s %6s\n' "$setting" "$wall" \
+  printf '%-8s %8s %8s %8s %8s %8.1f %8.1f %8s %8s %8s %6s %6s\n' "$setting" "$wall" \
     "$(json_num "$run/agent.json" episodes)" "$(json_num "$run/agent.json" weights_applied)" \
     "$(json_num "$run/agent.json" sync_timeouts)" \
     "$(awk -v b="$ab" 'BEGIN { print b / 1e6 }')" "$(awk -v b="$ba" 'BEGIN { print b / 1e6 }')" \
-    "$dropped" "$ipfrag" "$rcvbuf" "$same"
+    "$dropped" "$ipfrag" "$rcvbuf" "$qdrop" "$same"
 done
 echo "(artefacts: $out)"
