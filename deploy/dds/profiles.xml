@@ -94,6 +94,24 @@
   20 % loss + 50 ms, 30 sync episodes: 50 ms 45.8 s and 136 MB, 20 ms 36.7-38.4 s and 172-174 MB,
   10 ms 35.6 s and 183 MB; nackSupressionDuration 50 ms and a zero heartbeatResponseDelay on the
   readers changed nothing but the bytes (+35 % for the latter), so the readers keep the defaults.
+  Large samples on a lossy link. A reader asks for the fragments it misses with one NACK_FRAG per
+  sample per heartbeat it answers, and a NACK_FRAG names at most 256 fragments counted from the
+  lowest one missing (FragmentNumberSet_t). A 1.8 MB Weights sample is 1,498 fragments of 1,224
+  bytes (1400-byte datagrams), so its repair walks through six 256-fragment windows, one per
+  ~130-150 ms at 50 ms each way (NACK_FRAG bases 4, 263, 511, 798, 1061, 1384 in one sample), and
+  each fragment lost in the current window is resent 6-11 times meanwhile (3,500 datagrams for
+  1,498). Measured with deploy/netdiag (per-packet RTPS logs of the emulator), UDP only, 20 % loss +
+  50 ms, 30 sync episodes, 37.5-41.2 s: per episode Weights 900 ms, trajectory (13 KB, 11
+  fragments) 190-200 ms, learner 13 ms. No setting here moves the Weights time: heartbeat 10 ms
+  38.2 s; nackSupressionDuration 50 ms 38.5 s; zero nackResponseDelay and heartbeatResponseDelay
+  39.4 s with 1 GB sent and 83,553 datagrams dropped by full sockets; maxMessageSize 1472 37.7 s,
+  2944 (two IP fragments per datagram) 14 episodes in 200 s; an asynchronous Weights writer paced
+  at 40 MB/s (throughputController) 50.6 s against 41.2 s. The emulator dropped nothing beyond
+  its 20 % (loss-test.sh qdrop 0, rcvbuf 0). Fewer fragments per sample do move it
+  (deploy/netdiag/fragment-bench.sh, 1.8 MB write -> ack at 20 % + 50 ms, this QoS): one sample
+  979 ms, six samples of <= 256 fragments 337-362 ms (one NACK_FRAG each, repaired in parallel),
+  one 705 KB sample (what lossless compression would leave) 537 ms. So Weights should travel as
+  samples of at most 256 fragments: 313 KB with this maxMessageSize.
   Samples have unbounded sequences, so histories use DYNAMIC_REUSABLE memory (preallocating the
   generated types' nominal maximum would reserve megabytes per slot).
 -->
