@@ -15,6 +15,7 @@ AgentOptions ToAgentOptions(const proto::Agent& a, const proto::Data& data) {
   o.publish_timeout_s = a.publish_timeout_s();
   o.max_backlog = a.max_backlog();
   o.drain_timeout_s = a.drain_timeout_s();
+  o.resend_s = a.resend_s();
   return o;
 }
 

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <optional>
@@ -41,6 +42,7 @@ Status ValidateAgentOptions(const AgentOptions& o) {
   if (!(o.publish_timeout_s > 0)) return Status::InvalidArgument("publish timeout must be > 0 seconds");
   if (o.max_backlog < 1) return Status::InvalidArgument("max backlog must be >= 1");
   if (!(o.drain_timeout_s >= 0)) return Status::InvalidArgument("drain timeout must be >= 0 seconds");
+  if (!(o.resend_s > 0)) return Status::InvalidArgument("resend interval must be > 0 seconds");
   if (!(o.unique_check_s >= 0)) return Status::InvalidArgument("unique-id check must be >= 0 seconds");
   return Status::Ok();
 }
@@ -87,7 +89,10 @@ void AgentService::SenderLoop() {
     std::shared_ptr<const TrajectoryMsg> found;
     {
       std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait(lock, [&] { return sender_stop_ || !send_q_.empty(); });
+      if (!cv_.wait_for(lock, std::chrono::seconds(1), [&] { return sender_stop_ || !send_q_.empty(); })) {
+        MaybeProbe(lock);
+        continue;
+      }
       if (sender_stop_) return;
       const uint64_t uid = send_q_.front();
       send_q_.pop_front();
@@ -131,6 +136,26 @@ void AgentService::SenderLoop() {
       }
     }
   }
+}
+
+void AgentService::MaybeProbe(std::unique_lock<std::mutex>& lock) {
+  constexpr size_t kProbeBatch = 64;  // bounds what a learner that is merely slow gets twice
+  if (outbox_->unacked() == 0 || ports_.trajectories->matched() == 0) return;
+  const auto now = Clock::now();
+  const auto quiet = Seconds(options_.resend_s);
+  const Clock::time_point last_ack{Clock::duration(last_ack_ns_.load())};
+  if (now - last_ack < quiet || now - last_probe_ < quiet) return;
+  last_probe_ = now;
+  std::vector<uint64_t> oldest = outbox_->Unacked();
+  if (oldest.empty()) return;
+  std::sort(oldest.begin(), oldest.end());  // uids of one run grow with the episode index
+  if (oldest.size() > kProbeBatch) oldest.resize(kProbeBatch);
+  for (uint64_t u : oldest) send_q_.push_back(u);
+  probed_ += static_cast<long>(oldest.size());
+  lock.unlock();
+  spdlog::info("{}: no ack for {} s with {} trajectories unacknowledged; sending the oldest {} again",
+               options_.agent_id, options_.resend_s, outbox_->unacked(), oldest.size());
+  lock.lock();
 }
 
 void AgentService::OnEpoch(uint64_t epoch) {
@@ -216,6 +241,7 @@ void AgentService::DrainAcks() {
     if (!r->ok() || r->value().disposed) continue;
     const AckMsg& a = r->value().value;
     if (a.agent_id != options_.agent_id) continue;
+    last_ack_ns_ = Clock::now().time_since_epoch().count();
     OnEpoch(a.learner_epoch);
     // Another run of this agent id (an older one, or a process refused at start): not ours.
     if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id()) continue;
@@ -428,20 +454,34 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
   // What was navigated is made durable before the drain and before a stop returns (a clean stop
   // loses nothing; a kill loses only what was never published).
   if (Status st = outbox_->Flush(); !st.ok()) return st.WithContext("outbox");
-  // Drain: wait (up to drain_timeout_s) for the learner to acknowledge everything; what is left
-  // stays in the outbox for a resumed run.
-  const auto drain_deadline = Clock::now() + Seconds(options_.drain_timeout_s);
-  while (outbox_->unacked() > 0 && !stop.load() && Clock::now() < drain_deadline) {
+  // Drain: wait for the learner to acknowledge everything, for up to drain_timeout_s of time
+  // with a learner matched (a partition does not use it up: the agent waits for a learner to
+  // come back, until stopped). What is left stays in the outbox for a resumed run.
+  Clock::duration drain_left = Seconds(options_.drain_timeout_s);
+  bool waiting_reported = false;
+  for (auto last = Clock::now();
+       outbox_->unacked() > 0 && !stop.load() && drain_left > Clock::duration::zero();) {
     DrainAcks();
     DrainWeights();
-    PublishStatus("draining", false);
-    wake_.WaitUntil(std::min(drain_deadline, Clock::now() + std::chrono::milliseconds(100)));
+    const bool reachable = ports_.trajectories->matched() > 0;
+    PublishStatus(reachable ? "draining" : "waiting for a learner", false);
+    if (!reachable && !waiting_reported)
+      spdlog::warn(
+          "{}: no learner reachable; holding {} unacknowledged trajectories until one is (Ctrl-C to stop: "
+          "they stay in the outbox for --resume)",
+          options_.agent_id, outbox_->unacked());
+    waiting_reported = !reachable;
+    wake_.WaitUntil(Clock::now() + std::chrono::milliseconds(100));
+    const auto now = Clock::now();
+    if (reachable) drain_left -= now - last;
+    last = now;
   }
   DrainAcks();
   DrainWeights();
   stats_.backlog_left = static_cast<long>(outbox_->unacked());
   stats_.unacknowledged = stats_.backlog_left > 0;
   stats_.publish_retries = publish_retries_.load();
+  stats_.resent += probed_.load();
   if (stats_.unacknowledged)
     spdlog::warn("{}: {} trajectories not acknowledged by a learner; they stay in {} for --resume",
                  options_.agent_id, stats_.backlog_left,

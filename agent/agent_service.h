@@ -59,7 +59,15 @@ struct AgentOptions {
   double unique_check_s = 1.5;
   // After the last episode, how long to wait for a learner to appear and take held trajectories,
   // and for it to acknowledge every trajectory sent (a busy learner may be minutes behind).
+  // Only time with a learner matched counts: an agent partitioned from every learner keeps its
+  // trajectories and waits (until stopped) instead of giving up on a learner it cannot reach.
   double drain_timeout_s = 120;
+  // A learner matched, trajectories unacknowledged, and no ack at all for this long: the oldest
+  // of them (up to kProbeBatch) go out again. Acks are volatile: one written before the agent's
+  // reader matched the learner's writer (after a restart, or a partition longer than the
+  // participant lease) is never delivered, and the learner answers a resend without applying it
+  // twice. A sync agent waiting for a person's label also asks again at this interval.
+  double resend_s = 10;
 };
 Status ValidateAgentOptions(const AgentOptions& o);
 
@@ -157,7 +165,12 @@ class AgentService {
   std::set<uint64_t> unsent_;  // given up while no learner was matched
   bool sender_stop_ = false;
   std::atomic<bool> sender_abort_{false};
-  std::atomic<long> sent_{0}, publish_retries_{0};
+  std::atomic<long> sent_{0}, publish_retries_{0}, probed_{0};
+  // Steady-clock time of the last ack for this agent (any kind), read by the sender's probe.
+  std::atomic<int64_t> last_ack_ns_{0};
+  std::chrono::steady_clock::time_point last_probe_{};
+  // Sender thread: resends the oldest unacknowledged trajectories when acks stopped (resend_s).
+  void MaybeProbe(std::unique_lock<std::mutex>& lock);
   std::thread sender_;
 };
 

@@ -48,7 +48,10 @@ const FlagTable kAgentFlags = atena::config::Concat(
       {"--outbox-dir", "agent.outbox_dir",
        "Outbox and incremental predictions (empty: <state-dir>/agent-<id>)"},
       {"--drain-timeout", "agent.drain_timeout_s",
-       "After the last episode: seconds to wait for the learner to acknowledge everything"},
+       "After the last episode: seconds (with a learner reachable) to wait for everything to be "
+       "acknowledged"},
+      {"--resend", "agent.resend_s",
+       "Seconds without any ack before the oldest unacknowledged trajectories are sent again"},
       {"--predictions", "agent.predictions", "Write the predictions (atena-eval format)"},
       {"--summary", "agent.summary",
        "Write metrics, counters and latencies as JSON (empty: <state-dir>/atena-agent-<id>.summary.json)"}},

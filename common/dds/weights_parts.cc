@@ -123,18 +123,21 @@ WeightsPlan PlanWeightsParts(const WeightsUpdate& w, size_t budget_floats) {
 }
 
 WeightsPlan PlanWeightsParts(const WeightsUpdate& w) {
-  size_t total = 0, widest_row = 0;
+  size_t total = 0, widest_row = 1;
   for (const auto& v : w.values) {
     total += static_cast<size_t>(v.size());
     widest_row = std::max(widest_row, static_cast<size_t>(v.cols()));
   }
-  // Rows do not split, so a part can overshoot its budget by up to one row, once per tensor it
-  // starts: budget for that, then grow until the set fits.
-  size_t budget = std::max(kWeightsPartFloats, (total + kWeightsPartsPerSet - 1) / kWeightsPartsPerSet);
+  // Rows do not split, so parts of an even budget can overflow into one more: grow until the
+  // set fits, then pad with empty parts.
+  size_t budget = std::max<size_t>(1, (total + kWeightsPartsPerSet - 1) / kWeightsPartsPerSet);
   for (;;) {
     WeightsPlan plan = PlanWeightsParts(w, budget);
-    if (plan.size() <= kWeightsPartsPerSet) return plan;
-    budget += std::max<size_t>(widest_row, budget / 8);
+    if (plan.size() <= kWeightsPartsPerSet) {
+      plan.resize(kWeightsPartsPerSet);
+      return plan;
+    }
+    budget += std::max(widest_row, budget / 8);
   }
 }
 

@@ -1,13 +1,12 @@
-// Weights travel as several samples ("parts") of at most kWeightsPartFloats values each, and are
-// assembled again by the reader; roles see whole WeightsMsg values either way.
+// Weights travel as kWeightsPartsPerSet samples ("parts"), assembled again by the reader; roles
+// see whole WeightsMsg values either way.
 //
 // Why: Fast DDS 2.9 asks for a sample's missing fragments with one NACK_FRAG, which names at most
 // 256 fragments counted from the lowest one missing. A 1.8 MB Weights sample is ~1,500 fragments of
 // a 1400-byte datagram, so on a lossy link its repair crawled through six windows, one round trip
 // each, while the lost fragments of the current window were resent 6-11 times. Measured between two
 // namespaces at 20 % loss + 50 ms each way (deploy/loss-test.sh and deploy/netdiag/fragment-bench.sh):
-// write → acknowledged 954-979 ms as one sample, 337-363 ms as six. 256 KiB of floats is ~214
-// fragments at that datagram size; on loopback (32 KiB datagrams) a part is 8 fragments.
+// write → acknowledged 954-979 ms as one sample, 337-363 ms as six.
 #pragma once
 
 #include <cstdint>
@@ -22,10 +21,12 @@
 
 namespace atena::dds {
 
-inline constexpr size_t kWeightsPartFloats = 64 * 1024;
-// The writer never splits a set into more parts than this: the Weights histories keep the last
-// 8 samples per model (deploy/dds/profiles.xml, KEEP_LAST depth 8), and a set split wider would
-// lose its first parts to its last ones. Larger models get larger parts instead.
+// A set is always this many parts (empty ones for a small model): the Weights histories keep the
+// last 8 samples per model (deploy/dds/profiles.xml, KEEP_LAST depth 8), so they hold exactly the
+// latest set, which is what a late reader gets. (With fewer parts per set the history held
+// several older versions, and a late agent started from the oldest of them.) The deployed policy
+// (1.8 MB) gives parts of ~230 KB, ~190 fragments of a 1400-byte datagram; a model above ~2.5 MB
+// has parts of more than 256 fragments, repaired more slowly on a lossy link.
 inline constexpr uint32_t kWeightsPartsPerSet = 8;
 // What a reader accepts (a hostile part count must not size anything).
 inline constexpr uint32_t kMaxWeightsParts = 1024;
@@ -41,8 +42,7 @@ using WeightsPlan = std::vector<std::vector<WeightsSlice>>;
 // Splits `w` into parts of at most `budget_floats` values (a single row larger than that is a
 // part of its own); always at least one part, so that an empty update still arrives.
 WeightsPlan PlanWeightsParts(const WeightsUpdate& w, size_t budget_floats);
-// The writer's plan: kWeightsPartFloats per part, or larger parts where that would need more
-// than kWeightsPartsPerSet.
+// The writer's plan: exactly kWeightsPartsPerSet parts of about equal size.
 WeightsPlan PlanWeightsParts(const WeightsUpdate& w);
 
 // Part `part` of `plan` for `m`.

@@ -67,7 +67,13 @@
                              nothing is dropped while the writer lives; a full writer history
                              blocks write() up to 1 s, and the caller retries. Only the agent's
                              sender thread / the console writes these, never navigation.
-    ack, label_ack           RELIABLE + KEEP_LAST 256 per agent / labeler: the learner's one worker
+    ack, label_ack           RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 256 per agent / labeler. Transient:
+                             a reader that matches the learner's writer late (the learner restarted
+                             and answered a resend at once; a partition outlived the lease) still
+                             gets the recent answers — volatile ones written before the match were
+                             simply never delivered (seen in kill_restart_test: a final ack lost
+                             after a restart left a sync agent waiting out its timeout).
+                             KEEP_LAST: the learner's one worker
                              must never wait for a reader. With KEEP_ALL every reader of the topic
                              (all agents read all acks) must acknowledge a sample before it leaves
                              the history, so one stopped agent or console (SIGSTOP, a hung
@@ -297,7 +303,7 @@
           <kind>RELIABLE</kind>
           <max_blocking_time><sec>1</sec></max_blocking_time>
         </reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
@@ -316,7 +322,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
@@ -337,7 +343,7 @@
           <kind>RELIABLE</kind>
           <max_blocking_time><sec>1</sec></max_blocking_time>
         </reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
@@ -356,7 +362,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>

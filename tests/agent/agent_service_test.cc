@@ -1,6 +1,7 @@
 // The agent role's navigation thread in async mode never waits for the disk: with every outbox
 // fdatasync taking 150 ms, no gap between two navigations comes near it, while every trajectory
-// a reader receives was already durable, and the run ends with all of them durable.
+// a reader receives was already durable, and the run ends with all of them durable. An ack that
+// never arrives (volatile, written before a reader matched) is asked for again by resending.
 #include "agent/agent_service.h"
 
 #include <gtest/gtest.h>
@@ -8,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <map>
 #include <thread>
 
 #include "common/nav/dataset.h"
@@ -108,6 +110,88 @@ TEST(AgentService, AsyncNavigationDoesNotWaitForTheOutboxSync) {
   EXPECT_EQ(o->Unacked().size(), stream.size());
   EXPECT_EQ(published.not_durable.load(), 0) << "a trajectory was published before its sync";
   EXPECT_GT(published.written.load(), 0);
+}
+
+// The learner's side for the resend test: acknowledges every trajectory at once, except that the
+// first ack of one episode is lost.
+struct AckingLearner final : Writer<TrajectoryMsg> {
+  Status Write(const TrajectoryMsg& m) override {
+    const int n = ++writes[m.episode_uid];
+    if (m.episode_uid == lose_first && n == 1) return Status::Ok();
+    AckMsg a;
+    a.agent_id = m.agent_id;
+    a.episode_uid = m.episode_uid;
+    a.model_id = kSharedModelId;
+    a.duplicate = n > 1;
+    a.learner_id = "learner";
+    a.learner_epoch = 1;
+    return acks->Write(a);
+  }
+  int matched() const override { return 1; }
+  Status Flush(double) override { return Status::Ok(); }
+  Writer<AckMsg>* acks = nullptr;
+  uint64_t lose_first = 0;
+  std::map<uint64_t, int> writes;  // written by the agent's sender thread only
+};
+
+TEST(AgentService, ALostAckIsAskedForAgainByResending) {
+  testing::TempDir dir;
+  world::WorldOptions wo;
+  wo.train_houses = 1;
+  wo.unseen_houses = 2;
+  wo.r2r = {2, 1, 6};
+  wo.reverie = {1, 1, 1};
+  wo.write_meta = false;
+  auto w = world::GenerateWorld(wo);
+  ASSERT_TRUE(w.ok()) << w.message();
+  ASSERT_TRUE(world::WriteWorld(*w, dir.file("world"), true).ok());
+  auto ds = LoadDataset(WorldSpec(dir.file("world"), Task::kR2R, {"val_unseen"}));
+  ASSERT_TRUE(ds.ok()) << ds.message();
+  const EpisodeSet& split = *ds->split("val_unseen");
+  std::vector<std::string> texts;
+  for (const auto& e : split.episodes) texts.push_back(e.instruction);
+  Tokenizer tok = Tokenizer::Build(texts, 1);
+  ObservationEncoder enc(nullptr, 8);
+  model::PolicyConfig c;
+  c.dim = 16;
+  c.num_heads = 2;
+  c.ffn_dim = 32;
+  c.vocab_size = tok.vocab_size();
+  c.candidate_dim = enc.feature_dim();
+  model::Policy<float> policy(c);
+  AgentCore core(policy, NavContext{&enc, &tok}, &ds->graphs);
+  std::vector<const Episode*> stream;
+  for (size_t i = 0; i < 6 && i < split.episodes.size(); ++i) stream.push_back(&split.episodes[i]);
+  ASSERT_EQ(stream.size(), 6u);
+
+  auto outbox = AgentOutbox::Open(dir.file("agent-1"), "agent-1", 1, static_cast<long>(stream.size()),
+                                  OutboxStart::kFresh);
+  ASSERT_TRUE(outbox.ok()) << outbox.message();
+  LocalTopic<WeightsMsg> weights;
+  LocalTopic<AckMsg> acks;
+  AckingLearner learner;
+  learner.acks = acks.NewWriter();
+  learner.lose_first = EpisodeUid((*outbox)->run_id(), 3);
+  AgentPorts ports{&learner, weights.NewReader(), acks.NewReader(), nullptr, nullptr};
+  AgentOptions ao;
+  ao.sync = false;
+  ao.unique_check_s = 0;
+  ao.resend_s = 0.5;
+  ao.drain_timeout_s = 20;
+  std::atomic<bool> stop{false};
+  const auto t0 = std::chrono::steady_clock::now();
+  AgentService agent(&core, &ds->graphs, ports, ao, outbox->get());
+  auto r = agent.Run(stream, stop);
+  ASSERT_TRUE(r.ok()) << r.message();
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(agent.stats().backlog_left, 0) << "the episode whose ack was lost is still unacknowledged";
+  EXPECT_LT(took, 10.0) << "waited for the drain timeout instead of resending";
+  EXPECT_EQ(learner.writes.at(learner.lose_first), 2);
+  for (const auto& [uid, n] : learner.writes) {
+    if (uid == learner.lose_first) continue;
+    EXPECT_EQ(n, 1) << "episode " << (uid & 0xffffffffu) << " was resent needlessly";
+  }
+  EXPECT_EQ(agent.stats().resent, 1);
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 // Weights as parts: a set split by the writer's plan comes back bit-identical from the parts in
-// any order; a tensor larger than a part is sliced by rows; no set is split wider than the
-// history depth; parts of an older set are ignored and a newer set replaces an unfinished one;
+// any order; a tensor larger than a part is sliced by rows; every set is exactly as many parts as
+// the history keeps; parts of an older set are ignored and a newer set replaces an unfinished one;
 // malformed parts and sets (overlapping or missing rows, bad counts, a lying total_rows, a wrong
 // checksum) are refused with a reason, never crash and never allocate what they claim.
 #include "common/dds/weights_parts.h"
@@ -77,24 +77,32 @@ TEST(WeightsParts, TheWritersPlanNeverExceedsTheHistoryDepth) {
   // ~1.8 MB, the deployed policy's size: 256 KiB parts.
   const WeightsMsg deployed = Make({{2000, 128}, {128, 512}, {512, 128}, {64, 64}});
   const WeightsPlan a = PlanWeightsParts(deployed.weights);
-  EXPECT_GT(a.size(), 1u);
-  EXPECT_LE(a.size(), kWeightsPartsPerSet);
+  EXPECT_EQ(a.size(), kWeightsPartsPerSet);
+  for (const auto& part : a) {
+    size_t values = 0;
+    for (const auto& sl : part)
+      values += sl.rows * static_cast<size_t>(deployed.weights.values[sl.tensor].cols());
+    EXPECT_LE(values * sizeof(float), 256u * 1224u) << "a part of more than 256 fragments of 1224 bytes";
+  }
   // 16× larger: the parts grow instead of the count.
   const WeightsMsg huge = Make({{32000, 128}, {100, 7}});
   const WeightsPlan b = PlanWeightsParts(huge.weights);
-  EXPECT_LE(b.size(), kWeightsPartsPerSet);
+  EXPECT_EQ(b.size(), kWeightsPartsPerSet);
   WeightsAssembler as;
   std::optional<Result<WeightsMsg>> whole;
   for (const auto& p : Parts(huge, b)) whole = as.Add(p);
   ASSERT_TRUE(whole && whole->ok());
   ExpectSame(**whole, huge);
-  // An empty update is still one part.
-  WeightsMsg empty = Make({});
-  EXPECT_EQ(PlanWeightsParts(empty.weights).size(), 1u);
-  WeightsAssembler ae;
-  auto e = ae.Add(Parts(empty, PlanWeightsParts(empty.weights))[0]);
-  ASSERT_TRUE(e && e->ok());
-  EXPECT_TRUE((*e)->weights.names.empty());
+  // An empty update, and one smaller than a part, are a whole set too (the history holds one).
+  for (const WeightsMsg& small : {Make({}), Make({{3, 4}})}) {
+    const WeightsPlan plan = PlanWeightsParts(small.weights);
+    ASSERT_EQ(plan.size(), kWeightsPartsPerSet);
+    WeightsAssembler ae;
+    std::optional<Result<WeightsMsg>> e;
+    for (const auto& p : Parts(small, plan)) e = ae.Add(p);
+    ASSERT_TRUE(e && e->ok());
+    ExpectSame(**e, small);
+  }
 }
 
 TEST(WeightsParts, ANewerSetReplacesAnUnfinishedOneAndOlderPartsAreIgnored) {
