@@ -158,7 +158,7 @@ dropped_packets() {  # packets the DROP rules counted so far, both namespaces
   local n=0 ns c
   for ns in "$A" "$B"; do
     for c in INPUT OUTPUT; do
-      n=$((n + $(ip netns exec "$ns" iptables -L "$c" -v -x -n | awk '$3 == "DROP" { s += $1 } END { print s + 0 }')))
+      n=$((n + $(ip netns exec "$ns" iptables -L "$c" -v -x -n | awk '$3 == "DROP" { s += $1 } END { printf "%d", s }')))
     done
   done
   echo "$n"
@@ -212,7 +212,7 @@ log() { echo "  [$(since "$t0") s] $*"; }
 
 echo "$me: $episodes async episodes, $partition_s s partition ($cut) after $after acknowledged; artefacts in $out"
 phase=before t_cut="" t_restore="" n_cut=- n_restore=- acked_cut=- last_n=0 t_last="" max_gap=0 gap_cut=0 hung=0
-deadline=$(awk -v a="$t0" -v t="$timeout_s" 'BEGIN { print a + t }')
+deadline=$(awk -v a="$t0" -v t="$timeout_s" 'BEGIN { printf "%.3f", a + t }')
 while kill -0 "$agent" 2>/dev/null; do
   t=$(now)
   n=$(lines)
