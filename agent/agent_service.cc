@@ -57,6 +57,8 @@ AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentP
       heartbeat_(options.agent_id, kRoleAgent, options.status_period_s, ports.status) {
   ports_.weights->SetNotify([this] { wake_.Poke(); });
   ports_.acks->SetNotify([this] { wake_.Poke(); });
+  // Quiet is counted from the start: before the first ack nothing has had time to be answered.
+  last_ack_ns_ = Clock::now().time_since_epoch().count();
   sender_ = std::thread([this] { SenderLoop(); });
   // Only durable trajectories are published: the outbox reports each once its sync returned.
   outbox_->SetOnDurable([this](const std::vector<uint64_t>& uids) { Enqueue(uids); });

@@ -6,7 +6,7 @@ namespace atena::app {
 
 void BoundHeapGrowth() {
   // Setting the threshold explicitly is also what turns glibc's dynamic adjustment off.
-  mallopt(M_MMAP_THRESHOLD, 256 * 1024);
+  mallopt(M_MMAP_THRESHOLD, 128 * 1024);
 }
 
 }  // namespace atena::app

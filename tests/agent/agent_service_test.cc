@@ -10,6 +10,8 @@
 #include <atomic>
 #include <chrono>
 #include <map>
+#include <mutex>
+#include <optional>
 #include <thread>
 
 #include "common/nav/dataset.h"
@@ -116,8 +118,23 @@ TEST(AgentService, AsyncNavigationDoesNotWaitForTheOutboxSync) {
 // first ack of one episode is lost.
 struct AckingLearner final : Writer<TrajectoryMsg> {
   Status Write(const TrajectoryMsg& m) override {
+    std::lock_guard<std::mutex> lock(mu);
     const int n = ++writes[m.episode_uid];
     if (m.episode_uid == lose_first && n == 1) return Status::Ok();
+    if (holding) {
+      held.push_back(m);
+      return Status::Ok();
+    }
+    return Ack(m, n);
+  }
+  // A learner that answers late: everything held so far, then everything at once.
+  void Release() {
+    std::lock_guard<std::mutex> lock(mu);
+    holding = false;
+    for (const auto& m : held) Ack(m, 1);
+    held.clear();
+  }
+  Status Ack(const TrajectoryMsg& m, int n) {
     AckMsg a;
     a.agent_id = m.agent_id;
     a.episode_uid = m.episode_uid;
@@ -131,8 +148,80 @@ struct AckingLearner final : Writer<TrajectoryMsg> {
   Status Flush(double) override { return Status::Ok(); }
   Writer<AckMsg>* acks = nullptr;
   uint64_t lose_first = 0;
-  std::map<uint64_t, int> writes;  // written by the agent's sender thread only
+  bool holding = false;
+  std::vector<TrajectoryMsg> held;
+  std::mutex mu;
+  std::map<uint64_t, int> writes;
 };
+
+struct SmallRun {
+  testing::TempDir dir;
+  std::optional<Dataset> ds;
+  Tokenizer tok;
+  ObservationEncoder enc{nullptr, 8};
+  std::unique_ptr<model::Policy<float>> policy;
+  std::unique_ptr<AgentCore> core;
+  std::vector<const Episode*> stream;
+  SmallRun() {
+    world::WorldOptions wo;
+    wo.train_houses = 1;
+    wo.unseen_houses = 2;
+    wo.r2r = {2, 1, 6};
+    wo.reverie = {1, 1, 1};
+    wo.write_meta = false;
+    auto w = world::GenerateWorld(wo);
+    EXPECT_TRUE(w.ok()) << w.message();
+    EXPECT_TRUE(world::WriteWorld(*w, dir.file("world"), true).ok());
+    auto d = LoadDataset(WorldSpec(dir.file("world"), Task::kR2R, {"val_unseen"}));
+    EXPECT_TRUE(d.ok()) << d.message();
+    ds = std::move(d).value();
+    const EpisodeSet& split = *ds->split("val_unseen");
+    std::vector<std::string> texts;
+    for (const auto& e : split.episodes) texts.push_back(e.instruction);
+    tok = Tokenizer::Build(texts, 1);
+    model::PolicyConfig c;
+    c.dim = 16;
+    c.num_heads = 2;
+    c.ffn_dim = 32;
+    c.vocab_size = tok.vocab_size();
+    c.candidate_dim = enc.feature_dim();
+    policy = std::make_unique<model::Policy<float>>(c);
+    core = std::make_unique<AgentCore>(*policy, NavContext{&enc, &tok}, &ds->graphs);
+    for (size_t i = 0; i < 6 && i < split.episodes.size(); ++i) stream.push_back(&split.episodes[i]);
+  }
+};
+
+// A learner that takes longer than the resend interval's tick to send its first ack is not
+// probed: quiet is counted from the start, not from the steady clock's epoch.
+TEST(AgentService, ALateFirstAckIsNotMistakenForALostOne) {
+  SmallRun run;
+  ASSERT_EQ(run.stream.size(), 6u);
+  auto outbox = AgentOutbox::Open(run.dir.file("agent-1"), "agent-1", 1, 6, OutboxStart::kFresh);
+  ASSERT_TRUE(outbox.ok()) << outbox.message();
+  LocalTopic<WeightsMsg> weights;
+  LocalTopic<AckMsg> acks;
+  AckingLearner learner;
+  learner.acks = acks.NewWriter();
+  learner.holding = true;
+  AgentPorts ports{&learner, weights.NewReader(), acks.NewReader(), nullptr, nullptr};
+  AgentOptions ao;
+  ao.sync = false;
+  ao.unique_check_s = 0;
+  ao.resend_s = 5;
+  ao.drain_timeout_s = 20;
+  std::atomic<bool> stop{false};
+  std::thread late([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+    learner.Release();
+  });
+  AgentService agent(run.core.get(), &run.ds->graphs, ports, ao, outbox->get());
+  auto r = agent.Run(run.stream, stop);
+  late.join();
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(agent.stats().backlog_left, 0);
+  EXPECT_EQ(agent.stats().resent, 0);
+  for (const auto& [uid, n] : learner.writes) EXPECT_EQ(n, 1) << "episode " << (uid & 0xffffffffu);
+}
 
 TEST(AgentService, ALostAckIsAskedForAgainByResending) {
   testing::TempDir dir;
