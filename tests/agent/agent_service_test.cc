@@ -40,37 +40,51 @@ struct PublishedCheck final : Writer<TrajectoryMsg> {
   std::atomic<int> written{0}, not_durable{0};
 };
 
-TEST(AgentService, AsyncNavigationDoesNotWaitForTheOutboxSync) {
+// A generated world, a small untrained policy and the first `episodes` episodes of val_unseen.
+struct SmallRun {
   testing::TempDir dir;
-  world::WorldOptions wo;
-  wo.train_houses = 1;
-  wo.unseen_houses = 2;
-  wo.r2r = {2, 1, 6};
-  wo.reverie = {1, 1, 1};
-  wo.write_meta = false;
-  auto w = world::GenerateWorld(wo);
-  ASSERT_TRUE(w.ok()) << w.message();
-  ASSERT_TRUE(world::WriteWorld(*w, dir.file("world"), true).ok());
-  auto ds = LoadDataset(WorldSpec(dir.file("world"), Task::kR2R, {"val_unseen"}));
-  ASSERT_TRUE(ds.ok()) << ds.message();
-  const EpisodeSet& split = *ds->split("val_unseen");
-  std::vector<std::string> texts;
-  for (const auto& e : split.episodes) texts.push_back(e.instruction);
-  Tokenizer tok = Tokenizer::Build(texts, 1);
-  ObservationEncoder enc(nullptr, 8);
-  model::PolicyConfig c;
-  c.dim = 16;
-  c.num_heads = 2;
-  c.ffn_dim = 32;
-  c.vocab_size = tok.vocab_size();
-  c.candidate_dim = enc.feature_dim();
-  model::Policy<float> policy(c);
-  AgentCore core(policy, NavContext{&enc, &tok}, &ds->graphs);
+  std::optional<Dataset> ds;
+  Tokenizer tok;
+  ObservationEncoder enc{nullptr, 8};
+  std::unique_ptr<model::Policy<float>> policy;
+  std::unique_ptr<AgentCore> core;
   std::vector<const Episode*> stream;
-  for (size_t i = 0; i < 12 && i < split.episodes.size(); ++i) stream.push_back(&split.episodes[i]);
+  explicit SmallRun(size_t episodes) {
+    world::WorldOptions wo;
+    wo.train_houses = 1;
+    wo.unseen_houses = 2;
+    wo.r2r = {2, 1, 6};
+    wo.reverie = {1, 1, 1};
+    wo.write_meta = false;
+    auto w = world::GenerateWorld(wo);
+    EXPECT_TRUE(w.ok()) << w.message();
+    if (!w.ok() || !world::WriteWorld(*w, dir.file("world"), true).ok()) return;  // stream stays empty
+    auto d = LoadDataset(WorldSpec(dir.file("world"), Task::kR2R, {"val_unseen"}));
+    EXPECT_TRUE(d.ok()) << d.message();
+    if (!d.ok()) return;
+    ds = std::move(d).value();
+    const EpisodeSet& split = *ds->split("val_unseen");
+    std::vector<std::string> texts;
+    for (const auto& e : split.episodes) texts.push_back(e.instruction);
+    tok = Tokenizer::Build(texts, 1);
+    model::PolicyConfig c;
+    c.dim = 16;
+    c.num_heads = 2;
+    c.ffn_dim = 32;
+    c.vocab_size = tok.vocab_size();
+    c.candidate_dim = enc.feature_dim();
+    policy = std::make_unique<model::Policy<float>>(c);
+    core = std::make_unique<AgentCore>(*policy, NavContext{&enc, &tok}, &ds->graphs);
+    for (size_t i = 0; i < episodes && i < split.episodes.size(); ++i) stream.push_back(&split.episodes[i]);
+  }
+};
+
+TEST(AgentService, AsyncNavigationDoesNotWaitForTheOutboxSync) {
+  SmallRun run(12);
+  const auto& stream = run.stream;
   ASSERT_GE(stream.size(), 10u);
 
-  auto outbox = AgentOutbox::Open(dir.file("agent-1"), "agent-1", 1, static_cast<long>(stream.size()),
+  auto outbox = AgentOutbox::Open(run.dir.file("agent-1"), "agent-1", 1, static_cast<long>(stream.size()),
                                   OutboxStart::kFresh);
   ASSERT_TRUE(outbox.ok()) << outbox.message();
   AgentOutbox* o = outbox->get();
@@ -91,7 +105,7 @@ TEST(AgentService, AsyncNavigationDoesNotWaitForTheOutboxSync) {
   std::atomic<bool> stop{false};
   std::vector<Prediction> preds;
   {
-    AgentService agent(&core, &ds->graphs, ports, ao, o);
+    AgentService agent(run.core.get(), &run.ds->graphs, ports, ao, o);
     auto r = agent.Run(stream, stop);
     ASSERT_TRUE(r.ok()) << r.message();
     preds = *r;
@@ -154,47 +168,10 @@ struct AckingLearner final : Writer<TrajectoryMsg> {
   std::map<uint64_t, int> writes;
 };
 
-struct SmallRun {
-  testing::TempDir dir;
-  std::optional<Dataset> ds;
-  Tokenizer tok;
-  ObservationEncoder enc{nullptr, 8};
-  std::unique_ptr<model::Policy<float>> policy;
-  std::unique_ptr<AgentCore> core;
-  std::vector<const Episode*> stream;
-  SmallRun() {
-    world::WorldOptions wo;
-    wo.train_houses = 1;
-    wo.unseen_houses = 2;
-    wo.r2r = {2, 1, 6};
-    wo.reverie = {1, 1, 1};
-    wo.write_meta = false;
-    auto w = world::GenerateWorld(wo);
-    EXPECT_TRUE(w.ok()) << w.message();
-    EXPECT_TRUE(world::WriteWorld(*w, dir.file("world"), true).ok());
-    auto d = LoadDataset(WorldSpec(dir.file("world"), Task::kR2R, {"val_unseen"}));
-    EXPECT_TRUE(d.ok()) << d.message();
-    ds = std::move(d).value();
-    const EpisodeSet& split = *ds->split("val_unseen");
-    std::vector<std::string> texts;
-    for (const auto& e : split.episodes) texts.push_back(e.instruction);
-    tok = Tokenizer::Build(texts, 1);
-    model::PolicyConfig c;
-    c.dim = 16;
-    c.num_heads = 2;
-    c.ffn_dim = 32;
-    c.vocab_size = tok.vocab_size();
-    c.candidate_dim = enc.feature_dim();
-    policy = std::make_unique<model::Policy<float>>(c);
-    core = std::make_unique<AgentCore>(*policy, NavContext{&enc, &tok}, &ds->graphs);
-    for (size_t i = 0; i < 6 && i < split.episodes.size(); ++i) stream.push_back(&split.episodes[i]);
-  }
-};
-
 // A learner that takes longer than the resend interval's tick to send its first ack is not
 // probed: quiet is counted from the start, not from the steady clock's epoch.
 TEST(AgentService, ALateFirstAckIsNotMistakenForALostOne) {
-  SmallRun run;
+  SmallRun run(6);
   ASSERT_EQ(run.stream.size(), 6u);
   auto outbox = AgentOutbox::Open(run.dir.file("agent-1"), "agent-1", 1, 6, OutboxStart::kFresh);
   ASSERT_TRUE(outbox.ok()) << outbox.message();
@@ -224,36 +201,11 @@ TEST(AgentService, ALateFirstAckIsNotMistakenForALostOne) {
 }
 
 TEST(AgentService, ALostAckIsAskedForAgainByResending) {
-  testing::TempDir dir;
-  world::WorldOptions wo;
-  wo.train_houses = 1;
-  wo.unseen_houses = 2;
-  wo.r2r = {2, 1, 6};
-  wo.reverie = {1, 1, 1};
-  wo.write_meta = false;
-  auto w = world::GenerateWorld(wo);
-  ASSERT_TRUE(w.ok()) << w.message();
-  ASSERT_TRUE(world::WriteWorld(*w, dir.file("world"), true).ok());
-  auto ds = LoadDataset(WorldSpec(dir.file("world"), Task::kR2R, {"val_unseen"}));
-  ASSERT_TRUE(ds.ok()) << ds.message();
-  const EpisodeSet& split = *ds->split("val_unseen");
-  std::vector<std::string> texts;
-  for (const auto& e : split.episodes) texts.push_back(e.instruction);
-  Tokenizer tok = Tokenizer::Build(texts, 1);
-  ObservationEncoder enc(nullptr, 8);
-  model::PolicyConfig c;
-  c.dim = 16;
-  c.num_heads = 2;
-  c.ffn_dim = 32;
-  c.vocab_size = tok.vocab_size();
-  c.candidate_dim = enc.feature_dim();
-  model::Policy<float> policy(c);
-  AgentCore core(policy, NavContext{&enc, &tok}, &ds->graphs);
-  std::vector<const Episode*> stream;
-  for (size_t i = 0; i < 6 && i < split.episodes.size(); ++i) stream.push_back(&split.episodes[i]);
+  SmallRun run(6);
+  const auto& stream = run.stream;
   ASSERT_EQ(stream.size(), 6u);
 
-  auto outbox = AgentOutbox::Open(dir.file("agent-1"), "agent-1", 1, static_cast<long>(stream.size()),
+  auto outbox = AgentOutbox::Open(run.dir.file("agent-1"), "agent-1", 1, static_cast<long>(stream.size()),
                                   OutboxStart::kFresh);
   ASSERT_TRUE(outbox.ok()) << outbox.message();
   LocalTopic<WeightsMsg> weights;
@@ -269,7 +221,7 @@ TEST(AgentService, ALostAckIsAskedForAgainByResending) {
   ao.drain_timeout_s = 20;
   std::atomic<bool> stop{false};
   const auto t0 = std::chrono::steady_clock::now();
-  AgentService agent(&core, &ds->graphs, ports, ao, outbox->get());
+  AgentService agent(run.core.get(), &run.ds->graphs, ports, ao, outbox->get());
   auto r = agent.Run(stream, stop);
   ASSERT_TRUE(r.ok()) << r.message();
   const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -87,7 +87,8 @@ std::string SkipReason() {
   if (geteuid() != 0) return "needs root (ip netns, iptables)";
   if (!Run("command -v ip")) return "ip (iproute2) is not installed";
   if (!Run("command -v iptables")) return "iptables is not installed (deploy/install-deps.sh)";
-  if (!Run("command -v fast-discovery-server")) return "fast-discovery-server is not installed (fastdds-tools)";
+  if (!Run("command -v fast-discovery-server"))
+    return "fast-discovery-server is not installed (fastdds-tools)";
   return "";
 }
 
@@ -102,11 +103,12 @@ class NetnsPair {
     ip_b_ = "10.81." + std::to_string(subnet) + ".2";
     Remove();
     ok_ = Run("ip netns add " + a_) && Run("ip netns add " + b_) &&
-          Run("ip link add " + va_ + " type veth peer name " + vb_) && Run("ip link set " + va_ + " netns " + a_) &&
-          Run("ip link set " + vb_ + " netns " + b_) && Run("ip -n " + a_ + " addr add " + ip_a_ + "/24 dev " + va_) &&
-          Run("ip -n " + b_ + " addr add " + ip_b_ + "/24 dev " + vb_) && Run("ip -n " + a_ + " link set lo up") &&
-          Run("ip -n " + b_ + " link set lo up") && Run("ip -n " + a_ + " link set " + va_ + " up") &&
-          Run("ip -n " + b_ + " link set " + vb_ + " up");
+          Run("ip link add " + va_ + " type veth peer name " + vb_) &&
+          Run("ip link set " + va_ + " netns " + a_) && Run("ip link set " + vb_ + " netns " + b_) &&
+          Run("ip -n " + a_ + " addr add " + ip_a_ + "/24 dev " + va_) &&
+          Run("ip -n " + b_ + " addr add " + ip_b_ + "/24 dev " + vb_) &&
+          Run("ip -n " + a_ + " link set lo up") && Run("ip -n " + b_ + " link set lo up") &&
+          Run("ip -n " + a_ + " link set " + va_ + " up") && Run("ip -n " + b_ + " link set " + vb_ + " up");
   }
   ~NetnsPair() { Remove(); }
   bool ok() const { return ok_; }
@@ -175,7 +177,8 @@ class PartitionProcessTest : public ::testing::Test {
     std::string xml = ss.str();
     const std::string mark = "<leaseAnnouncement>";
     const std::string lease = "<leaseDuration><sec>" + std::to_string(lease_s) + "</sec></leaseDuration>";
-    for (size_t p = xml.find(mark); p != std::string::npos; p = xml.find(mark, p + lease.size() + mark.size()))
+    for (size_t p = xml.find(mark); p != std::string::npos;
+         p = xml.find(mark, p + lease.size() + mark.size()))
       xml.insert(p, lease);
     dir_->write(name, xml);
     return File(name);
@@ -200,8 +203,8 @@ class PartitionProcessTest : public ::testing::Test {
       return std::vector<std::string>{"ATENA_DOMAIN_ID=" + std::to_string(domain),
                                       "ATENA_STATE_DIR=" + File(tag + "-state-" + role)};
     };
-    const std::vector<std::string> mh{"--dds-profiles", profiles, "--dds-profile", "atena_multihost",
-                                      "--discovery-server", ds, "--log-level", "info"};
+    const std::vector<std::string> mh{"--dds-profiles",     profiles, "--dds-profile", "atena_multihost",
+                                      "--discovery-server", ds,       "--log-level",   "info"};
     auto with = [&](std::vector<std::string> a) {
       a.insert(a.end(), mh.begin(), mh.end());
       return a;
@@ -213,13 +216,16 @@ class PartitionProcessTest : public ::testing::Test {
     Process discovery, learner, oracle, agent;
     const std::string preds = File(tag + "-state-agent") + "/agent-agent-1/predictions.jsonl";
     const bool started = InNetns(net.a(), [&] {
-      return discovery.Start(server,
-                             {"-i", "0", "-l", net.ip_a(), "-p", "11811", "-x", "atena_discovery_server@" + profiles},
-                             File(tag + "-discovery.log")) &&
-             learner.Start("atena-learner",
-                           with({"--fresh", "--checkpoint", File("policy.ckpt"), "--summary", File(tag + "-l.json")}),
-                           File(tag + "-l.log"), env("learner")) &&
-             oracle.Start("atena-oracle", with({"--world", File("world"), "--summary", File(tag + "-o.json")}),
+      return discovery.Start(
+                 server,
+                 {"-i", "0", "-l", net.ip_a(), "-p", "11811", "-x", "atena_discovery_server@" + profiles},
+                 File(tag + "-discovery.log")) &&
+             learner.Start(
+                 "atena-learner",
+                 with({"--fresh", "--checkpoint", File("policy.ckpt"), "--summary", File(tag + "-l.json")}),
+                 File(tag + "-l.log"), env("learner")) &&
+             oracle.Start("atena-oracle",
+                          with({"--world", File("world"), "--summary", File(tag + "-o.json")}),
                           File(tag + "-o.log"), env("oracle"));
     });
     EXPECT_TRUE(started) << "could not start the learner side in " << net.a();
@@ -237,7 +243,8 @@ class PartitionProcessTest : public ::testing::Test {
     if (!agent_started) return o;
     // The rest of the stream is navigated during the cut.
     const auto deadline = Clock::now() + std::chrono::seconds(30);
-    while (Lines(preds) < kCutAfter && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    while (Lines(preds) < kCutAfter && Clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
     EXPECT_TRUE(net.Cut(true)) << "iptables could not cut the link";
     o.navigated_at_cut = Lines(preds);
     std::this_thread::sleep_for(std::chrono::duration<double>(cut_s));
@@ -269,18 +276,19 @@ class PartitionProcessTest : public ::testing::Test {
     EXPECT_EQ(l.value("self_labeled", 0) + l.value("human_answered", 0) + l.value("timeouts_self", 0) +
                   l.value("timeouts_skipped", 0),
               kEpisodes);
-    EXPECT_EQ(l.value("human_requested", -1),
-              l.value("human_answered", 0) + l.value("timeouts_self", 0) + l.value("timeouts_skipped", 0) +
-                  l.value("pending_human", 0))
+    EXPECT_EQ(l.value("human_requested", -1), l.value("human_answered", 0) + l.value("timeouts_self", 0) +
+                                                  l.value("timeouts_skipped", 0) +
+                                                  l.value("pending_human", 0))
         << "a label was lost";
-    EXPECT_EQ(l.value("updates", -1), l.value("self_labeled", 0) + l.value("human_answered", 0) +
-                                          l.value("timeouts_self", 0))
+    EXPECT_EQ(l.value("updates", -1),
+              l.value("self_labeled", 0) + l.value("human_answered", 0) + l.value("timeouts_self", 0))
         << "an update was applied twice or not at all";
-    std::printf("[ partition ] navigated %ld before the cut, %ld during it; agent exit %d, unacknowledged %d, "
-                "resent %d; learner received %d, duplicates %d\n",
-                o.navigated_at_cut, o.navigated_at_restore - o.navigated_at_cut, o.agent_rc,
-                o.agent.value("backlog_left", -1), o.agent.value("resent", -1), l.value("received", -1),
-                l.value("duplicate_trajectories", -1));
+    std::printf(
+        "[ partition ] navigated %ld before the cut, %ld during it; agent exit %d, unacknowledged %d, "
+        "resent %d; learner received %d, duplicates %d\n",
+        o.navigated_at_cut, o.navigated_at_restore - o.navigated_at_cut, o.agent_rc,
+        o.agent.value("backlog_left", -1), o.agent.value("resent", -1), l.value("received", -1),
+        l.value("duplicate_trajectories", -1));
   }
 
   static testing::TempDir* dir_;

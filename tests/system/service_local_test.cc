@@ -34,8 +34,8 @@ struct Bus {
     return {traj.NewWriter(), weights.NewReader(), acks.NewReader(), status.NewWriter(), status.NewReader()};
   }
   LearnerPorts Learner() {
-    return {traj.NewReader(), labels.NewReader(), requests.NewWriter(), weights.NewWriter(),
-            acks.NewWriter(), label_acks.NewWriter(), status.NewWriter(), status.NewReader()};
+    return {traj.NewReader(), labels.NewReader(),     requests.NewWriter(), weights.NewWriter(),
+            acks.NewWriter(), label_acks.NewWriter(), status.NewWriter(),   status.NewReader()};
   }
   OraclePorts Oracle() { return {requests.NewReader(), labels.NewWriter(), status.NewWriter()}; }
 };

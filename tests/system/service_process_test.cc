@@ -40,7 +40,8 @@ class ServiceProcessTest : public ::testing::Test {
   // One state directory per domain (per test): journals and outboxes of one test never leak into
   // another; processes of one test (a restarted learner) share it on purpose.
   static std::vector<std::string> Env(int domain) {
-    return {"ATENA_DOMAIN_ID=" + std::to_string(domain), "ATENA_STATE_DIR=" + File("state-" + std::to_string(domain))};
+    return {"ATENA_DOMAIN_ID=" + std::to_string(domain),
+            "ATENA_STATE_DIR=" + File("state-" + std::to_string(domain))};
   }
   // The hyperparameters of both sides of every comparison.
   static std::vector<std::string> MethodFlags() {
