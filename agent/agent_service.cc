@@ -105,6 +105,12 @@ void AgentService::SenderLoop() {
     TrajectoryMsg m = *found;
     m.sent_ns = static_cast<uint64_t>(
         std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count());
+    {
+      // Before the write: its ack may be taken before the write returns. A resend keeps the
+      // first send's time.
+      std::lock_guard<std::mutex> lock(mu_);
+      if (outbox_->IsUnacked(m.episode_uid)) sent_at_.emplace(m.episode_uid, Clock::now());
+    }
     // A full writer (learner behind) or none matched: keep trying, the sample stays in the outbox
     // either way. Only shutdown ends the attempt; a new epoch re-queues it if it was lost.
     for (;;) {
@@ -144,7 +150,10 @@ void AgentService::MaybeProbe(std::unique_lock<std::mutex>& lock) {
   constexpr size_t kProbeBatch = 64;  // bounds what a learner that is merely slow gets twice
   if (outbox_->unacked() == 0 || ports_.trajectories->matched() == 0) return;
   const auto now = Clock::now();
-  const auto quiet = Seconds(options_.resend_s);
+  // Quiet long enough: resend_s, or four times the learner's usual answer time if that is longer.
+  const auto quiet = std::max(Seconds(options_.resend_s),
+                              std::chrono::duration_cast<Clock::duration>(
+                                  std::chrono::duration<double, std::nano>(4 * ack_latency_ns_)));
   const Clock::time_point last_ack{Clock::duration(last_ack_ns_.load())};
   if (now - last_ack < quiet || now - last_probe_ < quiet) return;
   last_probe_ = now;
@@ -247,6 +256,16 @@ void AgentService::DrainAcks() {
     OnEpoch(a.learner_epoch);
     // Another run of this agent id (an older one, or a process refused at start): not ours.
     if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id()) continue;
+    {
+      // How long the learner takes to answer (first answer after the first send only): a learner
+      // that is merely behind must not be taken for one that lost our acks.
+      std::lock_guard<std::mutex> lock(mu_);
+      if (auto it = sent_at_.find(a.episode_uid); it != sent_at_.end()) {
+        const double ns = static_cast<double>((Clock::now() - it->second).count());
+        ack_latency_ns_ = ack_latency_ns_ == 0 ? ns : 0.9 * ack_latency_ns_ + 0.1 * ns;
+        sent_at_.erase(it);
+      }
+    }
     // Sync: a "pending" ack (durable, waiting for a label) does not end the episode; if the
     // learner restarts before the final ack reaches us, resending it is how we ask again (the
     // learner answers a done episode with its stored result).

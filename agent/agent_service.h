@@ -62,8 +62,9 @@ struct AgentOptions {
   // Only time with a learner matched counts: an agent partitioned from every learner keeps its
   // trajectories and waits (until stopped) instead of giving up on a learner it cannot reach.
   double drain_timeout_s = 120;
-  // A learner matched, trajectories unacknowledged, and no ack at all for this long: the oldest
-  // of them (up to kProbeBatch) go out again. Acks are volatile: one written before the agent's
+  // A learner matched, trajectories unacknowledged, and no ack at all for this long (or for four
+  // times the learner's usual answer time, when it is behind): the oldest of them (up to 64) go
+  // out again. Acks are volatile: one written before the agent's
   // reader matched the learner's writer (after a restart, or a partition longer than the
   // participant lease) is never delivered, and the learner answers a resend without applying it
   // twice. A sync agent waiting for a person's label also asks again at this interval.
@@ -169,6 +170,10 @@ class AgentService {
   // Steady-clock time of the last ack for this agent (any kind), read by the sender's probe.
   std::atomic<int64_t> last_ack_ns_{0};
   std::chrono::steady_clock::time_point last_probe_{};
+  // Under mu_: first send of each unacknowledged trajectory, and a moving average of the time
+  // from a send to its first ack (the probe waits at least four times that).
+  std::map<uint64_t, std::chrono::steady_clock::time_point> sent_at_;
+  double ack_latency_ns_ = 0;
   // Sender thread: resends the oldest unacknowledged trajectories when acks stopped (resend_s).
   void MaybeProbe(std::unique_lock<std::mutex>& lock);
   std::thread sender_;
