@@ -25,7 +25,7 @@
 #   --max-backlog (default 50) caps each agent's unacknowledged trajectories: agents navigate
 #   faster than the learner adapts, and an unbounded backlog would put queue depth (DDS histories
 #   holding thousands of trajectories) into the RSS instead of what the tables keep.
-#   Flags after -- go to the learner (e.g. -- --durable false, to compare without the journal);
+#   Flags after -- go to the learner (e.g. -- --durable=false, to compare without the journal);
 #   --profiles: Fast DDS XML profiles for every process (default deploy/dds/profiles.xml).
 # Needs build/bin and $ATENA_DATA_DIR/{world,r2r.ckpt} (deploy/quickstart.sh makes them). Domain:
 # $ATENA_DOMAIN_ID (default 210); state (journals, outboxes): $out/state. Exit code 1 when the
