@@ -120,8 +120,15 @@
   979 ms, six samples of <= 256 fragments 337-362 ms (one NACK_FRAG each, repaired in parallel),
   one 705 KB sample (what lossless compression would leave) 537 ms. So Weights should travel as
   samples of at most 256 fragments: 313 KB with this maxMessageSize.
-  Samples have unbounded sequences, so histories use DYNAMIC_REUSABLE memory (preallocating the
-  generated types' nominal maximum would reserve megabytes per slot).
+  Samples have unbounded sequences, so nothing is preallocated (the generated types' nominal
+  maximum would reserve megabytes per slot). Histories use DYNAMIC (DYNAMIC_RESERVE: a sample's
+  buffer is freed once the sample leaves the history), not DYNAMIC_REUSABLE, which keeps every
+  buffer it ever allocated, each grown to the largest sample it held: the pool is the peak
+  number of samples ever queued at once times the largest sample, and it only grows. Measured
+  (heaptrack attached to the learner after the 1,000-episode warm-up of deploy/memory-soak.sh,
+  kill -9 at 11,000): of 8.5 MB live growth, 5.4 MB were trajectory payloads kept by the reader's
+  reusable pool. Weights keep DYNAMIC_REUSABLE: their parts are 230 KB (mmap-sized, a fresh
+  mapping per part would cost page faults on every update) and their count is capped by depth.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -228,7 +235,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_trajectory_reader">
       <topic>
@@ -244,7 +251,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_reader>
 
     <!-- label: consoles / scripted oracle → learner -->
@@ -268,7 +275,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_label_reader">
       <topic>
@@ -284,7 +291,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_reader>
 
     <!-- label_ack: learner → consoles / scripted oracle (a label is durable) -->
@@ -308,7 +315,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_label_ack_reader">
       <topic>
@@ -324,7 +331,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_reader>
 
     <!-- ack: learner → agents -->
@@ -348,7 +355,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_ack_reader">
       <topic>
@@ -364,7 +371,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_reader>
 
     <!-- weights: learner → agents -->
@@ -422,7 +429,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_label_request_reader">
       <topic>
@@ -438,7 +445,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_reader>
 
     <!-- status: every process -->
@@ -459,7 +466,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="atena_status_reader">
       <topic>
@@ -475,7 +482,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_reader>
   </profiles>
   <!-- Same-process endpoints go through the transports too, so in-process tests exercise the path
