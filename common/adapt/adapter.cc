@@ -18,7 +18,7 @@ constexpr MethodInfo kMethods[] = {
     {Method::kBase, "base", false},       {Method::kTent, "tent", false},
     {Method::kFstta, "fstta", false},     {Method::kTentAl, "tent-al", true},
     {Method::kFsttaAl, "fstta-al", true}, {Method::kMeoAl, "meo-al", true},
-    {Method::kAtena, "atena", true},
+    {Method::kAtena, "atena", true},      {Method::kAtenaPlus, "atena+", true},
 };
 
 class BaseAdapter : public Adapter {
@@ -38,7 +38,7 @@ Result<Method> ParseMethod(const std::string& name) {
   for (const auto& m : kMethods)
     if (name == m.name) return m.method;
   return Status::Error("unknown method '" + name +
-                       "' (expected base, tent, fstta, tent-al, fstta-al, meo-al or atena)");
+                       "' (expected base, tent, fstta, tent-al, fstta-al, meo-al, atena or atena+)");
 }
 
 const char* MethodName(Method m) {
@@ -72,10 +72,30 @@ Status ValidateAdaptConfig(const AdaptConfig& c) {
   if (!(c.fstta_ema >= 0 && c.fstta_ema < 1)) return Status::InvalidArgument("fstta_ema must be in [0, 1)");
   if (!(c.fstta_lr_clamp_lo > 0 && c.fstta_lr_clamp_lo <= c.fstta_lr_clamp_hi))
     return Status::InvalidArgument("fstta step-size clamp must satisfy 0 < lo <= hi");
+  if (!(c.self_margin >= 0 && c.self_margin <= 0.5))
+    return Status::InvalidArgument("self_margin must be in [0, 0.5]");
+  if (!(c.anchor >= 0 && c.anchor <= 1)) return Status::InvalidArgument("anchor must be in [0, 1]");
+  if (!(c.failure_lr_scale >= 0 && c.failure_lr_scale <= 1))
+    return Status::InvalidArgument("failure_lr_scale must be in [0, 1]");
+  if (c.guard_window < 0) return Status::InvalidArgument("guard_window must be >= 0 (0 = off)");
+  if (!(std::isfinite(c.guard_z) && c.guard_z > 0))
+    return Status::InvalidArgument("guard_z must be a finite number > 0");
   return Status::Ok();
 }
 
-Result<std::unique_ptr<Adapter>> MakeAdapter(const AdaptConfig& config, model::Policy<float>* policy) {
+Recipe AtenaPlusRecipe() {
+  Recipe r;
+  r.self_margin = 0.2;
+  r.anchor = 0.01;
+  r.failure_lr_scale = 0.5;
+  r.guard_window = 50;
+  r.guard_z = 2.0;
+  r.human_budget = 0.3;
+  return r;
+}
+
+Result<std::unique_ptr<Adapter>> MakeAdapter(const AdaptConfig& config, model::Policy<float>* policy,
+                                             const model::ParamSet<float>* pretrained_head) {
   ATENA_RETURN_IF_ERROR(ValidateAdaptConfig(config));
   std::unique_ptr<Adapter> a;
   switch (config.method) {
@@ -98,8 +118,12 @@ Result<std::unique_ptr<Adapter>> MakeAdapter(const AdaptConfig& config, model::P
       a = std::make_unique<MeoAdapter>(config, policy, false);
       break;
     case Method::kAtena:
-      a = std::make_unique<MeoAdapter>(config, policy, true);
+    case Method::kAtenaPlus: {
+      auto m = std::make_unique<MeoAdapter>(config, policy, true);
+      if (pretrained_head != nullptr) ATENA_RETURN_IF_ERROR(m->LoadHead(*pretrained_head));
+      a = std::move(m);
       break;
+    }
   }
   return a;
 }

@@ -12,6 +12,10 @@
 //   meo-al    human-labeled episodes only: ±mean H(q_mix) (MEO); others: no update
 //   atena     MEO on human-labeled episodes + SAL: the self-prediction head labels the rest;
 //             L = L_mix + γ·BCE(head, label); fresh AdamW per episode, lr by label source
+//   atena+    atena with the safeguards of AtenaPlusRecipe() for every option left unset
+//             (config::ApplyRecipe): a pre-trained, confidence-gated self head, a label
+//             budget, an anchor to the pre-trained weights, gentler failure updates and the
+//             learner's collapse guard. Each safeguard is also an option of atena itself.
 #pragma once
 
 #include <memory>
@@ -25,7 +29,7 @@
 
 namespace atena::adapt {
 
-enum class Method { kBase, kTent, kFstta, kTentAl, kFsttaAl, kMeoAl, kAtena };
+enum class Method { kBase, kTent, kFstta, kTentAl, kFsttaAl, kMeoAl, kAtena, kAtenaPlus };
 Result<Method> ParseMethod(const std::string& name);
 const char* MethodName(Method m);
 // True for methods that use human feedback (and so consult the feedback sampler).
@@ -44,6 +48,20 @@ struct AdaptConfig {
   std::string group = "all";          // policy parameter group adapted by MEO/SAL ("all", "norm", "head")
   bool detach_state = false;          // true: the BCE trains only the head, not the policy
   uint64_t head_seed = 17;            // self-prediction head initialisation
+  // Safeguards (all off by default: the paper's ATENA).
+  // A self-labeled episode updates only when |σ(head) − 0.5| >= self_margin (0: always).
+  double self_margin = 0.0;
+  // After each update the adapted tensors are pulled back towards the pre-trained ones:
+  // θ ← θ₀ + (1 − anchor)·(θ − θ₀). Bounds the drift of a long stream (0: no anchor).
+  double anchor = 0.0;
+  // Learning-rate multiplier of failure (label = false) updates, which maximise the mixture
+  // entropy and so flatten π, stop included (1: the paper; 0: failures do not update).
+  double failure_lr_scale = 1.0;
+  // Collapse guard (LearnerCore): human labels in windows of `guard_window`; when a window's
+  // success rate is below the first window's (the policy's own, before adaptation moved it) by
+  // more than guard_z binomial standard errors, the last good weights are restored (0: off).
+  int guard_window = 0;
+  double guard_z = 2.0;
   // TENT / FSTTA.
   double tent_lr = 1e-4;           // Adam lr, `norm` group
   int fstta_fast_steps = 3;        // M: steps buffered per fast update
@@ -65,6 +83,8 @@ struct UpdateResult {
   bool has_self_prediction = false;
   bool self_prediction = false;  // σ(head) > 0.5 (ATENA only; computed on every episode)
   float self_prob = 0.0f;
+  bool gated = false;        // a self-labeled episode left without update by self_margin
+  bool rolled_back = false;  // set by LearnerCore: the collapse guard restored the last good weights
   double loss = 0.0;
   double mean_entropy = 0.0;  // of the replayed π (no gradient)
 };
@@ -82,7 +102,19 @@ class Adapter {
   virtual model::ParamSet<float>* MethodParams() { return nullptr; }
 };
 
-// `policy` must outlive the adapter; the adapter updates it in place.
-Result<std::unique_ptr<Adapter>> MakeAdapter(const AdaptConfig& config, model::Policy<float>* policy);
+// The atena+ recipe's values of the safeguard options (tuned on training scans and val_seen;
+// see the README's results). Only the fields a recipe sets are meaningful.
+struct Recipe {
+  double self_margin, anchor, failure_lr_scale, guard_z;
+  int guard_window;
+  double human_budget;  // SamplingConfig::human_budget with Sampling::kBudget
+};
+Recipe AtenaPlusRecipe();
+
+// `policy` must outlive the adapter; the adapter updates it in place. `pretrained_head`: the
+// self-prediction head stored in the checkpoint (atena-train-head), copied; null keeps the fresh
+// head from head_seed (the paper's default). Its width must match the policy's.
+Result<std::unique_ptr<Adapter>> MakeAdapter(const AdaptConfig& config, model::Policy<float>* policy,
+                                             const model::ParamSet<float>* pretrained_head = nullptr);
 
 }  // namespace atena::adapt

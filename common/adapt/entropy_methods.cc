@@ -42,6 +42,9 @@ double EntropyGrads(const model::Policy<float>::EpisodeCache& ep, double scale,
 MeoAdapter::MeoAdapter(const AdaptConfig& config, model::Policy<float>* policy, bool with_sal)
     : cfg_(config), policy_(policy), with_sal_(with_sal), head_(policy->config().dim, config.head_seed) {
   trainable_ = policy_->params().Group(cfg_.group);
+  adapted_ = trainable_;
+  if (cfg_.anchor > 0)
+    for (const auto* p : adapted_) anchor_.push_back(p->value);
   if (with_sal_)
     for (auto* p : head_.params().Group(model::kGroupAll)) trainable_.push_back(p);
   if (cfg_.persistent_optimizer) {
@@ -49,6 +52,31 @@ MeoAdapter::MeoAdapter(const AdaptConfig& config, model::Policy<float>* policy, 
     ao.lr = cfg_.lr_human;
     ao.weight_decay = cfg_.weight_decay;
     persistent_ = std::make_unique<model::Adam<float>>(trainable_, ao);
+  }
+}
+
+Status MeoAdapter::LoadHead(const model::ParamSet<float>& head) {
+  auto& mine = head_.params();
+  if (head.size() != mine.size())
+    return Status::FailedPrecondition("pre-trained self head has " + std::to_string(head.size()) +
+                                      " tensors, this policy's head has " + std::to_string(mine.size()));
+  for (int i = 0; i < mine.size(); ++i) {
+    const auto* src = head.Find(mine.at(i).name);
+    if (src == nullptr)
+      return Status::FailedPrecondition("pre-trained self head has no tensor " + mine.at(i).name);
+    if (src->value.rows() != mine.at(i).value.rows() || src->value.cols() != mine.at(i).value.cols())
+      return Status::FailedPrecondition("pre-trained self head tensor " + mine.at(i).name +
+                                        " has the wrong shape (another policy width?)");
+  }
+  mine.CopyValuesFrom(head);
+  return Status::Ok();
+}
+
+void MeoAdapter::PullTowardsAnchor() {
+  const float keep = static_cast<float>(1.0 - cfg_.anchor);
+  for (size_t i = 0; i < adapted_.size(); ++i) {
+    auto& v = adapted_[i]->value;
+    v = anchor_[i] + keep * (v - anchor_[i]);
   }
 }
 
@@ -78,9 +106,16 @@ UpdateResult MeoAdapter::Update(const Trajectory& traj, std::optional<bool> huma
   } else if (with_sal_) {
     r.route = Route::kSelf;
     r.label = r.self_prediction;
+    if (std::abs(r.self_prob - 0.5f) < cfg_.self_margin) {
+      r.gated = true;  // the head is not sure enough: no update
+      return r;
+    }
   } else {
     return r;  // meo-al: certain episodes get no update
   }
+  double lr = r.route == Route::kHuman ? cfg_.lr_human : cfg_.lr_self;
+  if (!r.label) lr *= cfg_.failure_lr_scale;
+  if (lr == 0.0) return r;  // failure updates turned off: nothing would change
   // L_mix = ±(1/T)·Σ H(q_t): minimised on success, maximised on failure.
   const double sign = r.label ? 1.0 : -1.0;
   grads_.dlogits.resize(n);
@@ -104,13 +139,14 @@ UpdateResult MeoAdapter::Update(const Trajectory& traj, std::optional<bool> huma
     if (!cfg_.detach_state) grads_.dstate.assign(n, ds / static_cast<float>(n));
   }
   policy_->Backward(ep_, grads_);
-  const double lr = r.route == Route::kHuman ? cfg_.lr_human : cfg_.lr_self;
+
   if (persistent_) {
     persistent_->set_lr(lr);
     persistent_->Step();
   } else {
     FreshAdamWStep(trainable_, lr, cfg_.weight_decay);
   }
+  if (!anchor_.empty()) PullTowardsAnchor();
   r.updated = true;
   return r;
 }

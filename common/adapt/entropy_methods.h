@@ -20,17 +20,23 @@ class MeoAdapter : public Adapter {
  public:
   // with_sal: atena (self head labels the certain episodes); without: meo-al.
   MeoAdapter(const AdaptConfig& config, model::Policy<float>* policy, bool with_sal);
-  Method method() const override { return with_sal_ ? Method::kAtena : Method::kMeoAl; }
+  Method method() const override { return with_sal_ ? cfg_.method : Method::kMeoAl; }
   UpdateResult Update(const Trajectory& traj, std::optional<bool> human_label) override;
   std::vector<std::string> AdaptedParams() const override;
   model::ParamSet<float>* MethodParams() override { return with_sal_ ? &head_.params() : nullptr; }
+  // Replaces the fresh head's values by a pre-trained head's (same tensor names and shapes).
+  Status LoadHead(const model::ParamSet<float>& head);
 
  private:
+  // anchor > 0: θ ← θ₀ + (1 − anchor)·(θ − θ₀) on the adapted policy tensors.
+  void PullTowardsAnchor();
   AdaptConfig cfg_;
   model::Policy<float>* policy_;
   bool with_sal_;
   SelfHead<float> head_;
   std::vector<model::Param<float>*> trainable_;  // policy group + head
+  std::vector<model::Param<float>*> adapted_;    // the policy group alone
+  std::vector<model::Mat<float>> anchor_;        // their pre-trained values (anchor > 0)
   std::unique_ptr<model::Adam<float>> persistent_;
   model::Policy<float>::EpisodeCache ep_;
   model::Policy<float>::StepGrads grads_;

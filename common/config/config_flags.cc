@@ -54,6 +54,16 @@ const FlagTable& AdaptFlagRows() {
       {"--tent-lr", "learner.adaptation.tent_lr", "TENT/FSTTA lr"},
       {"--group", "learner.adaptation.group", "Parameter group MEO/SAL adapt"},
       {"--persistent-optimizer", "learner.adaptation.persistent_optimizer", "Keep one AdamW across episodes"},
+      {"--self-margin", "learner.adaptation.self_margin", "Self-labels update only when |p - 0.5| >= margin"},
+      {"--anchor", "learner.adaptation.anchor", "Pull towards the pre-trained weights per update"},
+      {"--failure-lr-scale", "learner.adaptation.failure_lr_scale", "lr multiplier of failure updates"},
+      {"--guard-window", "learner.adaptation.guard_window",
+       "Collapse guard: human labels per window (0 = off)"},
+      {"--guard-z", "learner.adaptation.guard_z", "Collapse guard: standard errors below the first window"},
+      {"--human-budget", "learner.sampling.human_budget",
+       "Budget sampling: target share of episodes to people"},
+      {"--budget-window", "learner.sampling.budget_window",
+       "Budget sampling: episodes the quantile looks back on"},
   };
   return rows;
 }

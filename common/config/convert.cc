@@ -21,6 +21,8 @@ adapt::Method ToMethod(proto::Method m) {
       return adapt::Method::kMeoAl;
     case proto::ATENA:
       return adapt::Method::kAtena;
+    case proto::ATENA_PLUS:
+      return adapt::Method::kAtenaPlus;
   }
   return adapt::Method::kBase;  // unreachable: every value is handled (-Wswitch)
 }
@@ -48,6 +50,8 @@ adapt::Sampling ToSamplingKind(proto::Sampling::Kind k) {
       return adapt::Sampling::kAll;
     case proto::Sampling::NONE:
       return adapt::Sampling::kNone;
+    case proto::Sampling::BUDGET:
+      return adapt::Sampling::kBudget;
   }
   return adapt::Sampling::kNone;
 }
@@ -72,6 +76,11 @@ adapt::AdaptConfig ToAdaptConfig(const proto::Adaptation& a) {
   c.fstta_ema = a.fstta_ema();
   c.fstta_lr_clamp_lo = a.fstta_lr_clamp_lo();
   c.fstta_lr_clamp_hi = a.fstta_lr_clamp_hi();
+  c.self_margin = a.self_margin();
+  c.anchor = a.anchor();
+  c.failure_lr_scale = a.failure_lr_scale();
+  c.guard_window = a.guard_window();
+  c.guard_z = a.guard_z();
   return c;
 }
 
@@ -82,7 +91,23 @@ adapt::SamplingConfig ToSamplingConfig(const proto::Sampling& s, uint64_t seed) 
   c.fraction = s.fraction();
   c.total_episodes = s.expected_episodes();
   c.seed = SeedsFor(seed).sampling;
+  c.human_budget = s.human_budget();
+  c.budget_window = s.budget_window();
   return c;
+}
+
+void ApplyRecipe(const proto::Learner& l, adapt::AdaptConfig* a, adapt::SamplingConfig* s) {
+  if (a->method != adapt::Method::kAtenaPlus) return;
+  const adapt::Recipe r = adapt::AtenaPlusRecipe();
+  const proto::Adaptation& pa = l.adaptation();
+  if (!pa.has_self_margin()) a->self_margin = r.self_margin;
+  if (!pa.has_anchor()) a->anchor = r.anchor;
+  if (!pa.has_failure_lr_scale()) a->failure_lr_scale = r.failure_lr_scale;
+  if (!pa.has_guard_window()) a->guard_window = r.guard_window;
+  if (!pa.has_guard_z()) a->guard_z = r.guard_z;
+  const proto::Sampling& ps = l.sampling();
+  if (!ps.has_kind()) s->kind = adapt::Sampling::kBudget;
+  if (!ps.has_human_budget()) s->human_budget = r.human_budget;
 }
 
 OracleConfig ToOracleConfig(const proto::Oracle& o, uint64_t seed) {

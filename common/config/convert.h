@@ -17,6 +17,10 @@ Task ToTask(proto::Data::Task t);
 adapt::AdaptConfig ToAdaptConfig(const proto::Adaptation& a);
 // `seed`: the deployment's experiment seed (the sampler's is derived from it).
 adapt::SamplingConfig ToSamplingConfig(const proto::Sampling& s, uint64_t seed);
+// For method atena+: each safeguard field `l` leaves unset takes the recipe's value
+// (adapt::AtenaPlusRecipe), and unset sampling becomes the recipe's budget. Other methods:
+// nothing changes.
+void ApplyRecipe(const proto::Learner& l, adapt::AdaptConfig* a, adapt::SamplingConfig* s);
 // `seed`: the deployment's experiment seed (the oracle's is derived from it).
 OracleConfig ToOracleConfig(const proto::Oracle& o, uint64_t seed);
 

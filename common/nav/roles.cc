@@ -1,5 +1,6 @@
 #include "common/nav/roles.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace atena {
@@ -49,11 +50,13 @@ Status AgentCore::ApplyWeights(const WeightsUpdate& w) {
 
 Result<std::unique_ptr<LearnerCore>> LearnerCore::Create(const model::Policy<float>& initial,
                                                          const adapt::AdaptConfig& adapt,
-                                                         const adapt::SamplingConfig& sampling) {
+                                                         const adapt::SamplingConfig& sampling,
+                                                         const model::ParamSet<float>* pretrained_head) {
   ATENA_RETURN_IF_ERROR(adapt::ValidateSamplingConfig(sampling));
   std::unique_ptr<LearnerCore> l(new LearnerCore());
+  l->adapt_ = adapt;
   l->policy_ = ClonePolicy(initial);
-  auto a = adapt::MakeAdapter(adapt, l->policy_.get());
+  auto a = adapt::MakeAdapter(adapt, l->policy_.get(), pretrained_head);
   if (!a.ok()) return a.status();
   l->adapter_ = std::move(a).value();
   l->sampler_ = std::make_unique<adapt::FeedbackSampler>(sampling);
@@ -61,14 +64,69 @@ Result<std::unique_ptr<LearnerCore>> LearnerCore::Create(const model::Policy<flo
   return l;
 }
 
-bool LearnerCore::WantsHuman(const Trajectory& traj, int index) const {
+bool LearnerCore::WantsHuman(const Trajectory& traj, int index) {
   return adapt::UsesFeedback(adapter_->method()) && sampler_->AskHuman(index, traj.mean_entropy());
 }
 
 adapt::UpdateResult LearnerCore::Apply(const Trajectory& traj, std::optional<bool> human_label) {
   auto r = adapter_->Update(traj, human_label);
   if (r.updated) ++version_;
+  if (adapt_.guard_window > 0 && human_label.has_value()) {
+    ++guard_.labels;
+    if (*human_label) ++guard_.successes;
+    if (guard_.labels >= adapt_.guard_window) CloseGuardWindow(&r);
+  }
   return r;
+}
+
+std::vector<model::Param<float>*> LearnerCore::GuardedParams() {
+  std::vector<model::Param<float>*> ps;
+  for (const auto& n : adapted_) ps.push_back(policy_->params().Find(n));
+  if (auto* m = adapter_->MethodParams())
+    for (auto* p : m->Group(model::kGroupAll)) ps.push_back(p);
+  return ps;
+}
+
+void LearnerCore::CloseGuardWindow(adapt::UpdateResult* r) {
+  const double n = guard_.labels;
+  const double rate = guard_.successes / n;
+  guard_.labels = guard_.successes = 0;
+  ++guard_.windows;
+  const auto params = GuardedParams();
+  bool good = true;
+  if (guard_.reference < 0) {
+    guard_.reference = rate;
+  } else {
+    // A binomial standard error at the reference rate, never below half a label's worth (a
+    // reference of 0 or 1 would otherwise make any difference "clear").
+    const double p0 = guard_.reference;
+    const double se = std::max(std::sqrt(p0 * (1 - p0) / n), 0.5 / n);
+    good = p0 - rate <= adapt_.guard_z * se;
+  }
+  if (good) {
+    guard_.good.resize(params.size());
+    for (size_t i = 0; i < params.size(); ++i) guard_.good[i] = params[i]->value;
+    guard_.good_version = version_;
+    return;
+  }
+  for (size_t i = 0; i < params.size() && i < guard_.good.size(); ++i) params[i]->value = guard_.good[i];
+  ++guard_.rollbacks;
+  ++version_;  // the restored weights go out as a new version: agents never go backwards
+  r->rolled_back = true;
+}
+
+Status LearnerCore::RestoreGuard(GuardState g) {
+  const auto params = GuardedParams();
+  if (!g.good.empty()) {
+    if (g.good.size() != params.size())
+      return Status::InvalidArgument("guard state has " + std::to_string(g.good.size()) +
+                                     " tensors, expected " + std::to_string(params.size()));
+    for (size_t i = 0; i < params.size(); ++i)
+      if (g.good[i].rows() != params[i]->value.rows() || g.good[i].cols() != params[i]->value.cols())
+        return Status::InvalidArgument("guard state tensor " + params[i]->name + " has the wrong shape");
+  }
+  guard_ = std::move(g);
+  return Status::Ok();
 }
 
 WeightsUpdate LearnerCore::ExportWeights() const {

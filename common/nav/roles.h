@@ -46,15 +46,34 @@ class AgentCore {
   model::Policy<float>::EpisodeCache cache_;
 };
 
+// The collapse guard's memory (AdaptConfig::guard_window): what a learner snapshot keeps.
+struct GuardState {
+  int labels = 0, successes = 0;  // human labels of the current window
+  double reference = -1;          // the first window's success rate (< 0: not yet known)
+  int windows = 0, rollbacks = 0;
+  uint64_t good_version = 0;            // the version the saved weights had
+  std::vector<model::Mat<float>> good;  // the last good adapted tensors, then the head's
+};
+
 class LearnerCore {
  public:
+  // `pretrained_head`: see adapt::MakeAdapter.
   static Result<std::unique_ptr<LearnerCore>> Create(const model::Policy<float>& initial,
                                                      const adapt::AdaptConfig& adapt,
-                                                     const adapt::SamplingConfig& sampling);
-  // Whether this trajectory (the index-th the learner has seen) goes to a human.
-  bool WantsHuman(const Trajectory& traj, int index) const;
-  // Applies the method's update; bumps the version when the weights changed.
+                                                     const adapt::SamplingConfig& sampling,
+                                                     const model::ParamSet<float>* pretrained_head = nullptr);
+  // Whether this trajectory (the index-th the learner has seen) goes to a human. Call once per
+  // trajectory, in stream order (budget sampling remembers what it saw).
+  bool WantsHuman(const Trajectory& traj, int index);
+  // Applies the method's update; bumps the version when the weights changed. With the collapse
+  // guard on, a human label that closes a window far below the first one restores the last
+  // good weights (a new version; result.rolled_back).
   adapt::UpdateResult Apply(const Trajectory& traj, std::optional<bool> human_label);
+  const adapt::FeedbackSampler& sampler() const { return *sampler_; }
+  adapt::FeedbackSampler* mutable_sampler() { return sampler_.get(); }
+  const GuardState& guard() const { return guard_; }
+  // Restores a snapshot's guard state (tensor count and shapes must match this core's).
+  Status RestoreGuard(GuardState g);
   WeightsUpdate ExportWeights() const;
   // Same, reusing `out`'s buffers (no allocation once shapes are known: the hot path).
   void ExportWeights(WeightsUpdate* out) const;
@@ -77,6 +96,11 @@ class LearnerCore {
   std::vector<std::string> adapted_;
   mutable std::vector<const model::Param<float>*> adapted_params_;
   uint64_t version_ = 0;
+  adapt::AdaptConfig adapt_;
+  GuardState guard_;
+  // The tensors the guard saves and restores: the adapted policy tensors, then the method's own.
+  std::vector<model::Param<float>*> GuardedParams();
+  void CloseGuardWindow(adapt::UpdateResult* r);
 };
 
 // A fresh policy with the same configuration and values.

@@ -204,7 +204,8 @@ TEST(ConfigFlags, HelpShowsTheSchemaDefault) {
   const std::string help = cli.app.help();
   EXPECT_TRUE(Contains(help, "MEO mixture weight λ (default: 0.5)")) << help;
   EXPECT_TRUE(Contains(help, "AdamW lr, human-labeled episodes (default: 5e-06)")) << help;
-  EXPECT_TRUE(Contains(help, "base | tent | fstta | tent-al | fstta-al | meo-al | atena; default atena"))
+  EXPECT_TRUE(
+      Contains(help, "base | tent | fstta | tent-al | fstta-al | meo-al | atena | atena+; default atena"))
       << help;
   EXPECT_TRUE(Contains(help, "--print-config")) << help;
 }
@@ -266,6 +267,11 @@ TEST(ConfigDefaults, SchemaDefaultsEqualTheOptionStructs) {
   EXPECT_EQ(a.fstta_ema, ea.fstta_ema);
   EXPECT_EQ(a.fstta_lr_clamp_lo, ea.fstta_lr_clamp_lo);
   EXPECT_EQ(a.fstta_lr_clamp_hi, ea.fstta_lr_clamp_hi);
+  EXPECT_EQ(a.self_margin, ea.self_margin);
+  EXPECT_EQ(a.anchor, ea.anchor);
+  EXPECT_EQ(a.failure_lr_scale, ea.failure_lr_scale);
+  EXPECT_EQ(a.guard_window, ea.guard_window);
+  EXPECT_EQ(a.guard_z, ea.guard_z);
   EXPECT_TRUE(adapt::ValidateAdaptConfig(a).ok());
 
   // The seeds are derived: the default deployment seed 1 gives the structs' default seeds' rule.
@@ -274,6 +280,8 @@ TEST(ConfigDefaults, SchemaDefaultsEqualTheOptionStructs) {
   EXPECT_EQ(s.delta, es.delta);
   EXPECT_EQ(s.fraction, es.fraction);
   EXPECT_EQ(s.total_episodes, es.total_episodes);
+  EXPECT_EQ(s.human_budget, es.human_budget);
+  EXPECT_EQ(s.budget_window, es.budget_window);
   EXPECT_EQ(s.seed, SeedsFor(1).sampling);
 
   const OracleConfig o = ToOracleConfig(d.oracle(), d.seed()), eo;
