@@ -72,8 +72,9 @@ int main(int argc, char** argv) {
   auto cfg = flags.Resolve();
   if (!cfg.ok()) return Fail(cfg.status());
   const atena::proto::Learner& lc = cfg->learner();
-  const atena::adapt::AdaptConfig ac = atena::config::ToAdaptConfig(lc.adaptation());
-  const atena::adapt::SamplingConfig sc = atena::config::ToSamplingConfig(lc.sampling(), cfg->seed());
+  atena::adapt::AdaptConfig ac = atena::config::ToAdaptConfig(lc.adaptation());
+  atena::adapt::SamplingConfig sc = atena::config::ToSamplingConfig(lc.sampling(), cfg->seed());
+  atena::config::ApplyRecipe(lc, &ac, &sc);
   atena::LearnerOptions lo = atena::ToLearnerOptions(lc);
   if (lc.durable())
     lo.journal_dir =
@@ -189,7 +190,9 @@ int main(int argc, char** argv) {
                      {"weights_bytes", s.weights_bytes},
                      {"episodes_per_s", s.episodes_per_s()},
                      {"adapt_ms_mean", s.received ? s.adapt_ms_total / static_cast<double>(s.received) : 0.0},
-                     {"human_share", s.human_share()}};
+                     {"human_share", s.human_share()},
+                     {"rollbacks", s.rollbacks},
+                     {"self_gated", s.self_gated}};
   if (const atena::LearnerCore* shared = (*learner)->model(atena::kSharedModelId)) {
     out["version"] = shared->version();
     if (!state_file.empty()) {

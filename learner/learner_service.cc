@@ -28,18 +28,28 @@ uint64_t Fingerprint(const model::Policy<float>& base, const adapt::AdaptConfig&
   for (double v : {a.lambda, a.gamma, a.lr_human, a.lr_self, a.weight_decay, a.tent_lr, a.fstta_slow_lr,
                    a.fstta_ema, a.fstta_lr_clamp_lo, a.fstta_lr_clamp_hi, s.delta, s.fraction})
     k += "|" + std::to_string(v);
+  // The safeguards: only when one is on, so that journals of the paper's settings stay valid.
+  if (a.self_margin != 0 || a.anchor != 0 || a.failure_lr_scale != 1 || a.guard_window != 0 ||
+      s.kind == adapt::Sampling::kBudget)
+    for (double v :
+         {a.self_margin, a.anchor, a.failure_lr_scale, a.guard_z, static_cast<double>(a.guard_window),
+          s.human_budget, static_cast<double>(s.budget_window)})
+      k += "|" + std::to_string(v);
   k += "|" + a.group + "|" + std::to_string(a.persistent_optimizer) + std::to_string(a.detach_state) + "|" +
        std::to_string(a.head_seed) + "|" + std::to_string(a.fstta_fast_steps) + "|" +
        std::to_string(a.fstta_slow_episodes) + "|" + adapt::SamplingName(s.kind) + "|" +
        std::to_string(s.total_episodes) + "|" + std::to_string(s.seed) + "|" +
        std::to_string(o.model_per_agent) + "|" + std::to_string(o.timeout_to_self);
   uint64_t h = Checksum64(k.data(), k.size());
-  const auto& ps = base.params();
-  for (int i = 0; i < ps.size(); ++i) {
-    const auto& p = ps.at(i);
-    h = Checksum64(p.name.data(), p.name.size(), h);
-    h = Checksum64(p.value.data(), sizeof(float) * static_cast<size_t>(p.value.size()), h);
-  }
+  auto add = [&h](const model::ParamSet<float>& ps) {
+    for (int i = 0; i < ps.size(); ++i) {
+      const auto& p = ps.at(i);
+      h = Checksum64(p.name.data(), p.name.size(), h);
+      h = Checksum64(p.value.data(), sizeof(float) * static_cast<size_t>(p.value.size()), h);
+    }
+  };
+  add(base.params());
+  if (o.pretrained_head != nullptr) add(*o.pretrained_head);
   return h;
 }
 
@@ -50,6 +60,7 @@ bool SnapshotsExact(const adapt::AdaptConfig& a) {
     case adapt::Method::kBase:
       return true;
     case adapt::Method::kAtena:
+    case adapt::Method::kAtenaPlus:
     case adapt::Method::kMeoAl:
       return !a.persistent_optimizer;
     default:
@@ -182,7 +193,7 @@ Result<LearnerService::Model*> LearnerService::ModelFor(const std::string& agent
   const std::string id = ModelIdFor(agent_id);
   auto it = models_.find(id);
   if (it != models_.end()) return &it->second;
-  auto core = LearnerCore::Create(*base_, adapt_, sampling_);
+  auto core = LearnerCore::Create(*base_, adapt_, sampling_, options_.pretrained_head);
   if (!core.ok()) return core.status();
   Model& m = models_[id];
   m.core = std::move(core).value();
@@ -249,12 +260,21 @@ void LearnerService::Finish(Model* m, const std::string& model_id, const Traject
                             std::optional<bool> label, AckRoute route) {
   const auto t0 = Clock::now();
   const adapt::UpdateResult r = m->core->Apply(t.traj, label);
-  if (r.updated && !replaying_) m->dirty = true;  // published once per batch: PublishChanged
+  if ((r.updated || r.rolled_back) && !replaying_) m->dirty = true;  // published once per batch
+  if (r.rolled_back && !replaying_) {
+    const GuardState& g = m->core->guard();
+    spdlog::warn(
+        "learner: collapse guard: model {} restored the weights of v{} (rollback {}): human-labeled success "
+        "fell below the first window's {:.2f}; published as v{}",
+        model_id, g.good_version, g.rollbacks, g.reference, m->core->version());
+  }
   Remember(Key{t.agent_id, t.episode_uid},
            Done{model_id, m->core->version(), r.updated, route, label.has_value()});
   Acknowledge(t, model_id, m->core->version(), r.updated, route);
   std::lock_guard<std::mutex> lock(stats_mu_);
   if (r.updated) ++stats_.updates;
+  if (r.rolled_back) ++stats_.rollbacks;
+  if (r.gated) ++stats_.self_gated;
   stats_.adapt_ms_total += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   stats_.last_ms = NowMs();
 }
@@ -560,25 +580,30 @@ void LearnerService::PublishStatus(bool force) {
   ModelRef model;  // none with a model per agent: each agent's heartbeat says which version it runs
   if (!options_.model_per_agent)
     model = {kSharedModelId, models_.empty() ? 0 : models_.begin()->second.core->version()};
-  heartbeat_.Beat(now, journal_failed_ ? "degraded" : "ok",
-                  std::string(adapt::MethodName(adapt_.method)) +
-                      (options_.model_per_agent ? ", model per agent" : "") +
-                      (journal_failed_ ? ", journal failed" : ""),
-                  model,
-                  {{"received", static_cast<double>(st.received)},
-                   {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
-                   {"self_labeled", static_cast<double>(st.self_labeled)},
-                   {"human_requested", static_cast<double>(st.human_requested)},
-                   {"human_answered", static_cast<double>(st.human_answered)},
-                   {"pending_human", static_cast<double>(pending_.size())},
-                   {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
-                   {"updates", static_cast<double>(st.updates)},
-                   {"duplicate_trajectories", static_cast<double>(st.duplicate_trajectories)},
-                   {"duplicate_labels", static_cast<double>(st.duplicate_labels)},
-                   {"epoch", static_cast<double>(st.epoch)},
-                   {"human_share", st.human_share()},
-                   {"models", static_cast<double>(models_.size())}},
-                  true);
+  heartbeat_.Beat(
+      now, journal_failed_ ? "degraded" : "ok",
+      std::string(adapt::MethodName(adapt_.method)) + (options_.model_per_agent ? ", model per agent" : "") +
+          (journal_failed_ ? ", journal failed" : ""),
+      model,
+      {{"received", static_cast<double>(st.received)},
+       {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
+       {"self_labeled", static_cast<double>(st.self_labeled)},
+       {"human_requested", static_cast<double>(st.human_requested)},
+       {"human_answered", static_cast<double>(st.human_answered)},
+       {"pending_human", static_cast<double>(pending_.size())},
+       {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
+       {"updates", static_cast<double>(st.updates)},
+       {"duplicate_trajectories", static_cast<double>(st.duplicate_trajectories)},
+       {"duplicate_labels", static_cast<double>(st.duplicate_labels)},
+       {"epoch", static_cast<double>(st.epoch)},
+       {"human_share", st.human_share()},
+       {"human_budget", sampling_.kind == adapt::Sampling::kBudget ? sampling_.human_budget : -1.0},
+       {"route_threshold",
+        model.id.empty() || models_.empty() ? -1.0 : models_.begin()->second.core->sampler().threshold()},
+       {"rollbacks", static_cast<double>(st.rollbacks)},
+       {"self_gated", static_cast<double>(st.self_gated)},
+       {"models", static_cast<double>(models_.size())}},
+      true);
 }
 
 void LearnerService::TakeLabels() {
@@ -707,6 +732,21 @@ proto::LearnerSnapshot LearnerService::MakeSnapshot() const {
     for (int i = 0; i < ps.size(); ++i) ToTensor(ps.at(i), ms->add_policy());
     if (const auto* mp = m.core->method_params())
       for (int i = 0; i < mp->size(); ++i) ToTensor(mp->at(i), ms->add_method_state());
+    for (double h : m.core->sampler().history()) ms->add_sampler_history(h);
+    const GuardState& g = m.core->guard();
+    proto::GuardSnapshot* gs = ms->mutable_guard();
+    gs->set_labels(g.labels);
+    gs->set_successes(g.successes);
+    gs->set_reference(g.reference);
+    gs->set_windows(g.windows);
+    gs->set_rollbacks(g.rollbacks);
+    gs->set_good_version(g.good_version);
+    for (const auto& t : g.good) {
+      proto::NamedTensor* nt = gs->add_good();
+      nt->set_rows(static_cast<int>(t.rows()));
+      nt->set_cols(static_cast<int>(t.cols()));
+      nt->mutable_data()->Add(t.data(), t.data() + t.size());
+    }
   }
   for (const auto& [k, p] : pending_) {
     proto::PendingEpisode* pe = s.add_pending();
@@ -744,6 +784,8 @@ proto::LearnerSnapshot LearnerService::MakeSnapshot() const {
   c->set_duplicate_trajectories(st.duplicate_trajectories);
   c->set_duplicate_labels(st.duplicate_labels);
   c->set_labels_unmatched(st.labels_unmatched);
+  c->set_rollbacks(st.rollbacks);
+  c->set_self_gated(st.self_gated);
   return s;
 }
 
@@ -768,6 +810,24 @@ Status LearnerService::RestoreSnapshot(const proto::LearnerSnapshot& s) {
     ATENA_RETURN_IF_ERROR(FromTensors(ms.method_state(), m->core->method_params(), what + " method state"));
     m->core->ResumeAt(ms.weights_version());
     m->seen = static_cast<int>(ms.episodes_routed());
+    Status hs = m->core->mutable_sampler()->RestoreHistory(
+        {ms.sampler_history().begin(), ms.sampler_history().end()});
+    if (!hs.ok()) return Status::Corruption(what + ": " + hs.message());
+    GuardState g;
+    const proto::GuardSnapshot& gs = ms.guard();
+    g.labels = gs.labels();
+    g.successes = gs.successes();
+    g.reference = ms.has_guard() ? gs.reference() : -1.0;
+    g.windows = gs.windows();
+    g.rollbacks = gs.rollbacks();
+    g.good_version = gs.good_version();
+    for (const auto& nt : gs.good()) {
+      if (nt.rows() < 0 || nt.cols() < 0 || static_cast<long>(nt.rows()) * nt.cols() != nt.data_size())
+        return Status::Corruption(what + ": a guard tensor's size does not match its shape");
+      g.good.emplace_back(Eigen::Map<const model::Mat<float>>(nt.data().data(), nt.rows(), nt.cols()));
+    }
+    if (Status gst = m->core->RestoreGuard(std::move(g)); !gst.ok())
+      return Status::Corruption(what + ": " + gst.message());
   }
   for (const auto& pe : s.pending()) {
     auto t = DecodeTrajectory(pe.trajectory());
@@ -798,6 +858,8 @@ Status LearnerService::RestoreSnapshot(const proto::LearnerSnapshot& s) {
   stats_.updates = c.updates();
   stats_.duplicate_trajectories = c.duplicate_trajectories();
   stats_.duplicate_labels = c.duplicate_labels();
+  stats_.rollbacks = c.rollbacks();
+  stats_.self_gated = c.self_gated();
   stats_.labels_unmatched = c.labels_unmatched();
   return Status::Ok();
 }

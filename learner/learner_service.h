@@ -69,6 +69,9 @@ struct LearnerOptions {
   long remember_episodes = 4096;
   // Sync the log before acting (false only for benchmarks of what the sync costs).
   bool sync_journal = true;
+  // The checkpoint's pre-trained self head (atena-train-head), or null for the fresh head of
+  // head_seed; must outlive the service.
+  const model::ParamSet<float>* pretrained_head = nullptr;
 };
 Status ValidateLearnerOptions(const LearnerOptions& o);
 
@@ -81,6 +84,8 @@ struct LearnerStats {
   long labels_rejected = 0, labels_unmatched = 0;  // bad / for no pending episode (late, duplicate)
   long updates = 0, weights_published = 0, weights_republished = 0, publish_errors = 0;
   long duplicate_trajectories = 0, duplicate_labels = 0;  // seen before: acknowledged, not applied
+  long rollbacks = 0;                                     // collapse guard: last good weights restored
+  long self_gated = 0;                                    // self-labels left without update by the margin
   long replayed = 0;                                      // log records replayed at start
   uint64_t epoch = 0;
   long pending_human = 0;              // gauge
