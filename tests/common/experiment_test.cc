@@ -4,9 +4,8 @@
 
 #include <gtest/gtest.h>
 
-#include "common/world/dataset_writer.h"
-#include "common/world/world_generator.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {
@@ -15,15 +14,8 @@ class ExperimentTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir();
-    world::WorldOptions o;
-    o.train_houses = 3;
-    o.unseen_houses = 2;
-    o.r2r = {4, 2, 6};
-    o.reverie = {4, 2, 6};
-    o.write_meta = false;
-    auto w = world::GenerateWorld(o);
-    ASSERT_TRUE(w.ok()) << w.message();
-    ASSERT_TRUE(world::WriteWorld(*w, dir_->path(), true).ok());
+    const Status written = testing::WriteGeneratedWorld(dir_->path(), {3, 2, {4, 2, 6}, {4, 2, 6}});
+    ASSERT_TRUE(written.ok()) << written.message();
   }
   static void TearDownTestSuite() { delete dir_; }
 
@@ -34,12 +26,7 @@ class ExperimentTest : public ::testing::Test {
   }
   static std::unique_ptr<model::Policy<float>> SmallPolicy(const ObservationEncoder& enc,
                                                            const Tokenizer& tok, bool grounding) {
-    model::PolicyConfig c;
-    c.dim = 16;
-    c.num_heads = 2;
-    c.ffn_dim = 32;
-    c.vocab_size = tok.vocab_size();
-    c.candidate_dim = enc.feature_dim();
+    model::PolicyConfig c = testing::MakePolicyConfig(testing::kTinyPolicy, tok, enc);
     c.object_dim = grounding ? enc.object_feature_dim() : 0;
     return std::make_unique<model::Policy<float>>(c);
   }

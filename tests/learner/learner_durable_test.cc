@@ -12,10 +12,9 @@
 #include "common/nav/dataset.h"
 #include "common/nav/roles.h"
 #include "common/service/local_channel.h"
-#include "common/world/dataset_writer.h"
-#include "common/world/world_generator.h"
 #include "learner/learner_service.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {
@@ -34,28 +33,14 @@ class LearnerDurableTest : public ::testing::Test {
  public:
   static void SetUpTestSuite() {
     w_ = new World();
-    world::WorldOptions o;
-    o.train_houses = 1;
-    o.unseen_houses = 2;
-    o.r2r = {2, 1, 6};
-    o.reverie = {1, 1, 1};
-    o.write_meta = false;
-    auto w = world::GenerateWorld(o);
-    ASSERT_TRUE(w.ok()) << w.message();
-    ASSERT_TRUE(world::WriteWorld(*w, w_->dir.path(), true).ok());
+    const Status written = testing::WriteGeneratedWorld(w_->dir.path(), {1, 2, {2, 1, 6}, {1, 1, 1}});
+    ASSERT_TRUE(written.ok()) << written.message();
     auto ds = LoadDataset(WorldSpec(w_->dir.path(), Task::kR2R, {"val_unseen"}));
     ASSERT_TRUE(ds.ok()) << ds.message();
     w_->ds = std::move(ds).value();
-    std::vector<std::string> texts;
-    for (const auto& e : w_->ds.split("val_unseen")->episodes) texts.push_back(e.instruction);
-    w_->tok = Tokenizer::Build(texts, 1);
-    model::PolicyConfig c;
-    c.dim = 16;
-    c.num_heads = 2;
-    c.ffn_dim = 32;
-    c.vocab_size = w_->tok.vocab_size();
-    c.candidate_dim = w_->enc.feature_dim();
-    w_->policy = std::make_unique<model::Policy<float>>(c);
+    w_->tok = testing::TokenizerOf(*w_->ds.split("val_unseen"), 1);
+    w_->policy = std::make_unique<model::Policy<float>>(
+        testing::MakePolicyConfig(testing::kTinyPolicy, w_->tok, w_->enc));
     AgentCore agent(*w_->policy, NavContext{&w_->enc, &w_->tok}, &w_->ds.graphs);
     const auto& eps = w_->ds.split("val_unseen")->episodes;
     for (size_t i = 0; i < 30 && i < eps.size(); ++i) {

@@ -11,8 +11,8 @@
 
 #include "common/nav/dataset.h"
 #include "common/nav/observation.h"
-#include "tests/support/service_fixture.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {

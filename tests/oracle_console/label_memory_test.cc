@@ -4,18 +4,16 @@
 // Every in-memory table must stay within its bound the whole time, and so must a desk that
 // replays the 50,000-decision journal.
 #include <gtest/gtest.h>
-
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 
 #include "common/nav/dataset.h"
-#include "common/world/dataset_writer.h"
-#include "common/world/world_generator.h"
 #include "oracle_console/label_desk.h"
 #include "oracle_console/label_link.h"
 #include "oracle_console/oracle_service.h"
 #include "tests/oracle_console/label_fakes.h"
+#include "tests/support/test_world.h"
 
 namespace atena::console {
 namespace {
@@ -139,15 +137,8 @@ TEST(LabelMemory, DeskTablesStayBoundedOverFiftyThousandRequests) {
 TEST(LabelMemory, OracleServiceTablesStayBoundedOverFiftyThousandRequests) {
   spdlog::set_level(spdlog::level::err);  // a warning per unanswerable request
   testing::FastTempDir dir;
-  world::WorldOptions wo;
-  wo.train_houses = 1;
-  wo.unseen_houses = 1;
-  wo.r2r = {1, 1, 4};
-  wo.reverie = {1, 1, 1};
-  wo.write_meta = false;
-  auto w = world::GenerateWorld(wo);
-  ASSERT_TRUE(w.ok()) << w.message();
-  ASSERT_TRUE(world::WriteWorld(*w, dir.file("world"), true).ok());
+  const Status written = testing::WriteGeneratedWorld(dir.file("world"), {1, 1, {1, 1, 4}, {1, 1, 1}});
+  ASSERT_TRUE(written.ok()) << written.message();
   auto ds = LoadDataset(WorldSpec(dir.file("world"), Task::kR2R, {"val_unseen"}));
   ASSERT_TRUE(ds.ok()) << ds.message();
   const EpisodeSet& split = *ds->split("val_unseen");
@@ -162,8 +153,8 @@ TEST(LabelMemory, OracleServiceTablesStayBoundedOverFiftyThousandRequests) {
   OracleServiceOptions so;
   so.journal_path = dir.file("oracle.journal");
   auto created = OracleService::Create(
-      &scripted, &ds->graphs, OraclePorts{requests.NewReader(), labels.NewWriter(), status.NewWriter(), acks.NewReader()},
-      so);
+      &scripted, &ds->graphs,
+      OraclePorts{requests.NewReader(), labels.NewWriter(), status.NewWriter(), acks.NewReader()}, so);
   ASSERT_TRUE(created.ok()) << created.message();
   OracleService& oracle = **created;
   Peak peak;
@@ -192,7 +183,7 @@ TEST(LabelMemory, OracleServiceTablesStayBoundedOverFiftyThousandRequests) {
   EXPECT_EQ(st.confirmed, st.answered);
   EXPECT_EQ(st.unknown, kRequests / 10);
   EXPECT_EQ(learner.open(), 0u);
-  console::DeskOptions d;  // the service's desk: the default bounds
+  console::DeskOptions d;                                       // the service's desk: the default bounds
   ExpectBounded(peak.s, d, 4, static_cast<size_t>(kRequests));  // (real time: all within a minute)
   EXPECT_EQ(peak.s.tombstones, d.max_tombstones);  // 50,000 closed within seconds: the count bound
   EXPECT_LE(max_planned, 2u);

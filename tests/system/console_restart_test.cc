@@ -18,8 +18,8 @@
 #include "oracle_console/journal.h"
 #include "tests/oracle_console/label_fakes.h"
 #include "tests/support/process_util.h"
-#include "tests/support/service_fixture.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {
@@ -130,8 +130,8 @@ TEST_F(ConsoleRestartTest, AKilledOracleResendsWhatTheLearnerNeverConfirmed) {
   auto l = DdsLearner::Create(kDomain);
   ASSERT_NE(l, nullptr);
   testing::FakeLearner& learner = *l->learner;
-  const std::vector<std::string> args{"--world", File("world"), "--id",        "oracle-k",
-                                      "--journal", journal,     "--log-level", "warn"};
+  const std::vector<std::string> args{"--world",   File("world"), "--id",        "oracle-k",
+                                      "--journal", journal,       "--log-level", "warn"};
 
   // First life: every answer reaches the learner, none of its acknowledgements come back.
   learner.drop_acks = 1 << 30;
@@ -156,8 +156,8 @@ TEST_F(ConsoleRestartTest, AKilledOracleResendsWhatTheLearnerNeverConfirmed) {
   ASSERT_TRUE(second.Start("atena-oracle", args, File("oracle-k2.log"), Env(kDomain, state)));
   ASSERT_TRUE(l->PumpUntil(
       [&] {
-        return learner.applied.size() == kFirst + kSecond && Kinds(journal)[JournalEntry::Kind::kConfirmed] ==
-                                                                 static_cast<int>(kFirst + kSecond);
+        return learner.applied.size() == kFirst + kSecond &&
+               Kinds(journal)[JournalEntry::Kind::kConfirmed] == static_cast<int>(kFirst + kSecond);
       },
       60))
       << second.Output();
@@ -168,9 +168,9 @@ TEST_F(ConsoleRestartTest, AKilledOracleResendsWhatTheLearnerNeverConfirmed) {
   auto summary = ReadJsonFile(state + "/atena-oracle-oracle-k.summary.json");
   ASSERT_TRUE(summary.ok()) << summary.message();
   const nlohmann::json& s = *summary;
-  EXPECT_EQ(s["answered"], kSecond) << s.dump();               // the first ones were answered before
-  EXPECT_EQ(s["confirmed"], kFirst + kSecond) << s.dump();     // ... and confirmed only now
-  EXPECT_EQ(s["ack_duplicate"], kFirst) << s.dump();           // (the learner had applied them)
+  EXPECT_EQ(s["answered"], kSecond) << s.dump();            // the first ones were answered before
+  EXPECT_EQ(s["confirmed"], kFirst + kSecond) << s.dump();  // ... and confirmed only now
+  EXPECT_EQ(s["ack_duplicate"], kFirst) << s.dump();        // (the learner had applied them)
   EXPECT_GE(s["resent"].get<long>(), static_cast<long>(kFirst)) << s.dump();
   kinds = Kinds(journal);
   EXPECT_EQ(kinds[JournalEntry::Kind::kDecided], static_cast<int>(kFirst + kSecond));
@@ -183,7 +183,8 @@ TEST_F(ConsoleRestartTest, TheOracleJournalsIntoItsStateDirectoryByDefault) {
   auto l = DdsLearner::Create(kDomain);
   ASSERT_NE(l, nullptr);
   Process oracle;
-  ASSERT_TRUE(oracle.Start("atena-oracle", {"--world", File("world"), "--id", "oracle-d", "--log-level", "warn"},
+  ASSERT_TRUE(oracle.Start("atena-oracle",
+                           {"--world", File("world"), "--id", "oracle-d", "--log-level", "warn"},
                            File("oracle-d.log"), Env(kDomain, state)));
   ASSERT_TRUE(l->WaitMatched(30)) << oracle.Output();
   l->learner->Open(Request(0));
@@ -202,8 +203,9 @@ TEST_F(ConsoleRestartTest, TheScriptedConsoleUsesItsJournalAndGrace) {
   auto l = DdsLearner::Create(kDomain);
   ASSERT_NE(l, nullptr);
   Process console;
-  ASSERT_TRUE(console.Start("atena-console", {"--scripted", "--world", File("world"), "--id", "console-s",
-                                              "--journal", journal, "--grace", "1.5", "--log-level", "warn"},
+  ASSERT_TRUE(console.Start("atena-console",
+                            {"--scripted", "--world", File("world"), "--id", "console-s", "--journal",
+                             journal, "--grace", "1.5", "--log-level", "warn"},
                             File("console-s.log"), Env(kDomain, File("state-s"))));
   ASSERT_TRUE(l->WaitMatched(30)) << console.Output();
   const auto opened = std::chrono::steady_clock::now();

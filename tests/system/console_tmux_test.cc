@@ -12,8 +12,8 @@
 
 #include "common/core/json_file.h"
 #include "tests/support/process_util.h"
-#include "tests/support/service_fixture.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {

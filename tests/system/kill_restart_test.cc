@@ -22,15 +22,12 @@
 #include <sstream>
 #include <thread>
 
-#include "common/checkpoint/checkpoint.h"
 #include "common/core/hash.h"
 #include "common/core/json_file.h"
-#include "common/nav/dataset.h"
-#include "common/nav/observation.h"
 #include "proto/learner_state.pb.h"
 #include "tests/support/process_util.h"
-#include "tests/support/service_fixture.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {
@@ -59,24 +56,8 @@ class KillRestartTest : public ::testing::Test {
     dir_ = new testing::TempDir();
     // The fixture's world; its small policy (D=32) updates too fast for a kill to land inside.
     testing::MakeWorldAndCheckpoint(dir_->file("world"), dir_->file("small.ckpt"));
-    MakeDeploymentSizeCheckpoint(dir_->file("world"), dir_->file("policy.ckpt"));
-  }
-  // An untrained policy of PolicyConfig's default (deployment) size on the fixture's world.
-  static void MakeDeploymentSizeCheckpoint(const std::string& world, const std::string& ckpt) {
-    auto ds = LoadDataset(WorldSpec(world, Task::kR2R, {"train"}));
-    ASSERT_TRUE(ds.ok()) << ds.message();
-    std::vector<std::string> texts;
-    for (const auto& e : ds->split("train")->episodes) texts.push_back(e.instruction);
-    Tokenizer tok = Tokenizer::Build(texts);
-    ObservationEncoder enc(ds->objects_or_null(), 32);
-    model::PolicyConfig c;
-    c.vocab_size = tok.vocab_size();
-    c.candidate_dim = enc.feature_dim();
-    c.seed = 5;
-    model::Policy<float> policy(c);
-    CheckpointMeta meta;
-    meta.visual_dim = 32;
-    ASSERT_TRUE(SaveCheckpoint(ckpt, policy, tok, meta).ok());
+    // An untrained policy of the deployment's size on the same world.
+    testing::WriteCheckpoint(dir_->file("world"), dir_->file("policy.ckpt"), testing::kDeploymentPolicy);
   }
   static void TearDownTestSuite() { delete dir_; }
 

@@ -29,14 +29,10 @@
 #include <sstream>
 #include <thread>
 
-#include "common/checkpoint/checkpoint.h"
 #include "common/core/json_file.h"
-#include "common/nav/dataset.h"
-#include "common/nav/observation.h"
-#include "common/world/dataset_writer.h"
-#include "common/world/world_generator.h"
 #include "tests/support/process_util.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {
@@ -54,32 +50,8 @@ constexpr int kCutAfter = 10;
 // A small generated world whose val_unseen split has kEpisodes episodes (2 houses x 25 paths x 3
 // instructions), and an untrained policy of the deployment's size (the Weights that cross the
 // cut are the ~1.8 MB of a real run, not a toy's).
-void MakeWorldAndCheckpoint(const std::string& world_dir, const std::string& ckpt) {
-  world::WorldOptions o;
-  o.train_houses = 2;
-  o.unseen_houses = 2;
-  o.r2r = {4, 1, 25};
-  o.reverie = {2, 1, 2};
-  o.write_meta = false;
-  auto w = world::GenerateWorld(o);
-  ASSERT_TRUE(w.ok()) << w.message();
-  ASSERT_TRUE(world::WriteWorld(*w, world_dir, true).ok());
-  auto ds = LoadDataset(WorldSpec(world_dir, Task::kR2R, {"train", "val_unseen"}));
-  ASSERT_TRUE(ds.ok()) << ds.message();
-  ASSERT_EQ(ds->split("val_unseen")->episodes.size(), static_cast<size_t>(kEpisodes));
-  std::vector<std::string> texts;
-  for (const auto& e : ds->split("train")->episodes) texts.push_back(e.instruction);
-  Tokenizer tok = Tokenizer::Build(texts);
-  ObservationEncoder enc(ds->objects_or_null(), 32);
-  model::PolicyConfig c;  // the default: the deployment's size
-  c.vocab_size = tok.vocab_size();
-  c.candidate_dim = enc.feature_dim();
-  c.seed = 5;
-  model::Policy<float> policy(c);
-  CheckpointMeta meta;
-  meta.visual_dim = 32;
-  ASSERT_TRUE(SaveCheckpoint(ckpt, policy, tok, meta).ok());
-}
+constexpr testing::WorldSize kWorld{2, 2, {4, 1, 25}, {2, 1, 2}};
+static_assert(kWorld.r2r_unseen_episodes() == static_cast<size_t>(kEpisodes));
 
 bool Run(const std::string& cmd) { return std::system((cmd + " >/dev/null 2>&1").c_str()) == 0; }
 
@@ -162,7 +134,8 @@ class PartitionProcessTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir();
-    MakeWorldAndCheckpoint(dir_->file("world"), dir_->file("policy.ckpt"));
+    testing::MakeWorldAndCheckpoint(dir_->file("world"), dir_->file("policy.ckpt"), kWorld,
+                                    testing::kDeploymentPolicy);
   }
   static void TearDownTestSuite() { delete dir_; }
   static std::string File(const std::string& name) { return dir_->file(name); }

@@ -12,11 +12,10 @@
 #include "common/nav/dataset.h"
 #include "common/nav/experiment.h"
 #include "common/service/local_channel.h"
-#include "common/world/dataset_writer.h"
-#include "common/world/world_generator.h"
 #include "learner/learner_service.h"
 #include "oracle_console/oracle_service.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {
@@ -73,28 +72,15 @@ class ServiceLocalTest : public ::testing::Test {
   };
   static void SetUpTestSuite() {
     s_ = new Shared();
-    world::WorldOptions o;
-    o.train_houses = 2;
-    o.unseen_houses = 2;
-    o.r2r = {2, 1, 6};  // 2 houses × 6 paths × 3 instructions = 36 val_unseen episodes
-    o.reverie = {1, 1, 1};
-    o.write_meta = false;
-    auto w = world::GenerateWorld(o);
-    ASSERT_TRUE(w.ok()) << w.message();
-    ASSERT_TRUE(world::WriteWorld(*w, s_->dir.path(), true).ok());
+    // 2 houses × 6 paths × 3 instructions = 36 val_unseen episodes
+    const Status written = testing::WriteGeneratedWorld(s_->dir.path(), {2, 2, {2, 1, 6}, {1, 1, 1}});
+    ASSERT_TRUE(written.ok()) << written.message();
     auto ds = LoadDataset(WorldSpec(s_->dir.path(), Task::kR2R, {"val_unseen"}));
     ASSERT_TRUE(ds.ok()) << ds.message();
     s_->ds = std::move(ds).value();
-    std::vector<std::string> texts;
-    for (const auto& e : Split().episodes) texts.push_back(e.instruction);
-    s_->tok = Tokenizer::Build(texts, 1);
-    model::PolicyConfig c;
-    c.dim = 16;
-    c.num_heads = 2;
-    c.ffn_dim = 32;
-    c.vocab_size = s_->tok.vocab_size();
-    c.candidate_dim = s_->enc.feature_dim();
-    s_->policy = std::make_unique<model::Policy<float>>(c);
+    s_->tok = testing::TokenizerOf(Split(), 1);
+    s_->policy = std::make_unique<model::Policy<float>>(
+        testing::MakePolicyConfig(testing::kTinyPolicy, s_->tok, s_->enc));
   }
   static void TearDownTestSuite() { delete s_; }
   static const EpisodeSet& Split() { return *s_->ds.split("val_unseen"); }

@@ -18,8 +18,8 @@
 #include "common/nav/dataset.h"
 #include "common/nav/experiment.h"
 #include "tests/support/process_util.h"
-#include "tests/support/service_fixture.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {
