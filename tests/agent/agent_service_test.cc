@@ -19,9 +19,8 @@
 #include "common/nav/observation.h"
 #include "common/service/channel.h"
 #include "common/service/local_channel.h"
-#include "common/world/dataset_writer.h"
-#include "common/world/world_generator.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {
@@ -50,42 +49,50 @@ struct SmallRun {
   std::unique_ptr<AgentCore> core;
   std::vector<const Episode*> stream;
   explicit SmallRun(size_t episodes) {
-    world::WorldOptions wo;
-    wo.train_houses = 1;
-    wo.unseen_houses = 2;
-    wo.r2r = {2, 1, 6};
-    wo.reverie = {1, 1, 1};
-    wo.write_meta = false;
-    auto w = world::GenerateWorld(wo);
-    EXPECT_TRUE(w.ok()) << w.message();
-    if (!w.ok() || !world::WriteWorld(*w, dir.file("world"), true).ok()) return;  // stream stays empty
+    const Status written = testing::WriteGeneratedWorld(dir.file("world"), {1, 2, {2, 1, 6}, {1, 1, 1}});
+    EXPECT_TRUE(written.ok()) << written.message();
+    if (!written.ok()) return;  // stream stays empty
     auto d = LoadDataset(WorldSpec(dir.file("world"), Task::kR2R, {"val_unseen"}));
     EXPECT_TRUE(d.ok()) << d.message();
     if (!d.ok()) return;
     ds = std::move(d).value();
     const EpisodeSet& split = *ds->split("val_unseen");
-    std::vector<std::string> texts;
-    for (const auto& e : split.episodes) texts.push_back(e.instruction);
-    tok = Tokenizer::Build(texts, 1);
-    model::PolicyConfig c;
-    c.dim = 16;
-    c.num_heads = 2;
-    c.ffn_dim = 32;
-    c.vocab_size = tok.vocab_size();
-    c.candidate_dim = enc.feature_dim();
-    policy = std::make_unique<model::Policy<float>>(c);
+    tok = testing::TokenizerOf(split, 1);
+    policy =
+        std::make_unique<model::Policy<float>>(testing::MakePolicyConfig(testing::kTinyPolicy, tok, enc));
     core = std::make_unique<AgentCore>(*policy, NavContext{&enc, &tok}, &ds->graphs);
     for (size_t i = 0; i < episodes && i < split.episodes.size(); ++i) stream.push_back(&split.episodes[i]);
   }
+  // A fresh outbox of agent-1 for the whole stream.
+  Result<std::unique_ptr<AgentOutbox>> OpenOutbox() const {
+    return AgentOutbox::Open(dir.file("agent-1"), "agent-1", 1, static_cast<long>(stream.size()),
+                             OutboxStart::kFresh);
+  }
 };
+
+// The learner's other topics, inside the process; the test gives the trajectories' reader.
+struct LearnerTopics {
+  LocalTopic<WeightsMsg> weights;
+  LocalTopic<AckMsg> acks;
+  AgentPorts Ports(Writer<TrajectoryMsg>* trajectories) {
+    return {trajectories, weights.NewReader(), acks.NewReader(), nullptr, nullptr};
+  }
+};
+
+// An async agent that starts at once (no heartbeats here to listen to for another live agent-1).
+AgentOptions AsyncOptions() {
+  AgentOptions ao;
+  ao.sync = false;
+  ao.unique_check_s = 0;
+  return ao;
+}
 
 TEST(AgentService, AsyncNavigationDoesNotWaitForTheOutboxSync) {
   SmallRun run(12);
   const auto& stream = run.stream;
   ASSERT_GE(stream.size(), 10u);
 
-  auto outbox = AgentOutbox::Open(run.dir.file("agent-1"), "agent-1", 1, static_cast<long>(stream.size()),
-                                  OutboxStart::kFresh);
+  auto outbox = run.OpenOutbox();
   ASSERT_TRUE(outbox.ok()) << outbox.message();
   AgentOutbox* o = outbox->get();
   std::atomic<int> syncs{0};
@@ -94,14 +101,11 @@ TEST(AgentService, AsyncNavigationDoesNotWaitForTheOutboxSync) {
     std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a slow disk
   });
   PublishedCheck published(o);
-  LocalTopic<WeightsMsg> weights;
-  LocalTopic<AckMsg> acks;
-  AgentPorts ports{&published, weights.NewReader(), acks.NewReader(), nullptr, nullptr};
+  LearnerTopics topics;
+  const AgentPorts ports = topics.Ports(&published);
 
-  AgentOptions ao;
-  ao.sync = false;
+  AgentOptions ao = AsyncOptions();
   ao.drain_timeout_s = 0;  // no learner acknowledges: the trajectories stay in the outbox
-  ao.unique_check_s = 0;
   std::atomic<bool> stop{false};
   std::vector<Prediction> preds;
   {
@@ -173,17 +177,14 @@ struct AckingLearner final : Writer<TrajectoryMsg> {
 TEST(AgentService, ALateFirstAckIsNotMistakenForALostOne) {
   SmallRun run(6);
   ASSERT_EQ(run.stream.size(), 6u);
-  auto outbox = AgentOutbox::Open(run.dir.file("agent-1"), "agent-1", 1, 6, OutboxStart::kFresh);
+  auto outbox = run.OpenOutbox();
   ASSERT_TRUE(outbox.ok()) << outbox.message();
-  LocalTopic<WeightsMsg> weights;
-  LocalTopic<AckMsg> acks;
+  LearnerTopics topics;
   AckingLearner learner;
-  learner.acks = acks.NewWriter();
+  learner.acks = topics.acks.NewWriter();
   learner.holding = true;
-  AgentPorts ports{&learner, weights.NewReader(), acks.NewReader(), nullptr, nullptr};
-  AgentOptions ao;
-  ao.sync = false;
-  ao.unique_check_s = 0;
+  const AgentPorts ports = topics.Ports(&learner);
+  AgentOptions ao = AsyncOptions();
   ao.resend_s = 5;
   ao.drain_timeout_s = 20;
   std::atomic<bool> stop{false};
@@ -205,18 +206,14 @@ TEST(AgentService, ALostAckIsAskedForAgainByResending) {
   const auto& stream = run.stream;
   ASSERT_EQ(stream.size(), 6u);
 
-  auto outbox = AgentOutbox::Open(run.dir.file("agent-1"), "agent-1", 1, static_cast<long>(stream.size()),
-                                  OutboxStart::kFresh);
+  auto outbox = run.OpenOutbox();
   ASSERT_TRUE(outbox.ok()) << outbox.message();
-  LocalTopic<WeightsMsg> weights;
-  LocalTopic<AckMsg> acks;
+  LearnerTopics topics;
   AckingLearner learner;
-  learner.acks = acks.NewWriter();
+  learner.acks = topics.acks.NewWriter();
   learner.lose_first = EpisodeUid((*outbox)->run_id(), 3);
-  AgentPorts ports{&learner, weights.NewReader(), acks.NewReader(), nullptr, nullptr};
-  AgentOptions ao;
-  ao.sync = false;
-  ao.unique_check_s = 0;
+  const AgentPorts ports = topics.Ports(&learner);
+  AgentOptions ao = AsyncOptions();
   ao.resend_s = 0.5;
   ao.drain_timeout_s = 20;
   std::atomic<bool> stop{false};
