@@ -11,6 +11,7 @@
 
 #include "common/service/local_channel.h"
 #include "oracle_console/keymap.h"
+#include "tests/oracle_console/label_fakes.h"
 
 namespace atena::console {
 namespace {
@@ -123,21 +124,15 @@ class ConsoleAppTest : public ::testing::Test {
     o.domain = 7;
     o.clock = [this] { return now_; };
     app_ = std::make_unique<ConsoleApp>(o, desk_.get(),
-                                        OraclePorts{requests_.NewReader(), labels_.NewWriter(), status_.NewWriter(),
-                                                    acks ? acks_.NewReader() : nullptr},
+                                        OraclePorts{requests_.NewReader(), labels_.NewWriter(),
+                                                    status_.NewWriter(), acks ? acks_.NewReader() : nullptr},
                                         status_.NewReader(), &display_);
     display_.app = app_.get();
   }
 
   // The learner's answer to a Label.
   void Confirm(const LabelMsg& l, LabelOutcome outcome = LabelOutcome::kApplied, uint64_t epoch = 1) {
-    LabelAckMsg a;
-    a.labeler_id = l.labeler_id;
-    a.agent_id = l.agent_id;
-    a.episode_uid = l.episode_uid;
-    a.outcome = outcome;
-    a.learner_id = "learner";
-    a.learner_epoch = epoch;
+    const LabelAckMsg a = testing::LabelAckTo(l.labeler_id, l.agent_id, l.episode_uid, outcome, epoch);
     ASSERT_TRUE(ack_writer_->Write(a).ok());
   }
   void Send(const LabelRequestMsg& r) { ASSERT_TRUE(request_writer_->Write(r).ok()); }
@@ -224,7 +219,7 @@ TEST_F(ConsoleAppTest, ARestartedLearnerGetsTheUnconfirmedLabelsAtOnce) {
       .Type('f')
       .Wait(kGrace + 0.1)
       .Then([&] { first = TakeAll(labels_out_); })
-      .Wait(0.5)  // well within resend_s
+      .Wait(0.5)                                                // well within resend_s
       .Then([&] { Send(Request("agent-c", 3, /*epoch=*/2)); })  // the learner restarted
       .Wait(0.1)
       .Then([&] { at_restart = TakeAll(labels_out_); });

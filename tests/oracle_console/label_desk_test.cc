@@ -8,6 +8,7 @@
 
 #include "common/core/hash.h"
 #include "oracle_console/journal.h"
+#include "tests/oracle_console/label_fakes.h"
 #include "tests/support/test_util.h"
 
 namespace atena::console {
@@ -40,16 +41,10 @@ LabelRequestMsg Closed(const std::string& agent, uint64_t uid, const std::string
   return r;
 }
 
+// Epoch 0: that of Request's learner.
 LabelAckMsg Ack(const std::string& labeler, const std::string& agent, uint64_t uid,
                 LabelOutcome outcome = LabelOutcome::kApplied, uint64_t epoch = 0) {
-  LabelAckMsg a;
-  a.labeler_id = labeler;
-  a.agent_id = agent;
-  a.episode_uid = uid;
-  a.outcome = outcome;
-  a.learner_id = "learner";
-  a.learner_epoch = epoch;
-  return a;
+  return testing::LabelAckTo(labeler, agent, uid, outcome, epoch);
 }
 
 DeskOptions Options(const std::string& labeler = "console", double grace_s = 5.0,
@@ -371,7 +366,7 @@ TEST(LabelDesk, JournalReplaySendsEveryUnconfirmedDecisionOnRestart) {
     EXPECT_TRUE(resent[0].success);
     EXPECT_TRUE(desk->TakeResends(t1 + milliseconds(1999)).empty());
     EXPECT_EQ(desk->TakeResends(t1 + seconds(2)).size(), 1u);  // every resend_s until confirmed
-    EXPECT_EQ(desk->labeled(), 0);  // the earlier confirmation was another session's
+    EXPECT_EQ(desk->labeled(), 0);       // the earlier confirmation was another session's
     const auto recent = desk->Recent();  // newest decision first
     ASSERT_EQ(recent.size(), 3u);
     EXPECT_EQ(recent[0]->key, Key("agent", 4));
@@ -400,7 +395,8 @@ TEST(LabelDesk, JournalReplaySendsEveryUnconfirmedDecisionOnRestart) {
     EXPECT_EQ(desk->pending(), 0u);
     EXPECT_EQ(desk->unconfirmed(), 1u);
     ASSERT_EQ(desk->TakeResends(t2).size(), 1u);
-    ASSERT_EQ(desk->OnAck(Ack("console", "agent", 1, LabelOutcome::kDuplicate), t2), LabelOutcome::kDuplicate);
+    ASSERT_EQ(desk->OnAck(Ack("console", "agent", 1, LabelOutcome::kDuplicate), t2),
+              LabelOutcome::kDuplicate);
     EXPECT_EQ(desk->OnAck(Ack("console", "agent", 1), t2), std::nullopt) << "confirmed twice";
     EXPECT_EQ(desk->labeled(), 1);
   }
@@ -455,8 +451,8 @@ std::vector<uint64_t> ThreeDecisions(const std::string& journal, Clock::time_poi
 }
 
 // After damage: a new decision lands right after the good prefix and a further reopen reads it.
-void AppendAfterDamageAndReopen(const std::string& journal, std::unique_ptr<LabelDesk> desk, uint64_t good_prefix,
-                                size_t good_records, Clock::time_point now) {
+void AppendAfterDamageAndReopen(const std::string& journal, std::unique_ptr<LabelDesk> desk,
+                                uint64_t good_prefix, size_t good_records, Clock::time_point now) {
   desk->OnRequest(Request("agent", 9), now);
   ASSERT_TRUE(desk->Decide({"agent", 9}, true, now).ok());
   auto c = ReadJournal(journal);

@@ -16,6 +16,20 @@
 
 namespace atena::testing {
 
+// The learner `learner` (incarnation `epoch`) tells `labeler` what became of its Label for
+// (agent, uid).
+inline LabelAckMsg LabelAckTo(const std::string& labeler, const std::string& agent, uint64_t uid,
+                              LabelOutcome outcome, uint64_t epoch, const std::string& learner = "learner") {
+  LabelAckMsg a;
+  a.labeler_id = labeler;
+  a.agent_id = agent;
+  a.episode_uid = uid;
+  a.outcome = outcome;
+  a.learner_id = learner;
+  a.learner_epoch = epoch;
+  return a;
+}
+
 // The learner as the labelers see it: opens LabelRequests on the lowest free slot, closes them
 // when a Label is applied (closed_by = the labeler) or times out, answers every Label with a
 // LabelAck (applied / duplicate / unknown), and can drop Labels or acks to simulate loss.
@@ -27,8 +41,8 @@ class FakeLearner {
   FakeLearner(Writer<LabelRequestMsg>* requests, Reader<LabelMsg>* labels, Writer<LabelAckMsg>* acks,
               std::string id = "learner")
       : requests_(requests), labels_(labels), acks_(acks), id_(std::move(id)) {}
-  FakeLearner(LocalTopic<LabelRequestMsg>* requests, LocalTopic<LabelMsg>* labels, LocalTopic<LabelAckMsg>* acks,
-              std::string id = "learner")
+  FakeLearner(LocalTopic<LabelRequestMsg>* requests, LocalTopic<LabelMsg>* labels,
+              LocalTopic<LabelAckMsg>* acks, std::string id = "learner")
       : FakeLearner(requests->NewWriter(), labels->NewReader(), acks->NewWriter(), std::move(id)) {}
 
   // Opens a request for (agent, uid).
@@ -92,12 +106,7 @@ class FakeLearner {
       }
       const Key k{l.agent_id, l.episode_uid};
       ++label_count[k];
-      LabelAckMsg a;
-      a.labeler_id = l.labeler_id;
-      a.agent_id = l.agent_id;
-      a.episode_uid = l.episode_uid;
-      a.learner_id = id_;
-      a.learner_epoch = epoch_;
+      LabelOutcome outcome = LabelOutcome::kUnknown;  // neither waiting nor applied
       if (auto it = open_.find(k); it != open_.end()) {
         applied[k] = l.success;
         ++applied_count[k];
@@ -106,18 +115,16 @@ class FakeLearner {
         closed.closed_by = l.labeler_id;
         open_.erase(it);
         (void)requests_->Write(closed);
-        a.outcome = LabelOutcome::kApplied;
+        outcome = LabelOutcome::kApplied;
       } else if (applied.count(k) != 0) {
-        a.outcome = LabelOutcome::kDuplicate;
-      } else {
-        a.outcome = LabelOutcome::kUnknown;
+        outcome = LabelOutcome::kDuplicate;
       }
       if (drop_acks > 0) {
         --drop_acks;
         continue;
       }
       ++acks_sent;
-      (void)acks_->Write(a);
+      (void)acks_->Write(LabelAckTo(l.labeler_id, l.agent_id, l.episode_uid, outcome, epoch_, id_));
     }
   }
 
@@ -130,9 +137,9 @@ class FakeLearner {
     label_count.clear();
   }
 
-  std::map<Key, bool> applied;          // episode → the label applied
-  std::map<Key, int> applied_count;     // must stay 1
-  std::map<Key, int> label_count;       // Labels that reached the learner (not dropped)
+  std::map<Key, bool> applied;       // episode → the label applied
+  std::map<Key, int> applied_count;  // must stay 1
+  std::map<Key, int> label_count;    // Labels that reached the learner (not dropped)
   long labels_received = 0, acks_sent = 0;
   int drop_labels = 0, drop_acks = 0;  // the next N are lost
 

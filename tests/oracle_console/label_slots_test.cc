@@ -3,14 +3,15 @@
 #include <gtest/gtest.h>
 
 #include "oracle_console/label_desk.h"
+#include "tests/oracle_console/label_fakes.h"
 
 namespace atena::console {
 namespace {
 
 using std::chrono::seconds;
 
-LabelRequestMsg Req(uint32_t slot, const std::string& agent, uint64_t uid, uint64_t epoch = 1, bool open = true,
-                    const std::string& closed_by = "") {
+LabelRequestMsg Req(uint32_t slot, const std::string& agent, uint64_t uid, uint64_t epoch = 1,
+                    bool open = true, const std::string& closed_by = "") {
   LabelRequestMsg r;
   r.learner_id = "learner";
   r.slot = slot;
@@ -23,16 +24,10 @@ LabelRequestMsg Req(uint32_t slot, const std::string& agent, uint64_t uid, uint6
   return r;
 }
 
+// Epoch 1: that of Req's learner unless a test says otherwise.
 LabelAckMsg Ack(const std::string& labeler, const std::string& agent, uint64_t uid, uint64_t epoch = 1,
                 LabelOutcome o = LabelOutcome::kApplied) {
-  LabelAckMsg a;
-  a.labeler_id = labeler;
-  a.agent_id = agent;
-  a.episode_uid = uid;
-  a.outcome = o;
-  a.learner_id = "learner";
-  a.learner_epoch = epoch;
-  return a;
+  return testing::LabelAckTo(labeler, agent, uid, o, epoch);
 }
 
 std::unique_ptr<LabelDesk> Desk(double grace_s = 5.0) {
