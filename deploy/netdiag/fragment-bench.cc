@@ -78,6 +78,18 @@ class BlobType : public TopicDataType {
     return true;
   }
 };
+// What a writer and a reader of atena_weights_* share: RELIABLE, KEEP_LAST 1, up to 64 instances.
+template <typename Qos>
+Qos WeightsQos(Qos q) {
+  q.reliability().kind = RELIABLE_RELIABILITY_QOS;
+  q.history().kind = KEEP_LAST_HISTORY_QOS;
+  q.history().depth = 1;
+  q.resource_limits().max_instances = 64;
+  q.resource_limits().max_samples = 64;
+  q.resource_limits().max_samples_per_instance = 1;
+  q.endpoint().history_memory_policy = DYNAMIC_REUSABLE_MEMORY_MODE;
+  return q;
+}
 int main(int argc, char** argv) {
   if (argc != 7 || (std::string(argv[1]) != "pub" && std::string(argv[1]) != "sub")) {
     std::cerr << "usage: fragment-bench pub|sub PEER_IP ROUNDS TOTAL_BYTES K MAX_MESSAGE_SIZE\n";
@@ -110,32 +122,13 @@ int main(int argc, char** argv) {
   ts.register_type(part);
   Topic* tdata = part->create_topic("h7/data", "Blob", TOPIC_QOS_DEFAULT);
   Topic* tack = part->create_topic("h7/ack", "Blob", TOPIC_QOS_DEFAULT);
-  auto wqos = [&](DataWriterQos q) {
-    q.reliability().kind = RELIABLE_RELIABILITY_QOS;
-    q.history().kind = KEEP_LAST_HISTORY_QOS;
-    q.history().depth = 1;
-    q.resource_limits().max_instances = 64;
-    q.resource_limits().max_samples = 64;
-    q.resource_limits().max_samples_per_instance = 1;
-    q.endpoint().history_memory_policy = DYNAMIC_REUSABLE_MEMORY_MODE;
-    q.reliable_writer_qos().times.heartbeatPeriod = {
-        0, (uint32_t)(1000000 * atoi(getenv("HB_MS") ? getenv("HB_MS") : "20"))};
-    return q;
-  };
-  auto rqos = [&](DataReaderQos q) {
-    q.reliability().kind = RELIABLE_RELIABILITY_QOS;
-    q.history().kind = KEEP_LAST_HISTORY_QOS;
-    q.history().depth = 1;
-    q.resource_limits().max_instances = 64;
-    q.resource_limits().max_samples = 64;
-    q.resource_limits().max_samples_per_instance = 1;
-    q.endpoint().history_memory_policy = DYNAMIC_REUSABLE_MEMORY_MODE;
-    return q;
-  };
   Publisher* P = part->create_publisher(PUBLISHER_QOS_DEFAULT);
   Subscriber* S = part->create_subscriber(SUBSCRIBER_QOS_DEFAULT);
-  DataWriter* w = P->create_datawriter(pub ? tdata : tack, wqos(P->get_default_datawriter_qos()));
-  DataReader* r = S->create_datareader(pub ? tack : tdata, rqos(S->get_default_datareader_qos()));
+  DataWriterQos wqos = WeightsQos(P->get_default_datawriter_qos());
+  wqos.reliable_writer_qos().times.heartbeatPeriod = {
+      0, (uint32_t)(1000000 * atoi(getenv("HB_MS") ? getenv("HB_MS") : "20"))};
+  DataWriter* w = P->create_datawriter(pub ? tdata : tack, wqos);
+  DataReader* r = S->create_datareader(pub ? tack : tdata, WeightsQos(S->get_default_datareader_qos()));
   auto matched = [&] {
     PublicationMatchedStatus a;
     SubscriptionMatchedStatus b;
