@@ -26,6 +26,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repo="$PWD"
+me="loss-test.sh"
+. "$repo/deploy/netns-lib.sh"  # die, netns_up, start_discovery, pids, stop_pid, teardown
+stop_grace_s=15
 episodes=100
 timeout_s=1200
 profiles="$repo/deploy/dds/profiles.xml"
@@ -39,17 +42,17 @@ while [ $# -gt 0 ]; do
     --out) out="$2"; shift 2 ;;
     -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     [0-9]*:[0-9]*) settings+=("$1"); shift ;;
-    *) echo "loss-test.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+    *) die "unknown argument '$1' (see --help)" ;;
   esac
 done
 [ ${#settings[@]} -gt 0 ] || settings=(0:0 0:50 20:50 2:0)
 [ "${settings[0]}" = 0:0 ] || settings=(0:0 "${settings[@]}")
-[ "$(id -u)" = 0 ] || { echo "loss-test.sh: needs root (ip netns, iptables)" >&2; exit 2; }
-command -v iptables >/dev/null || { echo "loss-test.sh: apt-get install iptables" >&2; exit 2; }
+[ "$(id -u)" = 0 ] || die "needs root (ip netns, iptables)"
+command -v iptables >/dev/null || die "apt-get install iptables"
 data="$(realpath "${ATENA_DATA_DIR:-data}")"
 bin="$repo/build/bin"
 for f in "$bin/atena-learner" "$bin/atena-oracle" "$bin/atena-agent" "$data/r2r.ckpt" "$data/world"; do
-  [ -e "$f" ] || { echo "loss-test.sh: $f is missing (deploy/quickstart.sh builds and makes it)" >&2; exit 2; }
+  [ -e "$f" ] || die "$f is missing (deploy/quickstart.sh builds and makes it)"
 done
 out="${out:-$(mktemp -d /tmp/atena-loss.XXXXXX)}"
 mkdir -p "$out"
@@ -58,51 +61,23 @@ out="$(realpath "$out")"
 nfq_src="${NETEM_NFQ_SRC:-$repo/../shared/tools/netem-nfq/nfq-netem.c}"
 nfq="$out/nfq-netem"
 if [ ! -x "$nfq" ]; then
-  [ -f "$nfq_src" ] || { echo "loss-test.sh: $nfq_src not found (set NETEM_NFQ_SRC)" >&2; exit 2; }
+  [ -f "$nfq_src" ] || die "$nfq_src not found (set NETEM_NFQ_SRC)"
   cc -O2 -o "$nfq" "$nfq_src" -lnetfilter_queue -lnfnetlink ||
-    { echo "loss-test.sh: building nfq-netem failed (apt-get install libnetfilter-queue-dev)" >&2; exit 2; }
+    die "building nfq-netem failed (apt-get install libnetfilter-queue-dev)"
 fi
 
-# The server binary itself: the `fastdds discovery` wrapper is a Python process that ignores the
-# SIGINT of a background job and, killed, leaves the server running in the deleted namespace.
-server="$(command -v fast-discovery-server || true)"
-[ -n "$server" ] || { echo "loss-test.sh: fast-discovery-server not found (apt-get install fastdds-tools)" >&2; exit 2; }
+find_discovery_server
 
 A=atena_lt_a B=atena_lt_b VA=atena_lta VB=atena_ltb IPA=10.78.0.1 IPB=10.78.0.2
 # A domain of its own: the namespaces share /dev/shm with the host, and Fast DDS names its
 # shared-memory ports after the domain.
 export ATENA_DOMAIN_ID="${ATENA_DOMAIN_ID:-77}"
-pids=()
-stop_pid() {  # SIGINT, then SIGKILL after 15 s
-  local pid="$1"
-  kill -0 "$pid" 2>/dev/null || { wait "$pid" 2>/dev/null || true; return 0; }
-  kill -INT "$pid" 2>/dev/null || true
-  for _ in $(seq 150); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-  kill -KILL "$pid" 2>/dev/null || true
-  wait "$pid" 2>/dev/null || true
-}
-teardown() {
-  local i
-  for ((i = ${#pids[@]} - 1; i >= 0; i--)); do stop_pid "${pids[$i]}"; done
-  pids=()
-  ip netns del "$A" 2>/dev/null || true
-  ip netns del "$B" 2>/dev/null || true
-}
 trap teardown EXIT
 trap 'exit 130' INT TERM
 
 setup() {  # $1 loss percent, $2 delay ms, $3 run directory
   teardown
-  ip netns add "$A"
-  ip netns add "$B"
-  ip link add "$VA" type veth peer name "$VB"
-  ip link set "$VA" netns "$A"
-  ip link set "$VB" netns "$B"
-  ip -n "$A" addr add "$IPA/24" dev "$VA"
-  ip -n "$B" addr add "$IPB/24" dev "$VB"
-  for ns in "$A" "$B"; do ip -n "$ns" link set lo up; done
-  ip -n "$A" link set "$VA" up
-  ip -n "$B" link set "$VB" up
+  netns_up
   if [ "$1" != 0 ] || [ "$2" != 0 ]; then
     local loss
     loss="$(awk -v p="$1" 'BEGIN { printf "%.4f", p / 100 }')"
@@ -140,14 +115,8 @@ for setting in "${settings[@]}"; do
   mkdir -p "$run/state"
   setup "$loss" "$delay" "$run"
   mh=(--config "$repo/deploy/config/r2r.textproto" --dds-profiles "$profiles" --dds-profile atena_multihost
-    --discovery-server "$IPA:11811" --state-dir "$run/state" --log-level warn)
-  # The server gets the profile's datagram limit too: it relays discovery data to the clients,
-  # whose receive buffers are only that large.
-  server_xml=()
-  grep -q 'profile_name="atena_discovery_server"' "$profiles" && server_xml=(-x "atena_discovery_server@$profiles")
-  ip netns exec "$A" "$server" -i 0 -l "$IPA" -p 11811 "${server_xml[@]}" >"$run/discovery.log" 2>&1 &
-  pids+=($!)
-  sleep 1
+    --discovery-server "$IPA:$discovery_port" --state-dir "$run/state" --log-level warn)
+  start_discovery "$profiles" "$run/discovery.log"
   ip netns exec "$A" "$bin/atena-learner" "${mh[@]}" --fresh --checkpoint "$data/r2r.ckpt" \
     --summary "$run/learner.json" >"$run/learner.log" 2>&1 &
   pids+=($!)

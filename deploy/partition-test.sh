@@ -42,8 +42,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 repo="$PWD"
 me=partition-test.sh
+. "$repo/deploy/netns-lib.sh"  # die, netns_up, start_discovery, pids, stop_pid, teardown
 usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; }
-die() { echo "$me: $*" >&2; exit 2; }
 
 episodes=300 partition_s=60 after=50 cut=drop timeout_s=900 domain=79 out=""
 agent_extra=()
@@ -74,10 +74,7 @@ case "$cut" in drop|link) ;; *) die "--cut must be drop or link, got '$cut'" ;; 
 command -v ip >/dev/null || die "ip (iproute2) not found"
 [ "$cut" != drop ] || command -v iptables >/dev/null || die "iptables not found (deploy/install-deps.sh installs it)"
 command -v python3 >/dev/null || die "python3 is needed to read the JSON summaries"
-# The server binary itself: the `fastdds discovery` wrapper is a Python process that ignores the
-# SIGINT of a background job and, killed, leaves the server running in the deleted namespace.
-server="$(command -v fast-discovery-server || true)"
-[ -n "$server" ] || die "fast-discovery-server not found (apt-get install fastdds-tools)"
+find_discovery_server
 bin="$(realpath -m "${ATENA_BIN_DIR:-build/bin}")"
 data="$(realpath -m "${ATENA_DATA_DIR:-data}")"
 profiles="$repo/deploy/dds/profiles.xml"
@@ -96,62 +93,27 @@ done
 # shared-memory ports after the domain (the profile uses none, but a copy given by hand may).
 export ATENA_DOMAIN_ID="$domain"
 
-pids=()
-stop_pid() {  # SIGINT, then SIGKILL after 30 s; sets $rc to the exit code
-  local pid="$1"
-  rc=0
-  if kill -0 "$pid" 2>/dev/null; then
-    kill -INT "$pid" 2>/dev/null || true
-    for _ in $(seq 300); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$pid" 2>/dev/null || true
-  fi
-  wait "$pid" 2>/dev/null || rc=$?
-}
-teardown() {
-  local i
-  for ((i = ${#pids[@]} - 1; i >= 0; i--)); do stop_pid "${pids[$i]}"; done
-  pids=()
-  ip netns del "$A" 2>/dev/null || true
-  ip netns del "$B" 2>/dev/null || true
-}
 trap teardown EXIT
 trap 'echo "$me: interrupted" >&2; exit 130' INT TERM
 
-ip netns add "$A"
-ip netns add "$B"
-ip link add "$VA" type veth peer name "$VB"
-ip link set "$VA" netns "$A"
-ip link set "$VB" netns "$B"
-ip -n "$A" addr add "$IPA/24" dev "$VA"
-ip -n "$B" addr add "$IPB/24" dev "$VB"
-for ns in "$A" "$B"; do ip -n "$ns" link set lo up; done
-ip -n "$A" link set "$VA" up
-ip -n "$B" link set "$VB" up
+netns_up
 
-cut_link() {
-  if [ "$cut" = drop ]; then
-    for side in "$A:$VA" "$B:$VB"; do
-      IFS=: read -r ns dev <<<"$side"
-      ip netns exec "$ns" iptables -I INPUT -i "$dev" -j DROP
-      ip netns exec "$ns" iptables -I OUTPUT -o "$dev" -j DROP
-    done
-  else
-    ip -n "$A" link set "$VA" down
-    ip -n "$B" link set "$VB" down
-  fi
+set_link() {  # cut|restore: the DROP rules inserted (-I) or deleted (-D), or the veth ends down or up
+  local rule=-I state=down side ns dev
+  [ "$1" = cut ] || rule=-D state=up
+  for side in "$A:$VA" "$B:$VB"; do
+    IFS=: read -r ns dev <<<"$side"
+    if [ "$cut" = drop ]; then
+      ip netns exec "$ns" iptables "$rule" INPUT -i "$dev" -j DROP
+      ip netns exec "$ns" iptables "$rule" OUTPUT -o "$dev" -j DROP
+    else
+      ip -n "$ns" link set "$dev" "$state"
+    fi
+  done
 }
 restore_link() {
-  if [ "$cut" = drop ]; then
-    drops=$(dropped_packets)  # the counters go with the rules
-    for side in "$A:$VA" "$B:$VB"; do
-      IFS=: read -r ns dev <<<"$side"
-      ip netns exec "$ns" iptables -D INPUT -i "$dev" -j DROP
-      ip netns exec "$ns" iptables -D OUTPUT -o "$dev" -j DROP
-    done
-  else
-    ip -n "$A" link set "$VA" up
-    ip -n "$B" link set "$VB" up
-  fi
+  [ "$cut" != drop ] || drops=$(dropped_packets)  # the counters go with the rules
+  set_link restore
 }
 drops=-
 dropped_packets() {  # packets the DROP rules counted so far, both namespaces
@@ -166,13 +128,10 @@ dropped_packets() {  # packets the DROP rules counted so far, both namespaces
 
 # ---- the run -------------------------------------------------------------------------------
 mh=(--config "$repo/deploy/config/r2r.textproto" --dds-profiles "$profiles" --dds-profile atena_multihost
-  --discovery-server "$IPA:11811" --log-level info)
+  --discovery-server "$IPA:$discovery_port" --log-level info)
 for role in learner oracle agent; do mkdir -p "$out/state-$role"; done
 preds="$out/state-agent/agent-agent-1/predictions.jsonl"
-ip netns exec "$A" "$server" -i 0 -l "$IPA" -p 11811 -x "atena_discovery_server@$profiles" \
-  >"$out/discovery.log" 2>&1 &
-pids+=($!)
-sleep 1
+start_discovery "$profiles" "$out/discovery.log"
 ATENA_STATE_DIR="$out/state-learner" ip netns exec "$A" "$bin/atena-learner" "${mh[@]}" --fresh \
   --checkpoint "$data/r2r.ckpt" --summary "$out/learner.json" >"$out/learner.log" 2>&1 &
 pids+=($!)
@@ -225,7 +184,7 @@ while kill -0 "$agent" 2>/dev/null; do
   fi
   a=$(acked)
   if [ "$phase" = before ] && [ "$a" -ge "$after" ]; then
-    cut_link
+    set_link cut
     t_cut=$t n_cut=$n acked_cut=$a phase=cut
     log "link cut: $n episodes navigated, $acked_cut acknowledged"
   elif [ "$phase" = cut ] && awk -v a="$t" -v b="$t_cut" -v p="$partition_s" 'BEGIN { exit !(a - b >= p) }'; then
