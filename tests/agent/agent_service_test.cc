@@ -11,7 +11,6 @@
 #include <chrono>
 #include <map>
 #include <mutex>
-#include <optional>
 #include <thread>
 
 #include "common/nav/dataset.h"
@@ -40,27 +39,17 @@ struct PublishedCheck final : Writer<TrajectoryMsg> {
 };
 
 // A generated world, a small untrained policy and the first `episodes` episodes of val_unseen.
-struct SmallRun {
+struct SmallRun : testing::LoadedWorld {
   testing::TempDir dir;
-  std::optional<Dataset> ds;
-  Tokenizer tok;
-  ObservationEncoder enc{nullptr, 8};
-  std::unique_ptr<model::Policy<float>> policy;
   std::unique_ptr<AgentCore> core;
   std::vector<const Episode*> stream;
   explicit SmallRun(size_t episodes) {
-    const Status written = testing::WriteGeneratedWorld(dir.file("world"), {1, 2, {2, 1, 6}, {1, 1, 1}});
-    EXPECT_TRUE(written.ok()) << written.message();
-    if (!written.ok()) return;  // stream stays empty
-    auto d = LoadDataset(WorldSpec(dir.file("world"), Task::kR2R, {"val_unseen"}));
-    EXPECT_TRUE(d.ok()) << d.message();
-    if (!d.ok()) return;
-    ds = std::move(d).value();
-    const EpisodeSet& split = *ds->split("val_unseen");
-    tok = testing::TokenizerOf(split, 1);
-    policy =
-        std::make_unique<model::Policy<float>>(testing::MakePolicyConfig(testing::kTinyPolicy, tok, enc));
-    core = std::make_unique<AgentCore>(*policy, NavContext{&enc, &tok}, &ds->graphs);
+    const Status loaded = testing::WriteAndLoadWorld(dir.file("world"), {1, 2, {2, 1, 6}, {1, 1, 1}},
+                                                     testing::kTinyPolicy, this);
+    EXPECT_TRUE(loaded.ok()) << loaded.message();
+    if (!loaded.ok()) return;  // stream stays empty
+    core = std::make_unique<AgentCore>(*policy, NavContext{&enc, &tok}, &ds.graphs);
+    const EpisodeSet& split = unseen();
     for (size_t i = 0; i < episodes && i < split.episodes.size(); ++i) stream.push_back(&split.episodes[i]);
   }
   // A fresh outbox of agent-1 for the whole stream.
@@ -109,7 +98,7 @@ TEST(AgentService, AsyncNavigationDoesNotWaitForTheOutboxSync) {
   std::atomic<bool> stop{false};
   std::vector<Prediction> preds;
   {
-    AgentService agent(run.core.get(), &run.ds->graphs, ports, ao, o);
+    AgentService agent(run.core.get(), &run.ds.graphs, ports, ao, o);
     auto r = agent.Run(stream, stop);
     ASSERT_TRUE(r.ok()) << r.message();
     preds = *r;
@@ -192,7 +181,7 @@ TEST(AgentService, ALateFirstAckIsNotMistakenForALostOne) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2500));
     learner.Release();
   });
-  AgentService agent(run.core.get(), &run.ds->graphs, ports, ao, outbox->get());
+  AgentService agent(run.core.get(), &run.ds.graphs, ports, ao, outbox->get());
   auto r = agent.Run(run.stream, stop);
   late.join();
   ASSERT_TRUE(r.ok()) << r.message();
@@ -218,7 +207,7 @@ TEST(AgentService, ALostAckIsAskedForAgainByResending) {
   ao.drain_timeout_s = 20;
   std::atomic<bool> stop{false};
   const auto t0 = std::chrono::steady_clock::now();
-  AgentService agent(run.core.get(), &run.ds->graphs, ports, ao, outbox->get());
+  AgentService agent(run.core.get(), &run.ds.graphs, ports, ao, outbox->get());
   auto r = agent.Run(stream, stop);
   ASSERT_TRUE(r.ok()) << r.message();
   const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

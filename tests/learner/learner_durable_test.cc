@@ -19,12 +19,8 @@
 namespace atena {
 namespace {
 
-struct World {
+struct World : testing::LoadedWorld {
   testing::TempDir dir;
-  Dataset ds;
-  Tokenizer tok;
-  ObservationEncoder enc{nullptr, 8};
-  std::unique_ptr<model::Policy<float>> policy;
   std::vector<TrajectoryMsg> trajs;  // the stream every learner below is fed
 };
 World* w_ = nullptr;
@@ -33,14 +29,9 @@ class LearnerDurableTest : public ::testing::Test {
  public:
   static void SetUpTestSuite() {
     w_ = new World();
-    const Status written = testing::WriteGeneratedWorld(w_->dir.path(), {1, 2, {2, 1, 6}, {1, 1, 1}});
-    ASSERT_TRUE(written.ok()) << written.message();
-    auto ds = LoadDataset(WorldSpec(w_->dir.path(), Task::kR2R, {"val_unseen"}));
-    ASSERT_TRUE(ds.ok()) << ds.message();
-    w_->ds = std::move(ds).value();
-    w_->tok = testing::TokenizerOf(*w_->ds.split("val_unseen"), 1);
-    w_->policy = std::make_unique<model::Policy<float>>(
-        testing::MakePolicyConfig(testing::kTinyPolicy, w_->tok, w_->enc));
+    const Status loaded =
+        testing::WriteAndLoadWorld(w_->dir.path(), {1, 2, {2, 1, 6}, {1, 1, 1}}, testing::kTinyPolicy, w_);
+    ASSERT_TRUE(loaded.ok()) << loaded.message();
     AgentCore agent(*w_->policy, NavContext{&w_->enc, &w_->tok}, &w_->ds.graphs);
     const auto& eps = w_->ds.split("val_unseen")->episodes;
     for (size_t i = 0; i < 30 && i < eps.size(); ++i) {

@@ -8,7 +8,9 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/checkpoint/checkpoint.h"
@@ -84,6 +86,29 @@ inline Status WriteGeneratedWorld(const std::string& dir, const WorldSize& s = {
   auto w = world::GenerateWorld(MakeWorldOptions(s));
   if (!w.ok()) return w.status();
   return world::WriteWorld(*w, dir, true);
+}
+
+// A generated world's val_unseen split in memory, the vocabulary of every word of its
+// instructions and an untrained policy over 8-wide visual features: what the tests that run the
+// roles inside one process navigate with. The roles keep pointers into it: it stays in place.
+struct LoadedWorld {
+  Dataset ds;
+  Tokenizer tok;
+  ObservationEncoder enc{nullptr, 8};
+  std::unique_ptr<model::Policy<float>> policy;
+  const EpisodeSet& unseen() const { return *ds.split("val_unseen"); }
+};
+
+// Writes a world of size `w` to `dir` and loads it into `out` with a policy of size `p`.
+inline Status WriteAndLoadWorld(const std::string& dir, const WorldSize& w, const PolicySize& p,
+                                LoadedWorld* out) {
+  ATENA_RETURN_IF_ERROR(WriteGeneratedWorld(dir, w));
+  auto ds = LoadDataset(WorldSpec(dir, Task::kR2R, {"val_unseen"}));
+  if (!ds.ok()) return ds.status();
+  out->ds = std::move(ds).value();
+  out->tok = TokenizerOf(out->unseen(), 1);
+  out->policy = std::make_unique<model::Policy<float>>(MakePolicyConfig(p, out->tok, out->enc));
+  return Status::Ok();
 }
 
 // An untrained policy of size `p` whose vocabulary is that of `ds`'s train instructions, saved

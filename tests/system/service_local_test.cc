@@ -63,27 +63,18 @@ struct Background {
 class ServiceLocalTest : public ::testing::Test {
  protected:
   // One world and base policy for the whole suite: safe to share, as every role clones the policy.
-  struct Shared {
+  struct Shared : testing::LoadedWorld {
     testing::TempDir dir;
-    Dataset ds;
-    Tokenizer tok;
-    ObservationEncoder enc{nullptr, 8};
-    std::unique_ptr<model::Policy<float>> policy;
   };
   static void SetUpTestSuite() {
     s_ = new Shared();
     // 2 houses × 6 paths × 3 instructions = 36 val_unseen episodes
-    const Status written = testing::WriteGeneratedWorld(s_->dir.path(), {2, 2, {2, 1, 6}, {1, 1, 1}});
-    ASSERT_TRUE(written.ok()) << written.message();
-    auto ds = LoadDataset(WorldSpec(s_->dir.path(), Task::kR2R, {"val_unseen"}));
-    ASSERT_TRUE(ds.ok()) << ds.message();
-    s_->ds = std::move(ds).value();
-    s_->tok = testing::TokenizerOf(Split(), 1);
-    s_->policy = std::make_unique<model::Policy<float>>(
-        testing::MakePolicyConfig(testing::kTinyPolicy, s_->tok, s_->enc));
+    const Status loaded =
+        testing::WriteAndLoadWorld(s_->dir.path(), {2, 2, {2, 1, 6}, {1, 1, 1}}, testing::kTinyPolicy, s_);
+    ASSERT_TRUE(loaded.ok()) << loaded.message();
   }
   static void TearDownTestSuite() { delete s_; }
-  static const EpisodeSet& Split() { return *s_->ds.split("val_unseen"); }
+  static const EpisodeSet& Split() { return s_->unseen(); }
   static const GraphSet* Graphs() { return &s_->ds.graphs; }
   static const model::Policy<float>& Base() { return *s_->policy; }
   static NavContext Ctx() { return {&s_->enc, &s_->tok}; }
