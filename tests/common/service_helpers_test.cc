@@ -11,18 +11,14 @@
 #include "common/service/heartbeat.h"
 #include "common/service/local_channel.h"
 #include "common/service/retry.h"
+#include "tests/support/reader_util.h"
 
 namespace atena {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::vector<StatusMsg> TakeAll(Reader<StatusMsg>* r) {
-  std::vector<StatusMsg> out;
-  while (auto s = r->TryTake())
-    if (s->ok()) out.push_back(s->value().value);
-  return out;
-}
+using testing::TakeAll;
 
 TEST(Heartbeat, BeatsOncePerPeriodUnlessForcedAndCarriesEveryField) {
   LocalTopic<StatusMsg> topic;

@@ -13,6 +13,7 @@
 #include "common/nav/roles.h"
 #include "common/service/local_channel.h"
 #include "learner/learner_service.h"
+#include "tests/support/reader_util.h"
 #include "tests/support/test_util.h"
 #include "tests/support/test_world.h"
 
@@ -95,13 +96,7 @@ struct Bus {
   }
 };
 
-template <typename T>
-std::vector<T> TakeAll(Reader<T>* r) {
-  std::vector<T> out;
-  while (auto s = r->TryTake())
-    if (s->ok()) out.push_back(s->value().value);
-  return out;
-}
+using testing::TakeAll;
 
 Result<std::unique_ptr<LearnerService>> Start(Bus* bus, const std::string& dir, long snapshot_every = 1000) {
   LearnerOptions o;

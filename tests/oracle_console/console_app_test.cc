@@ -12,6 +12,7 @@
 #include "common/service/local_channel.h"
 #include "oracle_console/keymap.h"
 #include "tests/oracle_console/label_fakes.h"
+#include "tests/support/reader_util.h"
 
 namespace atena::console {
 namespace {
@@ -96,13 +97,7 @@ class ScriptedDisplay final : public Display {
   std::deque<Step> script_;
 };
 
-template <typename T>
-std::vector<T> TakeAll(Reader<T>* r) {
-  std::vector<T> out;
-  while (auto s = r->TryTake())
-    if (s->ok()) out.push_back(s->value().value);
-  return out;
-}
+using testing::TakeAll;
 
 class ConsoleAppTest : public ::testing::Test {
  protected:

@@ -14,6 +14,7 @@
 #include "common/service/local_channel.h"
 #include "learner/learner_service.h"
 #include "oracle_console/oracle_service.h"
+#include "tests/support/reader_util.h"
 #include "tests/support/test_util.h"
 #include "tests/support/test_world.h"
 
@@ -39,13 +40,7 @@ struct Bus {
   OraclePorts Oracle() { return {requests.NewReader(), labels.NewWriter(), status.NewWriter()}; }
 };
 
-template <typename T>
-std::vector<T> TakeAll(Reader<T>* r) {
-  std::vector<T> out;
-  while (auto s = r->TryTake())
-    if (s->ok()) out.push_back(s->value().value);
-  return out;
-}
+using testing::TakeAll;
 
 // Background role loops, stopped and joined on scope exit so that a failed ASSERT cannot leave a
 // thread running on a destroyed service.
