@@ -30,7 +30,7 @@ struct WorldSize {
   int unseen_houses = 3;
   world::EpisodeCounts r2r{4, 2, 8};
   world::EpisodeCounts reverie{2, 1, 2};
-  // Every path gets 3 instructions: the default world has 72, the >= 50 the process tests stream.
+  // Every path gets 3 instructions: 72 in the default world, more than the 50 process tests stream.
   constexpr size_t r2r_unseen_episodes() const {
     return static_cast<size_t>(3 * unseen_houses * r2r.val_unseen);
   }
