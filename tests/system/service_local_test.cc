@@ -12,11 +12,11 @@
 #include "common/nav/dataset.h"
 #include "common/nav/experiment.h"
 #include "common/service/local_channel.h"
-#include "common/world/dataset_writer.h"
-#include "common/world/world_generator.h"
 #include "learner/learner_service.h"
 #include "oracle_console/oracle_service.h"
+#include "tests/support/reader_util.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {
@@ -40,13 +40,7 @@ struct Bus {
   OraclePorts Oracle() { return {requests.NewReader(), labels.NewWriter(), status.NewWriter()}; }
 };
 
-template <typename T>
-std::vector<T> TakeAll(Reader<T>* r) {
-  std::vector<T> out;
-  while (auto s = r->TryTake())
-    if (s->ok()) out.push_back(s->value().value);
-  return out;
-}
+using testing::TakeAll;
 
 // Background role loops, stopped and joined on scope exit so that a failed ASSERT cannot leave a
 // thread running on a destroyed service.
@@ -64,40 +58,18 @@ struct Background {
 class ServiceLocalTest : public ::testing::Test {
  protected:
   // One world and base policy for the whole suite: safe to share, as every role clones the policy.
-  struct Shared {
+  struct Shared : testing::LoadedWorld {
     testing::TempDir dir;
-    Dataset ds;
-    Tokenizer tok;
-    ObservationEncoder enc{nullptr, 8};
-    std::unique_ptr<model::Policy<float>> policy;
   };
   static void SetUpTestSuite() {
     s_ = new Shared();
-    world::WorldOptions o;
-    o.train_houses = 2;
-    o.unseen_houses = 2;
-    o.r2r = {2, 1, 6};  // 2 houses × 6 paths × 3 instructions = 36 val_unseen episodes
-    o.reverie = {1, 1, 1};
-    o.write_meta = false;
-    auto w = world::GenerateWorld(o);
-    ASSERT_TRUE(w.ok()) << w.message();
-    ASSERT_TRUE(world::WriteWorld(*w, s_->dir.path(), true).ok());
-    auto ds = LoadDataset(WorldSpec(s_->dir.path(), Task::kR2R, {"val_unseen"}));
-    ASSERT_TRUE(ds.ok()) << ds.message();
-    s_->ds = std::move(ds).value();
-    std::vector<std::string> texts;
-    for (const auto& e : Split().episodes) texts.push_back(e.instruction);
-    s_->tok = Tokenizer::Build(texts, 1);
-    model::PolicyConfig c;
-    c.dim = 16;
-    c.num_heads = 2;
-    c.ffn_dim = 32;
-    c.vocab_size = s_->tok.vocab_size();
-    c.candidate_dim = s_->enc.feature_dim();
-    s_->policy = std::make_unique<model::Policy<float>>(c);
+    // 2 houses × 6 paths × 3 instructions = 36 val_unseen episodes
+    const Status loaded =
+        testing::WriteAndLoadWorld(s_->dir.path(), {2, 2, {2, 1, 6}, {1, 1, 1}}, testing::kTinyPolicy, s_);
+    ASSERT_TRUE(loaded.ok()) << loaded.message();
   }
   static void TearDownTestSuite() { delete s_; }
-  static const EpisodeSet& Split() { return *s_->ds.split("val_unseen"); }
+  static const EpisodeSet& Split() { return s_->unseen(); }
   static const GraphSet* Graphs() { return &s_->ds.graphs; }
   static const model::Policy<float>& Base() { return *s_->policy; }
   static NavContext Ctx() { return {&s_->enc, &s_->tok}; }
