@@ -25,6 +25,9 @@ struct World : testing::LoadedWorld {
   std::vector<TrajectoryMsg> trajs;  // the stream every learner below is fed
 };
 World* w_ = nullptr;
+// The tests below run the paper's atena unless a test switches to the atena+ safeguards (budget
+// routing, margin, anchor, collapse guard), whose state a restart must carry too.
+bool g_safeguards = false;
 
 class LearnerDurableTest : public ::testing::Test {
  public:
@@ -57,6 +60,13 @@ class LearnerDurableTest : public ::testing::Test {
     a.method = adapt::Method::kAtena;
     a.lr_human = 1e-3;
     a.lr_self = 1e-4;
+    if (g_safeguards) {
+      a.method = adapt::Method::kAtenaPlus;
+      a.self_margin = 0.001;
+      a.anchor = 0.05;
+      a.failure_lr_scale = 0.5;
+      a.guard_window = 3;
+    }
     return a;
   }
   // About half the episodes above δ: both routes are taken.
@@ -66,6 +76,11 @@ class LearnerDurableTest : public ::testing::Test {
     std::nth_element(h.begin(), h.begin() + h.size() / 2, h.end());
     adapt::SamplingConfig s;
     s.delta = h[h.size() / 2];
+    if (g_safeguards) {
+      s.kind = adapt::Sampling::kBudget;
+      s.human_budget = 0.5;
+      s.budget_window = 12;
+    }
     return s;
   }
 };
@@ -114,7 +129,9 @@ void Feed(LearnerService* l, Bus* bus, size_t from, size_t to) {
     l->Poll();
     for (const auto& r : TakeAll(bus->request_tap)) {
       if (!r.open) continue;
-      LabelMsg m{r.agent_id, r.episode_uid, (r.episode_uid & 1) == 0, "console-1", 0};
+      // With the guard on: people say success early and failure later, so that it rolls back.
+      const bool success = g_safeguards ? (r.episode_uid & 0xffffffffu) < 12 : (r.episode_uid & 1) == 0;
+      LabelMsg m{r.agent_id, r.episode_uid, success, "console-1", 0};
       ASSERT_TRUE(bus->console->Write(m).ok());
       l->Poll();
     }
@@ -125,7 +142,17 @@ uint64_t Checksum(const LearnerService& l) {
   return WeightsChecksum(l.model(kSharedModelId)->ExportWeights());
 }
 
-TEST_F(LearnerDurableTest, KilledTwiceEndsBitIdenticalToAnUninterruptedRun) {
+void KilledTwiceEndsBitIdentical();
+
+TEST_F(LearnerDurableTest, KilledTwiceEndsBitIdenticalToAnUninterruptedRun) { KilledTwiceEndsBitIdentical(); }
+
+TEST_F(LearnerDurableTest, SafeguardStateSurvivesKillsToo) {
+  g_safeguards = true;
+  KilledTwiceEndsBitIdentical();
+  g_safeguards = false;
+}
+
+void KilledTwiceEndsBitIdentical() {
   const size_t n = w_->trajs.size();
   testing::TempDir dir;
   Bus ref_bus;
@@ -136,6 +163,9 @@ TEST_F(LearnerDurableTest, KilledTwiceEndsBitIdenticalToAnUninterruptedRun) {
   ASSERT_GT(rs.human_answered, 0);
   ASSERT_GT(rs.self_labeled, 0);
   ASSERT_GT(rs.updates, 0);
+  if (g_safeguards) {
+    ASSERT_GT(rs.rollbacks, 0) << "the guard must act in this stream";
+  }
 
   for (long snapshot_every : {1000L, 4L}) {  // log replay only; snapshots + log tail
     SCOPED_TRACE("snapshot_every " + std::to_string(snapshot_every));
@@ -166,6 +196,14 @@ TEST_F(LearnerDurableTest, KilledTwiceEndsBitIdenticalToAnUninterruptedRun) {
     EXPECT_EQ(s.updates, rs.updates);
     EXPECT_EQ(s.human_answered, rs.human_answered);
     EXPECT_EQ(s.self_labeled, rs.self_labeled);
+    EXPECT_EQ(s.rollbacks, rs.rollbacks);
+    EXPECT_EQ(s.self_gated, rs.self_gated);
+    const LearnerCore* a = (*last)->model(kSharedModelId);
+    const LearnerCore* b = (*ref)->model(kSharedModelId);
+    EXPECT_EQ(a->sampler().history(), b->sampler().history());
+    EXPECT_EQ(a->guard().rollbacks, b->guard().rollbacks);
+    EXPECT_EQ(a->guard().labels, b->guard().labels);
+    EXPECT_EQ(a->guard().reference, b->guard().reference);
     EXPECT_EQ((*last)->model(kSharedModelId)->version(), (*ref)->model(kSharedModelId)->version());
     EXPECT_EQ(Checksum(**last), Checksum(**ref)) << "weights differ from the uninterrupted run";
   }
