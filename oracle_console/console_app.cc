@@ -36,6 +36,8 @@ void ConsoleApp::TakeSamples(Clock::time_point now) {
       learner_seen_[m.id] = now;
       sys_.model_version = m.model_version;
       sys_.human_share = m.counter("human_share", -1);
+      sys_.human_budget = m.counter("human_budget", -1);
+      sys_.rollbacks = static_cast<long>(m.counter("rollbacks", 0));
     }
   }
   sys_.learners.clear();

@@ -19,7 +19,9 @@ enum class Mode { kQueue, kDetail, kHelp, kConfirmQuit };
 struct SystemView {
   std::vector<std::string> learners;  // ids seen in the last few seconds
   uint64_t model_version = 0;
-  double human_share = -1;  // < 0: unknown
+  double human_share = -1;   // < 0: unknown
+  double human_budget = -1;  // the learner's target share (budget routing); < 0: none
+  long rollbacks = 0;        // the learner's collapse-guard rollbacks
   int domain = 0;
 };
 

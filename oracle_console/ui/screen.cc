@@ -225,8 +225,14 @@ void Screen::DrawHelp() {
 void Screen::DrawStatus(const LabelDesk& desk, const SystemView& sys, const ViewState& view) {
   std::string learners = sys.learners.empty() ? "none" : sys.learners[0];
   if (sys.learners.size() > 1) learners += " +" + std::to_string(sys.learners.size() - 1);
-  char share[16] = "?";
-  if (sys.human_share >= 0) std::snprintf(share, sizeof(share), "%.0f%%", 100 * sys.human_share);
+  // The share reached, beside the learner's budget when it routes by one; rollbacks only once any.
+  char share[64] = "?";
+  if (sys.human_share >= 0) {
+    int n = std::snprintf(share, sizeof(share), "%.0f%%", 100 * sys.human_share);
+    if (sys.human_budget >= 0)
+      n += std::snprintf(share + n, sizeof(share) - n, " (budget %.0f%%)", 100 * sys.human_budget);
+    if (sys.rollbacks > 0) std::snprintf(share + n, sizeof(share) - n, " | rollbacks %ld", sys.rollbacks);
+  }
   if (color_) attron(COLOR_PAIR(kHead));
   mvprintw(LINES - 1, 0,
            " learner: %s | model v%lu | queue %zu | pending %zu | waiting %zu | confirmed %ld | %.1f/min | "

@@ -136,7 +136,7 @@ class ConsoleAppTest : public ::testing::Test {
     s.id = id;
     s.role = "learner";
     s.model_version = version;
-    s.counters = {{"human_share", 0.25}};
+    s.counters = {{"human_share", 0.25}, {"human_budget", 0.3}, {"rollbacks", 2}};
     ASSERT_TRUE(learner_writer_->Write(s).ok());
   }
   std::vector<StatusMsg> ConsoleHeartbeats() {
@@ -353,6 +353,8 @@ TEST_F(ConsoleAppTest, LearnersAreListedWhileTheirStatusIsFresh) {
   EXPECT_EQ(display_.frames[1].learners, 1u);  // 4 s old
   EXPECT_EQ(app_->system().model_version, 42u);
   EXPECT_DOUBLE_EQ(app_->system().human_share, 0.25);
+  EXPECT_DOUBLE_EQ(app_->system().human_budget, 0.3);  // the share reached beside the target
+  EXPECT_EQ(app_->system().rollbacks, 2);
   EXPECT_EQ(app_->system().domain, 7);
   EXPECT_EQ(listed_later, 0u);  // 6 s without a Status
 }
