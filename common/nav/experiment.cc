@@ -1,7 +1,9 @@
 #include "common/nav/experiment.h"
 
 #include <chrono>
+#include <iterator>
 #include <numeric>
+#include <utility>
 
 #include "common/model/layers/rng.h"
 
@@ -26,74 +28,127 @@ std::vector<int> EpisodeOrder(size_t num_episodes, uint64_t order_seed, int max_
   return order;
 }
 
+namespace {
+// The passes' scores as one result: per-episode scores in stream order, and the mean of the
+// pass means (exact up to rounding, since every pass scores the same number of episodes).
+EvalResult Concatenate(std::vector<EvalResult> passes) {
+  EvalResult all;
+  all.task = passes.front().task;
+  const double k = static_cast<double>(passes.size());
+  for (auto& p : passes) {
+    all.count += p.count;
+    for (auto [sum, x] : {std::pair{&all.mean.tl, p.mean.tl},
+                          {&all.mean.ne, p.mean.ne},
+                          {&all.mean.sr, p.mean.sr},
+                          {&all.mean.osr, p.mean.osr},
+                          {&all.mean.spl, p.mean.spl},
+                          {&all.mean.ndtw, p.mean.ndtw},
+                          {&all.mean.sdtw, p.mean.sdtw},
+                          {&all.mean.cls, p.mean.cls},
+                          {&all.mean.rgs, p.mean.rgs},
+                          {&all.mean.rgspl, p.mean.rgspl}})
+      *sum += x / k;
+    all.episodes.insert(all.episodes.end(), std::make_move_iterator(p.episodes.begin()),
+                        std::make_move_iterator(p.episodes.end()));
+  }
+  return all;
+}
+}  // namespace
+
 Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const NavContext& ctx,
                                        const Dataset& ds, const EpisodeSet& split,
                                        const ExperimentConfig& cfg,
                                        const std::function<void(int, int)>& progress) {
   ATENA_RETURN_IF_ERROR(ValidateOracleConfig(cfg.oracle));
+  if (cfg.passes < 1)
+    return Status::InvalidArgument("experiment: passes must be >= 1, got " + std::to_string(cfg.passes));
   int n = static_cast<int>(split.episodes.size());
   if (cfg.max_episodes > 0) n = std::min(n, cfg.max_episodes);
   if (n == 0) return Status::InvalidArgument("experiment: the split has no episodes");
   const std::vector<int> order = EpisodeOrder(split.episodes.size(), cfg.order_seed, n);
+  const int total = n * cfg.passes;
 
   adapt::SamplingConfig sampling = cfg.sampling;
-  sampling.total_episodes = n;
-  auto learner = LearnerCore::Create(base, cfg.adapt, sampling);
+  sampling.total_episodes = total;  // consecutive sampling: the whole stream, every pass
+  auto learner = LearnerCore::Create(base, cfg.adapt, sampling, cfg.pretrained_head);
   if (!learner.ok()) return learner.status();
   AgentCore agent(base, ctx, &ds.graphs, cfg.max_steps);
   ScriptedOracle oracle(&ds.graphs, &split, ds.objects_or_null(), cfg.oracle);
 
   ExperimentResult res;
+  res.success.reserve(total);
+  std::vector<EvalResult> pass_evals;
   std::vector<Prediction> preds;
   preds.reserve(n);
   WeightsUpdate weights;
   double nav_ms = 0, adapt_ms = 0;
-  for (int i = 0; i < n; ++i) {
-    const Episode& ep = split.episodes[order[i]];
-    auto t0 = std::chrono::steady_clock::now();
-    auto traj = agent.Navigate(ep);
-    if (!traj.ok()) return traj.status();
-    nav_ms += MsSince(t0);
+  for (int pass = 0; pass < cfg.passes; ++pass) {
+    PassResult pr;
+    preds.clear();
+    for (int i = 0; i < n; ++i) {
+      const int index = pass * n + i;
+      const Episode& ep = split.episodes[order[i]];
+      auto t0 = std::chrono::steady_clock::now();
+      auto traj = agent.Navigate(ep);
+      if (!traj.ok()) return traj.status();
+      nav_ms += MsSince(t0);
 
-    auto t1 = std::chrono::steady_clock::now();
-    std::optional<bool> label;
-    const bool ask = (*learner)->WantsHuman(*traj, i);
-    auto answer = oracle.Answer(*traj);
-    if (!answer.ok()) return answer.status();
-    if (ask) {
-      label = answer->success;
-      ++res.human_episodes;
-      res.human_steps += static_cast<long>(traj->steps.size());
-      if (answer->success != answer->truth) ++res.human_label_errors;
+      auto t1 = std::chrono::steady_clock::now();
+      std::optional<bool> label;
+      const bool ask = (*learner)->WantsHuman(*traj, index);
+      auto answer = oracle.Answer(*traj);
+      if (!answer.ok()) return answer.status();
+      if (ask) {
+        label = answer->success;
+        ++pr.human_episodes;
+        pr.person_seconds += answer->latency_s;
+        res.human_steps += static_cast<long>(traj->steps.size());
+        if (answer->success != answer->truth) ++res.human_label_errors;
+      }
+      auto upd = (*learner)->Apply(*traj, label);
+      if (upd.updated) ++res.updated_episodes;
+      if (upd.rolled_back) ++pr.rollbacks;
+      // A rollback changes the weights even when the label itself updated nothing.
+      if (upd.updated || upd.rolled_back) {
+        (*learner)->ExportWeights(&weights);
+        auto st = agent.ApplyWeights(weights);  // sync mode: before the next episode
+        if (!st.ok()) return st;
+      }
+      adapt_ms += MsSince(t1);
+      const bool self_used = upd.route == adapt::Route::kSelf && !upd.gated;
+      if (upd.route == adapt::Route::kSelf) ++res.self_episodes;
+      if (upd.gated) ++res.gated_episodes;
+      if (upd.has_self_prediction) {
+        Count(&res.self_all, upd.self_prediction, answer->truth);
+        if (self_used) Count(&res.self_routed, upd.self_prediction, answer->truth);
+      }
+      pr.steps += static_cast<long>(traj->steps.size());
+      const NavGraph* g = ds.graphs.find(ep.scan);
+      Prediction p;
+      p.instr_id = ep.instr_id;
+      for (int v : traj->path) p.trajectory.push_back(g->id(v));
+      p.pred_obj_id = traj->pred_obj_id;
+      preds.push_back(std::move(p));
+      if (progress) progress(index + 1, total);
     }
-    auto upd = (*learner)->Apply(*traj, label);
-    if (upd.updated) {
-      ++res.updated_episodes;
-      (*learner)->ExportWeights(&weights);
-      auto st = agent.ApplyWeights(weights);  // sync mode: before the next episode
-      if (!st.ok()) return st;
-    }
-    adapt_ms += MsSince(t1);
-    if (upd.route == adapt::Route::kSelf) ++res.self_episodes;
-    if (upd.has_self_prediction) {
-      Count(&res.self_all, upd.self_prediction, answer->truth);
-      if (upd.route == adapt::Route::kSelf) Count(&res.self_routed, upd.self_prediction, answer->truth);
-    }
-    res.total_steps += static_cast<long>(traj->steps.size());
-    const NavGraph* g = ds.graphs.find(ep.scan);
-    Prediction p;
-    p.instr_id = ep.instr_id;
-    for (int v : traj->path) p.trajectory.push_back(g->id(v));
-    p.pred_obj_id = traj->pred_obj_id;
-    preds.push_back(std::move(p));
-    if (progress) progress(i + 1, n);
+    auto eval = Evaluate(ds.graphs, split, preds, ds.objects_or_null());
+    if (!eval.ok()) return eval.status();
+    for (const auto& e : eval->episodes) res.success.push_back(e.scores.sr > 0.5 ? 1 : 0);
+    pr.episodes = n;
+    pr.eval.task = eval->task;
+    pr.eval.count = eval->count;
+    pr.eval.mean = eval->mean;
+    res.human_episodes += pr.human_episodes;
+    res.rollbacks += pr.rollbacks;
+    res.total_steps += pr.steps;
+    res.person_seconds += pr.person_seconds;
+    res.passes.push_back(std::move(pr));
+    pass_evals.push_back(std::move(eval).value());
   }
-  res.episodes = n;
-  res.nav_ms = nav_ms / n;
-  res.adapt_ms = adapt_ms / n;
-  auto eval = Evaluate(ds.graphs, split, preds, ds.objects_or_null());
-  if (!eval.ok()) return eval.status();
-  res.eval = std::move(eval).value();
+  res.episodes = total;
+  res.nav_ms = nav_ms / total;
+  res.adapt_ms = adapt_ms / total;
+  res.eval = pass_evals.size() == 1 ? std::move(pass_evals.front()) : Concatenate(std::move(pass_evals));
   return res;
 }
 

@@ -1,7 +1,8 @@
 // The in-process experiment (atena-bench's engine), in sync mode: the paper's protocol. One
-// seeded shuffle of a split's episodes is streamed once; for each episode the agent navigates
-// with the newest weights, the learner routes and updates, and the agent applies the new weights
-// before the next episode. The model is never reset within a run. Deterministic for a seed.
+// seeded shuffle of a split's episodes is streamed (once, or `passes` times in a row for a long
+// stream); for each episode the agent navigates with the newest weights, the learner routes and
+// updates, and the agent applies the new weights before the next episode. The model is never
+// reset within a run, not even between passes. Deterministic for a seed.
 #pragma once
 
 #include <functional>
@@ -22,6 +23,12 @@ struct ExperimentConfig {
   uint64_t order_seed = 1;  // episode order
   int max_episodes = 0;     // 0 = the whole split
   int max_steps = kMaxEpisodeSteps;
+  // The same shuffled stream this many times in a row through one learner and agent; the
+  // stream index the sampler sees keeps counting across passes (>= 1).
+  int passes = 1;
+  // The checkpoint's trained self-prediction head for LearnerCore::Create (not owned; must
+  // outlive the run), or null for the method's fresh head.
+  const model::ParamSet<float>* pretrained_head = nullptr;
 };
 
 struct Confusion {
@@ -30,17 +37,40 @@ struct Confusion {
   double accuracy() const { return total() ? 100.0 * (tp + tn) / total() : 0.0; }
 };
 
+// One pass over the shuffled split.
+struct PassResult {
+  EvalResult eval;  // means and count only (the per-episode scores are in ExperimentResult::eval)
+  int episodes = 0, human_episodes = 0, rollbacks = 0;
+  long steps = 0;
+  double person_seconds = 0;
+  double steps_per_episode() const { return episodes ? static_cast<double>(steps) / episodes : 0.0; }
+};
+
 struct ExperimentResult {
+  // Over every streamed episode. With one pass: exactly what Evaluate gives; with more, the
+  // passes' per-episode scores in stream order and their mean (passes have equal length).
   EvalResult eval;
-  int episodes = 0;
+  std::vector<PassResult> passes;
+  int episodes = 0;  // streamed, over all passes
   int human_episodes = 0, self_episodes = 0, updated_episodes = 0;
+  int gated_episodes = 0;  // self-labeled but left without update (AdaptConfig::self_margin)
+  int rollbacks = 0;       // collapse guard restorations (UpdateResult::rolled_back)
   long total_steps = 0, human_steps = 0;
-  int human_label_errors = 0;       // flipped answers received
-  Confusion self_all;               // head prediction on every episode
-  Confusion self_routed;            // on the episodes it actually labeled
+  int human_label_errors = 0;  // flipped answers received
+  Confusion self_all;          // head prediction on every episode
+  Confusion self_routed;       // on the episodes it labeled and learned from (routed self, not gated)
+  // The oracle's answer delays (OracleConfig latency model) summed over the human-answered
+  // episodes: the person time the run's labels cost. 0 when the oracle answers at once.
+  double person_seconds = 0;
+  std::vector<uint8_t> success;     // SR of each episode (0/1), in stream order over all passes
   double nav_ms = 0, adapt_ms = 0;  // means per episode
   double active_episodes_pct() const { return episodes ? 100.0 * human_episodes / episodes : 0.0; }
   double active_steps_pct() const { return total_steps ? 100.0 * human_steps / total_steps : 0.0; }
+  double steps_per_episode() const { return episodes ? static_cast<double>(total_steps) / episodes : 0.0; }
+  // Human labels per hour of a person's time; 0 when no time was spent (no latency model).
+  double labels_per_person_hour() const {
+    return person_seconds > 0 ? 3600.0 * human_episodes / person_seconds : 0.0;
+  }
 };
 
 // The seeds one experiment seed S fixes, shared by atena-bench and the distributed processes so
@@ -54,7 +84,8 @@ inline ExperimentSeeds SeedsFor(uint64_t s) { return {s, s * 7 + 1, s * 13 + 5};
 // `max_episodes` when > 0.
 std::vector<int> EpisodeOrder(size_t num_episodes, uint64_t order_seed, int max_episodes);
 
-// `progress(done, total)` after each episode.
+// `progress(done, total)` after each episode (total: over all passes). Errors: passes < 1, an
+// empty split, bad oracle or learner options, an episode the agent cannot navigate.
 Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const NavContext& ctx,
                                        const Dataset& ds, const EpisodeSet& split,
                                        const ExperimentConfig& cfg,
