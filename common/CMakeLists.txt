@@ -44,3 +44,5 @@ atena_add_lib(atena_app ROOT common DEPS atena_config atena_dds atena_ckpt atena
 # The offline tools: atena-world, atena-eval, atena-predict, atena-pretrain, atena-bench.
 atena_add_mains(${CMAKE_CURRENT_SOURCE_DIR}/tools atena_app atena_ckpt atena_nav atena_world atena_data
   CLI11::CLI11)
+# atena-bench's chart writer (--plots) is its own file beside the main.
+target_sources(atena-bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_plots.cc)

@@ -12,6 +12,7 @@ PACKAGES=(
   nlohmann-json3-dev libcli11-dev
   tmux iproute2
   iptables libnetfilter-queue-dev  # deploy/loss-test.sh: netem-nfq, the userspace loss/delay stand-in
+  gnuplot-nox  # atena-bench --plots: PNG charts (its png/pngcairo terminals)
 )
 
 missing=()
