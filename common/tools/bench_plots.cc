@@ -129,7 +129,7 @@ Chart SweepChart(const std::vector<PlotRow>& rows, const std::string& kind) {
   std::ostringstream s;
   s << Terminal(human ? 1500 : 1100, 500) << "set output 'sweep_" << kind << ".png'\n"
     << "set multiplot layout 1," << (human ? 3 : 2) << " title "
-    << Quote(std::string("SR and SPL") + (human ? " and the human share" : "") + " against " +
+    << Quote(std::string(human ? "SR, SPL and the human share" : "SR and SPL") + " against " +
              SweepName(kind))
     << "\nset xlabel " << Quote(SweepName(kind))
     << "\nset grid\nset key bottom right\nset offsets graph 0.05, graph 0.05, 0, 0\n";
