@@ -74,7 +74,11 @@ int main(int argc, char** argv) {
   const atena::proto::Learner& lc = cfg->learner();
   atena::adapt::AdaptConfig ac = atena::config::ToAdaptConfig(lc.adaptation());
   atena::adapt::SamplingConfig sc = atena::config::ToSamplingConfig(lc.sampling(), cfg->seed());
-  atena::config::ApplyRecipe(lc, &ac, &sc);
+  {
+    atena::proto::Learner given = lc;  // atena+'s recipe fills only what no file or flag set
+    atena::config::KeepGiven(&given, "learner.", flags.origins());
+    atena::config::ApplyRecipe(given, &ac, &sc);
+  }
   atena::LearnerOptions lo = atena::ToLearnerOptions(lc);
   if (lc.durable())
     lo.journal_dir =

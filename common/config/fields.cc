@@ -199,4 +199,19 @@ Status SetFromText(pb::Message* parent, const pb::FieldDescriptor* f, const std:
   return Status::Ok();
 }
 
+void KeepGiven(pb::Message* m, const std::string& prefix, const Origins& given) {
+  const auto* d = m->GetDescriptor();
+  const auto* r = m->GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const auto* f = d->field(i);
+    const std::string path = prefix + f->name();
+    if (f->is_repeated()) continue;
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+      if (r->HasField(*m, f)) KeepGiven(r->MutableMessage(m, f), path + ".", given);
+    } else if (!given.count(path)) {
+      r->ClearField(m, f);
+    }
+  }
+}
+
 }  // namespace atena::config

@@ -19,6 +19,12 @@ namespace pb = google::protobuf;
 // "FILE:LINE" or "--flag". Fields left at their default have no entry.
 using Origins = std::map<std::string, std::string>;
 
+// Clears every singular scalar field of `m` (found at dotted `prefix`, e.g. "learner.") that
+// `given` has no entry for: what is left is what a file or flag set. ConfigFlags::Resolve()
+// fills every default, and a preset (atena+'s recipe) must tell the two apart. Repeated fields
+// are kept (a list has no default to tell apart).
+void KeepGiven(pb::Message* m, const std::string& prefix, const Origins& given);
+
 // The field a dotted path names under `root`, or null when some element names no field (or a
 // non-final element is not a singular message).
 const pb::FieldDescriptor* FindField(const pb::Descriptor* root, const std::string& path);

@@ -248,23 +248,6 @@ std::vector<Variant> WithAblations(const std::vector<Variant>& variants) {
   return out;
 }
 
-// `m` (at `prefix`) with only the fields the configuration file or a flag set: Resolve() fills
-// every other field with its default, and atena+'s recipe must tell those apart.
-void KeepGiven(google::protobuf::Message* m, const std::string& prefix, const atena::config::Origins& given) {
-  const auto* d = m->GetDescriptor();
-  const auto* r = m->GetReflection();
-  for (int i = 0; i < d->field_count(); ++i) {
-    const auto* f = d->field(i);
-    const std::string path = prefix + f->name();
-    if (f->is_repeated()) continue;  // lists have no default to tell apart
-    if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_MESSAGE) {
-      if (r->HasField(*m, f)) KeepGiven(r->MutableMessage(m, f), path + ".", given);
-    } else if (!given.count(path)) {
-      r->ClearField(m, f);
-    }
-  }
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -303,7 +286,7 @@ int main(int argc, char** argv) {
 
   // Row variants: methods × (λ sweep | δ sweep | budget sweep | single), then the ablations.
   atena::proto::Learner given = cfg->learner();
-  KeepGiven(&given, "learner.", flags.origins());
+  atena::config::KeepGiven(&given, "learner.", flags.origins());
   std::vector<Variant> variants;
   for (int mi : bc.methods()) {
     Variant m;

@@ -178,6 +178,30 @@ TEST(ConfigFlags, FlagsOverrideTheFile) {
   EXPECT_EQ(cli.flags.origins().at("learner.adaptation.lambda"), "--lambda");
 }
 
+TEST(ConfigFlags, ThePresetSeesOnlyWhatAFileOrFlagSet) {
+  // Resolve() fills every default; atena+'s recipe must still tell "unset" from "set to default".
+  testing::TempDir dir;
+  dir.write("c.textproto", "learner {\n  adaptation { anchor: 0 }\n  sampling { delta: 0.4 }\n}\n");
+  Cli cli(kTable);
+  auto d = cli.Run({"--config", dir.file("c.textproto"), "--method", "atena+", "--self-margin", "0.1"});
+  ASSERT_TRUE(d.ok()) << d.message();
+  EXPECT_TRUE(d->learner().adaptation().has_failure_lr_scale());  // filled with its default
+  proto::Learner given = d->learner();
+  KeepGiven(&given, "learner.", cli.flags.origins());
+  EXPECT_FALSE(given.adaptation().has_failure_lr_scale());
+  EXPECT_FALSE(given.sampling().has_kind());
+  EXPECT_TRUE(given.adaptation().has_anchor());  // the file's, though equal to the default
+  adapt::AdaptConfig a = ToAdaptConfig(d->learner().adaptation());
+  adapt::SamplingConfig s = ToSamplingConfig(d->learner().sampling(), 1);
+  ApplyRecipe(given, &a, &s);
+  const adapt::Recipe r = adapt::AtenaPlusRecipe();
+  EXPECT_EQ(a.anchor, 0.0);       // file
+  EXPECT_EQ(a.self_margin, 0.1);  // flag
+  EXPECT_EQ(a.failure_lr_scale, r.failure_lr_scale);
+  EXPECT_EQ(s.kind, adapt::Sampling::kBudget);
+  EXPECT_EQ(s.delta, 0.4);
+}
+
 TEST(ConfigFlags, BadFlagValuesNameTheFlag) {
   struct Case {
     std::vector<std::string> args;
