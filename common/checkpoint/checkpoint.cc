@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <set>
 
 #include "common/core/hash.h"
 #include "common/core/json_file.h"
@@ -25,6 +26,14 @@ struct Fnv {
   void Int(int64_t v) { Bytes(&v, sizeof v); }
 };
 
+void AddTensor(Fnv* f, const proto::Tensor& t) {
+  f->Str(t.name());
+  f->Str(t.group());
+  f->Int(t.rows());
+  f->Int(t.cols());
+  f->Bytes(t.data().data(), sizeof(float) * t.data_size());
+}
+
 uint64_t Checksum(const proto::Checkpoint& c) {
   Fnv f;
   const auto& m = c.config();
@@ -33,15 +42,67 @@ uint64_t Checksum(const proto::Checkpoint& c) {
                     int64_t(m.object_dim()), int64_t(m.visual_dim()), int64_t(m.seed())})
     f.Int(v);
   for (const auto& w : c.vocabulary()) f.Str(w);
-  for (const auto& t : c.tensors()) {
-    f.Str(t.name());
-    f.Str(t.group());
-    f.Int(t.rows());
-    f.Int(t.cols());
-    f.Bytes(t.data().data(), sizeof(float) * t.data_size());
-  }
+  for (const auto& t : c.tensors()) AddTensor(&f, t);
   f.Str(c.task());
+  // Only when present: a head-less file keeps the checksum it had before heads existed.
+  if (c.self_head_size() > 0) {
+    f.Str("self_head");
+    f.Int(c.self_head_size());
+    for (const auto& t : c.self_head()) AddTensor(&f, t);
+  }
   return f.h;
+}
+
+std::string Shape(int64_t rows, int64_t cols) { return std::to_string(rows) + "x" + std::to_string(cols); }
+
+// A head tensor as a file or a ParamSet holds it, so that one check serves saving and loading.
+struct StoredTensor {
+  std::string name;
+  int64_t rows = 0, cols = 0, size = 0;
+  const float* data = nullptr;
+};
+// A stored head must hold exactly the tensors of a SelfHead<float> at the policy's width (the
+// names MeoAdapter::LoadHead copies by). Each error names the tensor.
+Status CheckHeadTensors(const std::vector<StoredTensor>& stored, int dim, const std::string& where,
+                        StatusCode code) {
+  const adapt::SelfHead<float> expected(dim, 0);
+  const auto& want = expected.params();
+  std::set<std::string> seen;
+  for (const auto& t : stored) {
+    const auto* p = want.Find(t.name);
+    if (p == nullptr)
+      return Status(code, where + ": self head tensor " + t.name + " is not a tensor of a self head");
+    if (!seen.insert(t.name).second)
+      return Status(code, where + ": self head tensor " + t.name + " appears twice");
+    if (p->value.rows() != t.rows || p->value.cols() != t.cols || t.size != t.rows * t.cols)
+      return Status(code,
+                    where + ": self head tensor " + t.name + " has shape " + Shape(t.rows, t.cols) +
+                        (t.size != t.rows * t.cols ? " but " + std::to_string(t.size) + " values" : "") +
+                        ", a head for this policy (dim " + std::to_string(dim) + ") needs " +
+                        Shape(p->value.rows(), p->value.cols()));
+    for (int64_t i = 0; i < t.size; ++i)
+      if (!std::isfinite(t.data[i]))
+        return Status(code, where + ": self head tensor " + t.name + " holds a non-finite value");
+  }
+  for (int i = 0; i < want.size(); ++i)
+    if (seen.count(want.at(i).name) == 0)
+      return Status(code, where + ": self head has no tensor " + want.at(i).name);
+  return Status::Ok();
+}
+
+std::vector<StoredTensor> Stored(const google::protobuf::RepeatedPtrField<proto::Tensor>& ts) {
+  std::vector<StoredTensor> out;
+  for (const auto& t : ts) out.push_back({t.name(), t.rows(), t.cols(), t.data_size(), t.data().data()});
+  return out;
+}
+
+std::vector<StoredTensor> Stored(const model::ParamSet<float>& ps) {
+  std::vector<StoredTensor> out;
+  for (int i = 0; i < ps.size(); ++i) {
+    const auto& p = ps.at(i);
+    out.push_back({p.name, p.value.rows(), p.value.cols(), p.value.size(), p.value.data()});
+  }
+  return out;
 }
 
 model::PolicyConfig FromProto(const proto::ModelConfig& m) {
@@ -128,7 +189,23 @@ Result<LoadedPolicy> FromCheckpointProto(const proto::Checkpoint& c, const std::
   out.meta.visual_dim = c.config().visual_dim();
   out.meta.task = c.task();
   out.meta.notes = c.notes();
+  if (c.self_head_size() > 0) {
+    const int dim = c.config().dim();
+    ATENA_RETURN_IF_ERROR(CheckHeadTensors(Stored(c.self_head()), dim, name, StatusCode::kCorruption));
+    out.self_head = std::make_unique<adapt::SelfHead<float>>(dim, 0);
+    auto& head = out.self_head->params();
+    for (const auto& t : c.self_head())
+      std::memcpy(head.Find(t.name())->value.data(), t.data().data(), sizeof(float) * t.data_size());
+  }
   return out;
+}
+
+void AddTensorProto(const model::Param<float>& p, proto::Tensor* t) {
+  t->set_name(p.name);
+  t->set_group(p.group);
+  t->set_rows(static_cast<int>(p.value.rows()));
+  t->set_cols(static_cast<int>(p.value.cols()));
+  t->mutable_data()->Add(p.value.data(), p.value.data() + p.value.size());
 }
 
 }  // namespace
@@ -156,11 +233,16 @@ Status CheckSameModel(const model::PolicyConfig& a, const std::string& a_name, c
   return Status::Ok();
 }
 
+uint64_t CheckpointChecksum(const proto::Checkpoint& c) { return Checksum(c); }
+
 Result<std::string> EncodeCheckpoint(const model::Policy<float>& policy, const Tokenizer& tokenizer,
-                                     const CheckpointMeta& meta) {
+                                     const CheckpointMeta& meta, const model::ParamSet<float>* self_head) {
   const auto& cfg = policy.config();
   if (tokenizer.vocab_size() != cfg.vocab_size)
     return Status::InvalidArgument("checkpoint: tokenizer vocabulary does not match the model");
+  if (self_head != nullptr)
+    ATENA_RETURN_IF_ERROR(
+        CheckHeadTensors(Stored(*self_head), cfg.dim, "checkpoint", StatusCode::kInvalidArgument));
   proto::Checkpoint c;
   c.set_format_version(kCheckpointFormatVersion);
   auto* m = c.mutable_config();
@@ -176,17 +258,11 @@ Result<std::string> EncodeCheckpoint(const model::Policy<float>& policy, const T
   m->set_seed(cfg.seed);
   for (const auto& w : tokenizer.words()) c.add_vocabulary(w);
   const auto& params = policy.params();
-  for (int i = 0; i < params.size(); ++i) {
-    const auto& p = params.at(i);
-    auto* t = c.add_tensors();
-    t->set_name(p.name);
-    t->set_group(p.group);
-    t->set_rows(static_cast<int>(p.value.rows()));
-    t->set_cols(static_cast<int>(p.value.cols()));
-    t->mutable_data()->Add(p.value.data(), p.value.data() + p.value.size());
-  }
+  for (int i = 0; i < params.size(); ++i) AddTensorProto(params.at(i), c.add_tensors());
   c.set_task(meta.task);
   c.set_notes(meta.notes);
+  if (self_head != nullptr)
+    for (int i = 0; i < self_head->size(); ++i) AddTensorProto(self_head->at(i), c.add_self_head());
   c.set_checksum(Checksum(c));
   std::string bytes;
   if (!c.SerializeToString(&bytes)) return Status::Internal("checkpoint: serialization failed");
@@ -200,8 +276,8 @@ Result<LoadedPolicy> DecodeCheckpoint(const std::string& bytes, const std::strin
 }
 
 Status SaveCheckpoint(const std::string& path, const model::Policy<float>& policy, const Tokenizer& tokenizer,
-                      const CheckpointMeta& meta) {
-  auto bytes = EncodeCheckpoint(policy, tokenizer, meta);
+                      const CheckpointMeta& meta, const model::ParamSet<float>* self_head) {
+  auto bytes = EncodeCheckpoint(policy, tokenizer, meta, self_head);
   if (!bytes.ok()) return bytes.status().WithContext(path);
   return WriteFileAtomically(path, *bytes);
 }
