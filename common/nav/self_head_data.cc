@@ -1,0 +1,84 @@
+#include "common/nav/self_head_data.h"
+
+#include <atomic>
+#include <thread>
+
+#include "common/adapt/replay.h"
+#include "common/core/hash.h"
+#include "common/nav/oracle.h"
+
+namespace atena {
+
+Result<HeadRollouts> CollectHeadRollouts(const model::Policy<float>& policy, const NavContext& ctx,
+                                         const GraphSet& graphs, const EpisodeSet& episodes,
+                                         const ObjectIndex* objects, const HeadRolloutOptions& opt,
+                                         const std::function<void(int, int)>& progress) {
+  int n = static_cast<int>(episodes.episodes.size());
+  if (opt.max_episodes > 0) n = std::min(n, opt.max_episodes);
+  if (n == 0) return Status::InvalidArgument("self head data: no episodes");
+  if (episodes.task == Task::kReverie && objects == nullptr)
+    return Status::InvalidArgument("self head data: REVERIE needs object annotations");
+  std::vector<const NavGraph*> g(n);
+  for (int i = 0; i < n; ++i) {
+    const Episode& ep = episodes.episodes[i];
+    auto got = graphs.get(ep.scan);
+    if (!got.ok()) return got.status().WithContext("episode " + ep.instr_id);
+    g[i] = *got;
+    if (g[i]->index_of(ep.path.front()) < 0 || g[i]->index_of(ep.path.back()) < 0)
+      return Status::Corruption("episode " + ep.instr_id + ": path viewpoint not in scan " + ep.scan);
+  }
+  const ScriptedOracle oracle(&graphs, &episodes, objects, OracleConfig{});
+  HeadRollouts out;
+  out.data.states.resize(n, policy.config().dim);
+  out.data.success.assign(n, 0);
+  out.instr_ids.resize(n);
+  out.path_index.resize(n);
+  std::vector<Prediction> preds(n);
+  std::vector<Status> errors(n);
+  std::atomic<int> next{0}, done{0};
+  auto work = [&](bool report) {
+    model::Policy<float>::EpisodeCache cache;
+    Trajectory traj;
+    RolloutOptions ro;
+    ro.max_steps = opt.max_steps;
+    ro.mode = opt.mode == ActionMode::kSample ? ActionMode::kSample : ActionMode::kGreedy;
+    for (int i; (i = next.fetch_add(1)) < n;) {
+      const Episode& ep = episodes.episodes[i];
+      model::Rng rng(SplitMix64(opt.seed ^ SplitMix64(static_cast<uint64_t>(i))));
+      Rollout(policy, ctx, *g[i], ep, ro, &rng, &cache, &traj);
+      // The rollout's own forward pass is the one the adapter replays from the trajectory with the
+      // same weights (tests/common/self_head_train_test.cc checks they agree bit for bit), so its
+      // mean state is the head's test-time input without a second forward pass.
+      out.data.states.row(i) = adapt::MeanState(cache);
+      auto truth = oracle.Truth(traj);
+      if (truth.ok())
+        out.data.success[i] = *truth ? 1 : 0;
+      else
+        errors[i] = truth.status();
+      out.instr_ids[i] = ep.instr_id;
+      out.path_index[i] = ep.path_index;
+      Prediction& p = preds[i];
+      p.instr_id = traj.instr_id;
+      for (int v : traj.path) p.trajectory.push_back(g[i]->id(v));
+      p.pred_obj_id = traj.pred_obj_id;
+      const int d = done.fetch_add(1) + 1;
+      if (report && progress) progress(d, n);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, opt.threads); ++t) pool.emplace_back(work, false);
+  work(true);
+  for (auto& t : pool) t.join();
+  for (const auto& e : errors)
+    if (!e.ok()) return e;
+  auto eval = Evaluate(graphs, episodes, preds, objects);
+  if (!eval.ok()) return eval.status();
+  out.eval = std::move(eval).value();
+  for (int i = 0; i < n; ++i)
+    if ((out.eval.episodes[i].scores.sr > 0.5) != static_cast<bool>(out.data.success[i]))
+      return Status::Internal("self head data: episode " + out.instr_ids[i] +
+                              ": the oracle and the evaluator disagree about its success");
+  return out;
+}
+
+}  // namespace atena
