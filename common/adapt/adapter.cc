@@ -90,6 +90,7 @@ Recipe AtenaPlusRecipe() {
   r.failure_lr_scale = 0.5;
   r.guard_window = 50;
   r.guard_z = 2.0;
+  r.use_pretrained_head = true;
   r.human_budget = 0.3;
   return r;
 }

@@ -62,6 +62,9 @@ struct AdaptConfig {
   // more than guard_z binomial standard errors, the last good weights are restored (0: off).
   int guard_window = 0;
   double guard_z = 2.0;
+  // SAL starts from the checkpoint's pre-trained self head (atena-train-head) when it has one;
+  // false: the fresh head of head_seed (the paper).
+  bool use_pretrained_head = false;
   // TENT / FSTTA.
   double tent_lr = 1e-4;           // Adam lr, `norm` group
   int fstta_fast_steps = 3;        // M: steps buffered per fast update
@@ -107,6 +110,7 @@ class Adapter {
 struct Recipe {
   double self_margin, anchor, failure_lr_scale, guard_z;
   int guard_window;
+  bool use_pretrained_head;
   double human_budget;  // SamplingConfig::human_budget with Sampling::kBudget
 };
 Recipe AtenaPlusRecipe();

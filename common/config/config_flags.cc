@@ -60,6 +60,7 @@ const FlagTable& AdaptFlagRows() {
       {"--guard-window", "learner.adaptation.guard_window",
        "Collapse guard: human labels per window (0 = off)"},
       {"--guard-z", "learner.adaptation.guard_z", "Collapse guard: standard errors below the first window"},
+      {"--pretrained-head", "learner.adaptation.pretrained_head", "Start SAL from the checkpoint's trained self head"},
       {"--human-budget", "learner.sampling.human_budget",
        "Budget sampling: target share of episodes to people"},
       {"--budget-window", "learner.sampling.budget_window",

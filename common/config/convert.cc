@@ -81,6 +81,7 @@ adapt::AdaptConfig ToAdaptConfig(const proto::Adaptation& a) {
   c.failure_lr_scale = a.failure_lr_scale();
   c.guard_window = a.guard_window();
   c.guard_z = a.guard_z();
+  c.use_pretrained_head = a.pretrained_head();
   return c;
 }
 
@@ -105,6 +106,7 @@ void ApplyRecipe(const proto::Learner& l, adapt::AdaptConfig* a, adapt::Sampling
   if (!pa.has_failure_lr_scale()) a->failure_lr_scale = r.failure_lr_scale;
   if (!pa.has_guard_window()) a->guard_window = r.guard_window;
   if (!pa.has_guard_z()) a->guard_z = r.guard_z;
+  if (!pa.has_pretrained_head()) a->use_pretrained_head = r.use_pretrained_head;
   const proto::Sampling& ps = l.sampling();
   if (!ps.has_kind()) s->kind = adapt::Sampling::kBudget;
   if (!ps.has_human_budget()) s->human_budget = r.human_budget;

@@ -70,7 +70,8 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
 
   adapt::SamplingConfig sampling = cfg.sampling;
   sampling.total_episodes = total;  // consecutive sampling: the whole stream, every pass
-  auto learner = LearnerCore::Create(base, cfg.adapt, sampling, cfg.pretrained_head);
+  auto learner = LearnerCore::Create(base, cfg.adapt, sampling,
+                                     cfg.adapt.use_pretrained_head ? cfg.pretrained_head : nullptr);
   if (!learner.ok()) return learner.status();
   AgentCore agent(base, ctx, &ds.graphs, cfg.max_steps);
   ScriptedOracle oracle(&ds.graphs, &split, ds.objects_or_null(), cfg.oracle);

@@ -207,7 +207,8 @@ std::string Short(double v, int chars) { return std::to_string(v).substr(0, char
 
 // Every atena+ variant once more with each safeguard back at atena's (the paper's) value.
 // Safeguards the row does not use are skipped with a note (the row would repeat its parent).
-std::vector<Variant> WithAblations(const std::vector<Variant>& variants) {
+// `has_head`: the checkpoint holds a trained self head (else no row uses one, and -head is moot).
+std::vector<Variant> WithAblations(const std::vector<Variant>& variants, bool has_head) {
   const atena::adapt::AdaptConfig paper;
   std::vector<Variant> out;
   std::set<std::string> notes;
@@ -241,8 +242,9 @@ std::vector<Variant> WithAblations(const std::vector<Variant>& variants) {
         v.sweep == "budget" ? "not on --sweep-budget rows (δ routing has no budget)"
                             : "the row routes by δ already",
         [&](ExperimentConfig* c) { c->sampling.kind = atena::adapt::Sampling::kUncertainty; });
-    add("-head", v.cfg.pretrained_head != nullptr, "no trained self head in use (the fresh head already)",
-        [&](ExperimentConfig* c) { c->pretrained_head = nullptr; });
+    add("-head", ad.use_pretrained_head && has_head,
+        "trained self head in use (the checkpoint has none, or the row asks for the fresh head)",
+        [&](ExperimentConfig* c) { c->adapt.use_pretrained_head = false; });
   }
   for (const auto& n : notes) std::cerr << "atena-bench: --ablations: no " << n << "\n";
   return out;
@@ -326,7 +328,6 @@ int main(int argc, char** argv) {
       return Fail(atena::Status::InvalidArgument(flags.FlagFor("bench.ablations") +
                                                  ": no atena+ row to ablate; add atena+ to " +
                                                  flags.FlagFor("bench.methods")));
-    variants = WithAblations(variants);
   }
   for (auto& v : variants)
     for (const atena::Status& s :
@@ -347,6 +348,15 @@ int main(int argc, char** argv) {
 
   auto loaded = atena::LoadCheckpoint(checkpoint);
   if (!loaded.ok()) return Fail(loaded.status());
+  if (bc.ablations()) variants = WithAblations(variants, loaded->self_head != nullptr);
+  if (loaded->self_head == nullptr)
+    for (const auto& v : variants)
+      if (v.cfg.adapt.use_pretrained_head) {
+        std::cerr << "atena-bench: " << checkpoint
+                  << " has no trained self head (atena-train-head adds one): rows that ask for it use the "
+                     "fresh head\n";
+        break;
+      }
   auto ds = atena::config::LoadData(cfg->data());
   if (!ds.ok()) return Fail(ds.status());
   const atena::EpisodeSet* episodes = ds->split(cfg->data().split());
@@ -396,6 +406,7 @@ int main(int argc, char** argv) {
       for (uint64_t s : bc.seeds()) {
         Job j;
         j.v = v;
+        j.v.cfg.pretrained_head = loaded->self_head_params();  // used where adapt.use_pretrained_head
         j.seed = s;
         const atena::ExperimentSeeds seeds_s = atena::SeedsFor(s);
         j.v.cfg.order_seed = seeds_s.order;

@@ -296,6 +296,7 @@ TEST(ConfigDefaults, SchemaDefaultsEqualTheOptionStructs) {
   EXPECT_EQ(a.failure_lr_scale, ea.failure_lr_scale);
   EXPECT_EQ(a.guard_window, ea.guard_window);
   EXPECT_EQ(a.guard_z, ea.guard_z);
+  EXPECT_EQ(a.use_pretrained_head, ea.use_pretrained_head);
   EXPECT_TRUE(adapt::ValidateAdaptConfig(a).ok());
 
   // The seeds are derived: the default deployment seed 1 gives the structs' default seeds' rule.

@@ -201,6 +201,7 @@ TEST(AtenaPlus, TheRecipeFillsOnlyWhatTheConfigurationLeavesUnset) {
   EXPECT_EQ(a.self_margin, r.self_margin);
   EXPECT_EQ(a.failure_lr_scale, r.failure_lr_scale);
   EXPECT_EQ(a.guard_window, r.guard_window);
+  EXPECT_TRUE(a.use_pretrained_head);
   EXPECT_EQ(s.kind, Sampling::kBudget);
   EXPECT_EQ(s.human_budget, r.human_budget);
   EXPECT_TRUE(adapt::ValidateAdaptConfig(a).ok());
