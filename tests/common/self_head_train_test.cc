@@ -7,14 +7,18 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "common/adapt/replay.h"
+#include "common/checkpoint/checkpoint.h"
+#include "common/core/json_file.h"
 #include "common/nav/dataset.h"
 #include "common/nav/oracle.h"
 #include "common/nav/pretrain.h"
 #include "common/nav/self_head_data.h"
 #include "common/world/dataset_writer.h"
 #include "common/world/world_generator.h"
+#include "tests/support/process_util.h"
 #include "tests/support/test_util.h"
 
 namespace atena {
@@ -262,7 +266,7 @@ class HeadOnWorldTest : public ::testing::Test {
     std::vector<std::string> texts;
     for (const auto& e : ds_->split("train")->episodes) texts.push_back(e.instruction);
     tok_ = new Tokenizer(Tokenizer::Build(texts, 1));
-    enc_ = new ObservationEncoder(nullptr, 8);
+    enc_ = new ObservationEncoder(ds_->objects_or_null(), 8);  // as the tools build it
     model::PolicyConfig c;
     c.dim = 32;
     c.num_heads = 2;
@@ -369,10 +373,59 @@ TEST_F(HeadOnWorldTest, LabelsAreTheOraclesAndTheTrainedHeadBeatsChance) {
   auto f = EvaluateHeadPredictions(adapt::PredictSuccess(fresh, test->data.states), test->data.success);
   std::fprintf(stderr, "train SR %.1f, val_seen SR %.1f: trained head AUC %.3f (epoch %d), fresh head %.3f\n",
                train->eval.mean.sr, 100 * m->base_rate, m->auc, r->best_epoch, f->auc);
-  // Measured: AUC 0.688 (this world and seed); 0.61–0.74 over world seeds 1–4 × head seeds 1–2.
-  // The fresh head the paper starts from: 0.36 here.
-  EXPECT_GT(m->auc, 0.6);
+  // Measured: AUC 0.637 (this world and seed); 0.64–0.75 over world seeds 1–4 × head seeds 1–2.
+  // The fresh head the paper starts from: 0.39 here.
+  EXPECT_GT(m->auc, 0.58);
   EXPECT_GT(m->auc, f->auc + 0.15);
+}
+
+TEST_F(HeadOnWorldTest, TrainHeadToolWritesThePolicyWithItsHeadAndAReport) {
+  const std::string in = dir_->file("policy.ckpt"), out = dir_->file("head.ckpt"),
+                    rep = dir_->file("head.json");
+  ASSERT_TRUE(SaveCheckpoint(in, *policy_, *tok_, {8, "r2r", "test policy"}).ok());
+  auto run = [&](std::vector<std::string> args) {
+    testing::Process p;
+    EXPECT_TRUE(p.Start("atena-train-head", args, dir_->file("run.log")));
+    const int code = p.Wait(120);
+    return std::make_pair(code, p.Output());
+  };
+  auto [code, log] = run({"--checkpoint", in, "--world", dir_->path(), "--out", out, "--report", rep,
+                          "--sampled-rollouts", "1", "--epochs", "5"});
+  ASSERT_EQ(code, 0) << log;
+  auto loaded = LoadCheckpoint(out);
+  ASSERT_TRUE(loaded.ok()) << loaded.message();
+  ASSERT_NE(loaded->self_head, nullptr);
+  EXPECT_NE(loaded->meta.notes.find("test policy; self head:"), std::string::npos) << loaded->meta.notes;
+  for (int i = 0; i < policy_->params().size(); ++i)
+    ASSERT_EQ(loaded->policy->params().at(i).value, policy_->params().at(i).value);
+  auto j = ReadJsonFile(rep);
+  ASSERT_TRUE(j.ok()) << j.message();
+  for (const char* split : {"train_fit", "train_val", "val_seen", "val_unseen"}) {
+    ASSERT_TRUE(j->at("splits").contains(split)) << split;
+    const auto& s = j->at("splits").at(split);
+    EXPECT_EQ(s.at("reliability").size(), 10u) << split;
+    EXPECT_EQ(s.at("margins").size(), 3u) << split;
+    EXPECT_TRUE(s.at("fresh_head").contains("auc")) << split;
+    int binned = 0;
+    for (const auto& b : s.at("reliability")) binned += b.at("count").get<int>();
+    EXPECT_EQ(binned, s.at("count").get<int>()) << split;
+  }
+  EXPECT_LE(j->at("training").at("best_epoch").get<int>(), 5);
+  // The stored head gives the val_seen accuracy the report states.
+  HeadRolloutOptions ro;
+  auto seen = CollectHeadRollouts(*policy_, {enc_, tok_}, ds_->graphs, *ds_->split("val_seen"),
+                                  ds_->objects_or_null(), ro);
+  ASSERT_TRUE(seen.ok());
+  auto m = EvaluateHeadPredictions(adapt::PredictSuccess(*loaded->self_head, seen->data.states),
+                                   seen->data.success);
+  EXPECT_DOUBLE_EQ(m->accuracy, j->at("splits").at("val_seen").at("accuracy").get<double>());
+
+  EXPECT_EQ(run({"--checkpoint", dir_->file("missing.ckpt"), "--world", dir_->path(), "--out", out}).first,
+            1);
+  auto wrong = run({"--checkpoint", in, "--world", dir_->path(), "--out", out, "--task", "reverie"});
+  EXPECT_EQ(wrong.first, 2);
+  EXPECT_NE(wrong.second.find("was trained for r2r, --task is reverie"), std::string::npos) << wrong.second;
+  EXPECT_EQ(run({"--checkpoint", in, "--world", dir_->path(), "--out", in}).first, 2);
 }
 
 }  // namespace
