@@ -25,7 +25,7 @@ target_include_directories(atena_proto PUBLIC ${PROJECT_BINARY_DIR}/gen)
 # protobuf headers' directory on its import path.
 protobuf_generate(TARGET atena_proto LANGUAGE cpp IMPORT_DIRS ${PROJECT_SOURCE_DIR} ${Protobuf_INCLUDE_DIRS}
   PROTOC_OUT_DIR ${PROJECT_BINARY_DIR}/gen)
-atena_add_lib(atena_ckpt ROOT common DEPS atena_model atena_proto atena_data GLOBS checkpoint/*.cc)
+atena_add_lib(atena_ckpt ROOT common DEPS atena_model atena_adapt atena_proto atena_data GLOBS checkpoint/*.cc)
 
 # The deployment configuration: the text-proto file, its range validator, the flags over it, the
 # state directory and the conversion into the shared option structs.

@@ -106,8 +106,9 @@ int main(int argc, char** argv) {
   if (ac.use_pretrained_head) {
     lo.pretrained_head = loaded->self_head_params();
     if (lo.pretrained_head == nullptr)
-      spdlog::warn("learner: {} has no trained self head (atena-train-head adds one): SAL starts from the fresh head",
-                   checkpoint);
+      spdlog::warn(
+          "learner: {} has no trained self head (atena-train-head adds one): SAL starts from the fresh head",
+          checkpoint);
   }
   if (lc.fresh() && !lo.journal_dir.empty() && std::filesystem::exists(lo.journal_dir)) {
     std::error_code ec;
