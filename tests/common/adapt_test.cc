@@ -10,6 +10,7 @@
 #include "common/adapt/objectives.h"
 #include "common/adapt/replay.h"
 #include "common/adapt/self_head.h"
+#include "tests/support/small_policy.h"
 
 namespace atena::adapt {
 namespace {
@@ -116,48 +117,7 @@ TEST(SelfHead, GradientMatchesFiniteDifferences) {
 }
 
 // A small policy and a hand-made episode (3 steps, 3–4 candidates).
-struct Small {
-  model::PolicyConfig cfg;
-  std::unique_ptr<model::Policy<float>> policy;
-  Trajectory traj;
-  Small() {
-    cfg.dim = 8;
-    cfg.num_heads = 2;
-    cfg.ffn_dim = 12;
-    cfg.vocab_size = 16;
-    cfg.max_tokens = 10;
-    cfg.candidate_dim = 6;
-    cfg.seed = 5;
-    policy = std::make_unique<model::Policy<float>>(cfg);
-    model::Rng rng(9);
-    traj.instr_id = "1_0";
-    traj.tokens = {2, 4, 6, 8};
-    const int ks[] = {3, 4, 3};
-    for (int k : ks) {
-      StepRecord st;
-      st.features.resize(k, cfg.candidate_dim);
-      for (int i = 0; i < st.features.size(); ++i) st.features.data()[i] = static_cast<float>(rng.Normal());
-      st.action = 0;
-      traj.steps.push_back(st);
-    }
-    traj.steps.back().action = 2;  // STOP
-    Refresh();
-  }
-  // Records the policy's own π/entropy into the trajectory, as the agent would.
-  void Refresh() {
-    model::Policy<float>::EpisodeCache ep;
-    Replay(*policy, traj, &ep);
-    for (int t = 0; t < ep.num_steps; ++t) {
-      traj.steps[t].probs = ep.steps[t].softmax.probs;
-      traj.steps[t].entropy = ep.steps[t].entropy;
-    }
-  }
-  double MeanEntropy() {
-    model::Policy<float>::EpisodeCache ep;
-    Replay(*policy, traj, &ep);
-    return MeanReplayedEntropy(ep);
-  }
-};
+using Small = testing::SmallPolicy;
 
 std::unique_ptr<Adapter> Make(Method m, model::Policy<float>* p, double lr = 1e-2) {
   AdaptConfig c;

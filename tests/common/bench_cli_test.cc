@@ -13,8 +13,8 @@
 
 #include "common/app/exit_codes.h"
 #include "tests/support/process_util.h"
-#include "tests/support/test_world.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena {
 namespace {
