@@ -5,13 +5,8 @@
 
 namespace atena {
 
-Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavContext& ctx,
-                                  const GraphSet& graphs, const EpisodeSet& episodes,
-                                  const ObjectIndex* objects, const PolicyEvalOptions& opt,
-                                  std::vector<Prediction>* preds_out) {
-  int n = static_cast<int>(episodes.episodes.size());
-  if (opt.max_episodes > 0) n = std::min(n, opt.max_episodes);
-  if (n == 0) return Status::InvalidArgument("no episodes to evaluate");
+Result<std::vector<const NavGraph*>> EpisodeGraphs(const GraphSet& graphs, const EpisodeSet& episodes,
+                                                   int n) {
   std::vector<const NavGraph*> g(n);
   for (int i = 0; i < n; ++i) {
     const Episode& ep = episodes.episodes[i];
@@ -21,6 +16,19 @@ Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavC
     if (g[i]->index_of(ep.path.front()) < 0 || g[i]->index_of(ep.path.back()) < 0)
       return Status::Corruption("episode " + ep.instr_id + ": path viewpoint not in scan " + ep.scan);
   }
+  return g;
+}
+
+Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavContext& ctx,
+                                  const GraphSet& graphs, const EpisodeSet& episodes,
+                                  const ObjectIndex* objects, const PolicyEvalOptions& opt,
+                                  std::vector<Prediction>* preds_out) {
+  int n = static_cast<int>(episodes.episodes.size());
+  if (opt.max_episodes > 0) n = std::min(n, opt.max_episodes);
+  if (n == 0) return Status::InvalidArgument("no episodes to evaluate");
+  auto graphs_of = EpisodeGraphs(graphs, episodes, n);
+  if (!graphs_of.ok()) return graphs_of.status();
+  const std::vector<const NavGraph*> g = std::move(graphs_of).value();
   std::vector<Prediction> preds(n);
   std::atomic<int> next{0};
   auto work = [&] {

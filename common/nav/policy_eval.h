@@ -18,6 +18,10 @@ struct PolicyEvalOptions {
   int max_episodes = 0;  // 0 = all; otherwise the first N (a fixed subset for quick validation)
 };
 
+// The graph of each of the first `n` episodes, checked before any rollout: an unknown scan or a
+// path viewpoint outside it is an error naming the episode.
+Result<std::vector<const NavGraph*>> EpisodeGraphs(const GraphSet& graphs, const EpisodeSet& episodes, int n);
+
 // Also returns the predictions through `preds` when non-null.
 Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavContext& ctx,
                                   const GraphSet& graphs, const EpisodeSet& episodes,

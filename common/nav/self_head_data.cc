@@ -6,6 +6,7 @@
 #include "common/adapt/replay.h"
 #include "common/core/hash.h"
 #include "common/nav/oracle.h"
+#include "common/nav/policy_eval.h"
 
 namespace atena {
 
@@ -18,15 +19,9 @@ Result<HeadRollouts> CollectHeadRollouts(const model::Policy<float>& policy, con
   if (n == 0) return Status::InvalidArgument("self head data: no episodes");
   if (episodes.task == Task::kReverie && objects == nullptr)
     return Status::InvalidArgument("self head data: REVERIE needs object annotations");
-  std::vector<const NavGraph*> g(n);
-  for (int i = 0; i < n; ++i) {
-    const Episode& ep = episodes.episodes[i];
-    auto got = graphs.get(ep.scan);
-    if (!got.ok()) return got.status().WithContext("episode " + ep.instr_id);
-    g[i] = *got;
-    if (g[i]->index_of(ep.path.front()) < 0 || g[i]->index_of(ep.path.back()) < 0)
-      return Status::Corruption("episode " + ep.instr_id + ": path viewpoint not in scan " + ep.scan);
-  }
+  auto graphs_of = EpisodeGraphs(graphs, episodes, n);
+  if (!graphs_of.ok()) return graphs_of.status();
+  const std::vector<const NavGraph*> g = std::move(graphs_of).value();
   const ScriptedOracle oracle(&graphs, &episodes, objects, OracleConfig{});
   HeadRollouts out;
   out.data.states.resize(n, policy.config().dim);
