@@ -78,6 +78,8 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
 
   ExperimentResult res;
   res.success.reserve(total);
+  res.self_prob.reserve(total);
+  res.self_truth.reserve(total);
   std::vector<EvalResult> pass_evals;
   std::vector<Prediction> preds;
   preds.reserve(n);
@@ -122,6 +124,8 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
       if (upd.has_self_prediction) {
         Count(&res.self_all, upd.self_prediction, answer->truth);
         if (self_used) Count(&res.self_routed, upd.self_prediction, answer->truth);
+        res.self_prob.push_back(upd.self_prob);
+        res.self_truth.push_back(answer->truth ? 1 : 0);
       }
       pr.steps += static_cast<long>(traj->steps.size());
       const NavGraph* g = ds.graphs.find(ep.scan);

@@ -59,6 +59,10 @@ struct ExperimentResult {
   int human_label_errors = 0;  // flipped answers received
   Confusion self_all;          // head prediction on every episode
   Confusion self_routed;       // on the episodes it labeled and learned from (routed self, not gated)
+  // σ(head) and the ground truth of every episode with a head prediction, in stream order: the
+  // head's calibration on the stream as it adapts (adapt::EvaluateHeadPredictions reads these).
+  std::vector<double> self_prob;
+  std::vector<uint8_t> self_truth;
   // The oracle's answer delays (OracleConfig latency model) summed over the human-answered
   // episodes: the person time the run's labels cost. 0 when the oracle answers at once.
   double person_seconds = 0;

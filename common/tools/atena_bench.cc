@@ -19,6 +19,7 @@
 #include <set>
 #include <thread>
 
+#include "common/adapt/self_head_train.h"
 #include "common/app/exit_codes.h"
 #include "common/app/process_flags.h"
 #include "common/checkpoint/checkpoint.h"
@@ -124,6 +125,13 @@ json Row(const ExperimentResult& r) {
   j["self_fn"] = r.self_all.fn;
   j["self_acc_all"] = Rate(r.self_all.total(), r.self_all.accuracy());
   j["self_acc_routed"] = Rate(r.self_routed.total(), r.self_routed.accuracy());
+  // The head's discrimination and calibration on the stream (null without a head).
+  j["self_auc"] = j["self_brier"] = j["self_ece"] = nullptr;
+  if (auto m = atena::adapt::EvaluateHeadPredictions(r.self_prob, r.self_truth, {}); m.ok()) {
+    if (std::isfinite(m->auc)) j["self_auc"] = m->auc;
+    j["self_brier"] = m->brier;
+    j["self_ece"] = m->ece;
+  }
   j["nav_ms"] = r.nav_ms;
   j["adapt_ms"] = r.adapt_ms;
   j["episodes"] = r.episodes;
@@ -467,7 +475,7 @@ int main(int argc, char** argv) {
     cols.push_back(c);
   std::vector<std::string> extra_cols = cols;  // JSON summary and CSV carry these too
   for (const char* c : {"labels_per_person_hour", "person_seconds", "human_episodes", "self_labeled", "gated",
-                        "self_used", "updated"})
+                        "self_used", "updated", "self_auc", "self_brier", "self_ece"})
     extra_cols.push_back(c);
   std::vector<std::string> pass_cols = atena::MetricNames(task);
   for (const char* c : {"active_episodes_pct", "rollbacks", "steps_per_episode", "person_seconds"})
@@ -541,6 +549,25 @@ int main(int argc, char** argv) {
     for (size_t k : idx)
       for (size_t i = 0; i < pr.success.size() && i < jobs[k].result.success.size(); ++i)
         pr.success[i] += jobs[k].result.success[i] / static_cast<double>(idx.size());
+    // The reliability diagram pools the seeds' episodes (each seed alone has few per bin).
+    std::vector<double> prob;
+    std::vector<uint8_t> truth;
+    for (size_t k : idx) {
+      prob.insert(prob.end(), jobs[k].result.self_prob.begin(), jobs[k].result.self_prob.end());
+      truth.insert(truth.end(), jobs[k].result.self_truth.begin(), jobs[k].result.self_truth.end());
+    }
+    if (auto m = atena::adapt::EvaluateHeadPredictions(prob, truth, {}); m.ok()) {
+      json bins = json::array();
+      for (const auto& b : m->bins) {
+        pr.reliability.push_back({b.mean_predicted, b.observed, static_cast<double>(b.count)});
+        bins.push_back({{"lo", b.lo},
+                        {"hi", b.hi},
+                        {"count", b.count},
+                        {"mean_predicted", b.mean_predicted},
+                        {"observed", b.observed}});
+      }
+      summary.back()["self_reliability"] = bins;  // pooled over the seeds
+    }
     plot_rows.push_back(std::move(pr));
   }
   PrintTable(table);

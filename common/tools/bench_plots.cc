@@ -176,6 +176,43 @@ Chart PassChart(const std::vector<PlotRow>& rows) {
   return {"per_pass.png", d.str(), s.str()};
 }
 
+Chart ReliabilityChart(const std::vector<PlotRow>& rows) {
+  std::ostringstream d;
+  d << "# self head: columns: bin mean_predicted observed count share (0..1); empty bins left out;"
+    << " one block per row\n";
+  std::vector<std::string> labels;
+  for (const auto& r : rows) {
+    if (r.reliability.empty()) continue;
+    double n = 0;
+    for (const auto& b : r.reliability) n += b[2];
+    d << "# " << r.label << "\n";
+    for (size_t b = 0; b < r.reliability.size(); ++b)
+      if (r.reliability[b][2] > 0)
+        d << b + 1 << ' ' << Num(r.reliability[b][0]) << ' ' << Num(r.reliability[b][1]) << ' '
+          << Num(r.reliability[b][2]) << ' ' << Num(n > 0 ? r.reliability[b][2] / n : 0) << "\n";
+    d << "\n\n";
+    labels.push_back(r.label);
+  }
+  // Colours by row index, so that a row has the same one in both panels.
+  std::ostringstream s;
+  s << Terminal(1400, 560) << "set output 'reliability.png'\n"
+    << "set multiplot layout 1,2 title 'Self-prediction head on the stream: predicted success against "
+       "the outcome'\n"
+    << "set grid\nset key top left\nset xrange [0:1]\n"
+    << "set xlabel 'predicted success σ(head) (bin mean)'\nset ylabel 'observed SR of the bin'\n"
+    << "set yrange [0:1]\nset size ratio -1\nplot x with lines dashtype 2 lc 'gray50' title 'calibrated'";
+  for (size_t i = 0; i < labels.size(); ++i)
+    s << ", \\\n     'reliability.dat' index " << i << " using 2:3 with linespoints lw 2 pt 7 lc " << i + 1
+      << " title " << Quote(labels[i]);
+  s << "\nset size noratio\nset autoscale y\nset yrange [0:*]\nset xlabel 'predicted success "
+       "σ(head) (bin mean)'\nset ylabel 'share of the episodes'\nset key top right\nplot ";
+  for (size_t i = 0; i < labels.size(); ++i)
+    s << (i ? ", \\\n     " : "") << "'reliability.dat' index " << i
+      << " using 2:5 with linespoints lw 2 pt 7 lc " << i + 1 << " title " << Quote(labels[i]);
+  s << "\nunset multiplot\n";
+  return {"reliability.png", d.str(), s.str()};
+}
+
 Status WriteText(const fs::path& p, const std::string& text) {
   std::ofstream out(p, std::ios::trunc);
   out << text;
@@ -263,12 +300,14 @@ Result<std::vector<std::string>> WritePlots(const std::vector<PlotRow>& rows, co
       charts.push_back(SweepChart(rows, kind));
   if (std::any_of(rows.begin(), rows.end(), [](const PlotRow& r) { return r.per_pass.size() > 1; }))
     charts.push_back(PassChart(rows));
+  if (std::any_of(rows.begin(), rows.end(), [](const PlotRow& r) { return !r.reliability.empty(); }))
+    charts.push_back(ReliabilityChart(rows));
 
   // Charts of an earlier run into the same directory must not pass for this run's.
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
-    const bool ours =
-        name.rfind("running_sr.", 0) == 0 || name.rfind("sweep_", 0) == 0 || name.rfind("per_pass.", 0) == 0;
+    const bool ours = name.rfind("running_sr.", 0) == 0 || name.rfind("sweep_", 0) == 0 ||
+                      name.rfind("per_pass.", 0) == 0 || name.rfind("reliability.", 0) == 0;
     if (ours && (e.path().extension() == ".png" || e.path().extension() == ".dat")) fs::remove(e.path(), ec);
   }
   std::string script =

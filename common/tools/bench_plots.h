@@ -21,6 +21,9 @@ struct PlotRow {
   double sr = 0, sr_sd = 0, spl = 0, spl_sd = 0, human_pct = 0, human_pct_sd = 0;
   std::vector<double> success;                  // per stream position: mean SR over seeds, 0..1
   std::vector<std::array<double, 4>> per_pass;  // each pass: sr, sr_sd, spl, spl_sd
+  // The self head's reliability diagram over the seeds' episodes, per bin of σ(head): mean
+  // prediction, observed success rate (both 0..1) and episode count; empty without a head.
+  std::vector<std::array<double, 3>> reliability;
 };
 
 struct PlotOptions {
@@ -40,7 +43,8 @@ int RunningWindow(int requested, int length);
 // Writes into options.dir: running_sr.png (every row's running SR over the stream position),
 // sweep_<kind>.png for each sweep kind the rows hold (SR, SPL and, for δ and the budget, the
 // human share against the swept value, one line per series), per_pass.png when a row has more
-// than one pass; each with its .dat file, and plots.gp. Returns the PNG paths. Errors: I/O,
+// than one pass, reliability.png when a row has self-head predictions; each with its .dat file,
+// and plots.gp. Returns the PNG paths. Errors: I/O,
 // gnuplot failing (its output is in DIR/gnuplot.log and quoted in the message), a PNG missing
 // or empty afterwards.
 Result<std::vector<std::string>> WritePlots(const std::vector<PlotRow>& rows, const PlotOptions& options);

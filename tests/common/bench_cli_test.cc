@@ -177,7 +177,8 @@ TEST_F(BenchCliTest, PlotsAreNonEmptyPngsWithTheirDataBeside) {
       << out;
   for (const std::string& name :
        {std::string("running_sr"), std::string("sweep_budget"), std::string("per_pass"),
-        std::string("lambda/running_sr"), std::string("lambda/sweep_lambda")}) {
+        std::string("reliability"), std::string("lambda/running_sr"), std::string("lambda/sweep_lambda"),
+        std::string("lambda/reliability")}) {
     const fs::path png = dir + "/" + name + ".png";
     ASSERT_TRUE(fs::exists(png)) << png << "\n" << out;
     EXPECT_GT(fs::file_size(png), 1000u) << png;

@@ -99,6 +99,19 @@ TEST_F(ExperimentTest, RunsAreDeterministicForASeedAndCountRoutes) {
   EXPECT_EQ(a->human_episodes + a->self_episodes, a->episodes);  // atena labels every episode
   EXPECT_EQ(a->updated_episodes, a->episodes);
   EXPECT_EQ(a->self_all.total(), a->episodes);
+  // The calibration record agrees with the confusion counts: one (σ, truth) per prediction,
+  // σ > 0.5 exactly where the head predicted success.
+  ASSERT_EQ(a->self_prob.size(), static_cast<size_t>(a->episodes));
+  ASSERT_EQ(a->self_truth.size(), a->self_prob.size());
+  int tp = 0, tn = 0;
+  for (size_t i = 0; i < a->self_prob.size(); ++i) {
+    EXPECT_GE(a->self_prob[i], 0.0);
+    EXPECT_LE(a->self_prob[i], 1.0);
+    tp += a->self_prob[i] > 0.5 && a->self_truth[i];
+    tn += a->self_prob[i] <= 0.5 && !a->self_truth[i];
+  }
+  EXPECT_EQ(tp, a->self_all.tp);
+  EXPECT_EQ(tn, a->self_all.tn);
   EXPECT_EQ(a->eval.mean.sr, b->eval.mean.sr);
   EXPECT_EQ(a->eval.mean.spl, b->eval.mean.spl);
   EXPECT_EQ(a->eval.mean.rgs, b->eval.mean.rgs);
