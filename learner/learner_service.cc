@@ -439,6 +439,7 @@ void LearnerService::PublishRequest(const Pending& p) {
   req.scan = t.traj.scan;
   req.instruction = t.instruction;
   req.path_ids = t.path_ids;
+  req.start_heading = t.traj.start_heading;
   for (const auto& s : t.traj.steps) req.step_confidence.push_back(s.probs[s.action]);
   req.mean_entropy = t.traj.mean_entropy();
   req.pred_obj_id = t.traj.pred_obj_id;

@@ -7,7 +7,7 @@ target_include_directories(atena_journal_proto PUBLIC ${PROJECT_BINARY_DIR}/gen)
 protobuf_generate(TARGET atena_journal_proto LANGUAGE cpp IMPORT_DIRS ${PROJECT_SOURCE_DIR}
   PROTOC_OUT_DIR ${PROJECT_BINARY_DIR}/gen)
 atena_add_lib(atena_oracle_console ROOT oracle_console
-  DEPS atena_service atena_nav atena_config atena_journal_proto spdlog::spdlog GLOBS *.cc)
+  DEPS atena_service atena_nav atena_config atena_world atena_journal_proto spdlog::spdlog GLOBS *.cc)
 
 set(CURSES_NEED_WIDE TRUE)
 find_package(Curses REQUIRED)

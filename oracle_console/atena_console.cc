@@ -134,6 +134,9 @@ int RunInteractive(const ConsoleRun& r, const atena::Dataset* ds, int domain, co
   console::ConsoleAppOptions o;
   o.domain = domain;
   o.graphs = ds ? &ds->graphs : nullptr;
+  o.objects = ds ? ds->objects_or_null() : nullptr;
+  o.summary_path = atena::config::PathOrDefault("", r.cfg.state_dir(),
+                                                "atena-console-" + r.desk.labeler_id + ".labeler.json");
   console::Screen screen;  // restores the terminal when it goes, before anything is printed
   console::ConsoleApp loop(o, desk->get(), ports, learner_status, &screen);
   loop.Run(&stop);

@@ -2,6 +2,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "common/service/wakeup.h"
 #include "oracle_console/keymap.h"
 #include "oracle_console/label_link.h"
@@ -9,6 +12,8 @@
 namespace atena::console {
 
 namespace {
+constexpr int kScrollPage = 10;  // lines (detail) or rows (queue) per PgUp/PgDn
+
 Clock::duration Seconds(double s) {
   return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
 }
@@ -21,7 +26,8 @@ ConsoleApp::ConsoleApp(const ConsoleAppOptions& options, LabelDesk* desk, const 
       ports_(ports),
       learner_status_(learner_status),
       display_(display),
-      heartbeat_(desk->options().labeler_id, kRoleConsole, options.status_period_s, ports.status) {
+      heartbeat_(desk->options().labeler_id, kRoleConsole, options.status_period_s, ports.status),
+      stats_(options.clock ? options.clock() : Clock::now()) {
   sys_.domain = options_.domain;
   if (!desk_->warnings().empty()) view_.message = "journal: " + desk_->warnings().front();
 }
@@ -38,6 +44,10 @@ void ConsoleApp::TakeSamples(Clock::time_point now) {
       sys_.human_share = m.counter("human_share", -1);
       sys_.human_budget = m.counter("human_budget", -1);
       sys_.rollbacks = static_cast<long>(m.counter("rollbacks", 0));
+      const std::string me = "labeler/" + desk_->options().labeler_id + "/";
+      sys_.gold_checked = static_cast<long>(m.counter(me + "gold_checked", -1));
+      sys_.gold_accuracy = m.counter(me + "gold_accuracy", 0);
+      sys_.filtered = m.counter(me + "filtered", 0) > 0;
     }
   }
   sys_.learners.clear();
@@ -53,11 +63,15 @@ void ConsoleApp::SendDue(Clock::time_point now) {
 
 void ConsoleApp::Beat(Clock::time_point now) {
   if (!heartbeat_.Due(now)) return;
-  heartbeat_.Beat(now, "ok", "", {},
-                  {{"queue", static_cast<double>(desk_->Queue().size())},
-                   {"pending", static_cast<double>(desk_->pending())},
-                   {"unconfirmed", static_cast<double>(desk_->unconfirmed())},
-                   {"labeled", static_cast<double>(desk_->labeled())}});
+  heartbeat_.Beat(
+      now, "ok", "", {},
+      {{"queue", static_cast<double>(desk_->Queue().size())},
+       {"pending", static_cast<double>(desk_->pending())},
+       {"unconfirmed", static_cast<double>(desk_->unconfirmed())},
+       {"labeled", static_cast<double>(desk_->labeled())},
+       {"decisions", static_cast<double>(stats_.decisions())},
+       {"undo_rate", stats_.undo_rate()},
+       {"median_decision_s", std::isfinite(stats_.median_decision_s()) ? stats_.median_decision_s() : -1.0}});
 }
 
 // The queue changes under the cursor (requests closed elsewhere, decisions taken): keep the
@@ -68,6 +82,19 @@ void ConsoleApp::FitView() {
   if (view_.mode == Mode::kDetail && n == 0) view_.mode = Mode::kQueue;
 }
 
+const Evidence* ConsoleApp::SelectedEvidence() {
+  if (view_.mode != Mode::kDetail) return nullptr;
+  const auto queue = desk_->Queue();
+  if (view_.selected >= queue.size()) return nullptr;
+  const LabelRequestMsg& r = queue[view_.selected]->request;
+  const Key key{r.agent_id, r.episode_uid};
+  if (evidence_key_ != key) {
+    evidence_ = BuildEvidence(r, options_.graphs, options_.objects);
+    evidence_key_ = key;
+  }
+  return &evidence_;
+}
+
 bool ConsoleApp::OnKey(int key) {
   if (view_.mode == Mode::kConfirmQuit) {
     view_.mode = Mode::kQueue;
@@ -75,6 +102,7 @@ bool ConsoleApp::OnKey(int key) {
   }
   const Binding* b = Lookup(key);
   if (b == nullptr) return false;  // KEY_RESIZE and unbound keys: just redraw
+  if (b->action == Action::kDown || b->action == Action::kUp) view_.scroll = 0;
   const auto queue = desk_->Queue();
   const QueuedRequest* sel = view_.selected < queue.size() ? queue[view_.selected] : nullptr;
   const Key sel_key = sel ? Key{sel->request.agent_id, sel->request.episode_uid} : Key{};
@@ -87,6 +115,7 @@ bool ConsoleApp::OnKey(int key) {
       if (sel == nullptr || view_.mode == Mode::kHelp) break;
       const bool success = b->action == Action::kSuccess;
       const Status d = desk_->Decide(sel_key, success, Now());
+      if (d.ok()) stats_.Decided(sel_key, Now());
       view_.message =
           d.ok() ? sel_instr + (success ? ": success" : ": failure") + " (pending, u undoes)" : d.message();
       view_.mode = Mode::kQueue;
@@ -100,6 +129,7 @@ bool ConsoleApp::OnKey(int key) {
       break;
     case Action::kUndo: {
       auto u = desk_->Undo(Now());
+      if (u.ok()) stats_.Undone();
       view_.message = u.ok() ? "undone: back in the queue" : u.message();
       break;
     }
@@ -109,8 +139,25 @@ bool ConsoleApp::OnKey(int key) {
     case Action::kUp:
       if (view_.selected > 0) --view_.selected;
       break;
+    case Action::kPageDown:
+    case Action::kPageUp: {
+      const int dir = b->action == Action::kPageDown ? 1 : -1;
+      if (view_.mode == Mode::kDetail) {
+        // Clamped to the evidence here; the screen clamps again to what fits its panel.
+        const Evidence* ev = SelectedEvidence();
+        const int lines = ev ? static_cast<int>(EvidenceLines(*ev, 80).size()) : 0;
+        view_.scroll = std::clamp(view_.scroll + dir * kScrollPage, 0, std::max(0, lines - 1));
+      } else if (!queue.empty()) {
+        const long s = static_cast<long>(view_.selected) + dir * kScrollPage;
+        view_.selected = static_cast<size_t>(std::clamp<long>(s, 0, static_cast<long>(queue.size()) - 1));
+      }
+      break;
+    }
     case Action::kOpen:
-      if (sel != nullptr) view_.mode = Mode::kDetail;
+      if (sel != nullptr) {
+        view_.mode = Mode::kDetail;
+        view_.scroll = 0;
+      }
       break;
     case Action::kBack:
       view_.mode = Mode::kQueue;
@@ -135,7 +182,20 @@ ConsoleExit ConsoleApp::Run(const std::atomic<bool>* also_stop) {
     SendDue(now);
     Beat(now);
     FitView();
-    display_->Draw(*desk_, view_, sys_, options_.graphs);
+    {
+      // The episode in front of the labeler, for the time a decision takes.
+      const auto q = desk_->Queue();
+      const bool looking =
+          (view_.mode == Mode::kQueue || view_.mode == Mode::kDetail) && view_.selected < q.size();
+      stats_.Focus(looking ? std::optional<Key>(Key{q[view_.selected]->request.agent_id,
+                                                    q[view_.selected]->request.episode_uid})
+                           : std::nullopt,
+                   now);
+      const double med = stats_.median_decision_s();
+      sys_.median_decision_s = std::isfinite(med) ? med : -1;
+      sys_.undo_rate = stats_.undo_rate();
+    }
+    display_->Draw(*desk_, view_, sys_, options_.graphs, SelectedEvidence());
     const int key = display_->ReadKey(options_.key_timeout_ms);
     if (key >= 0 && OnKey(key)) {
       exit = ConsoleExit::kQuit;
@@ -144,6 +204,14 @@ ConsoleExit ConsoleApp::Run(const std::atomic<bool>* also_stop) {
   }
   spdlog::info("{}: {} labels confirmed this session; at exit {} pending, {} sent but unconfirmed",
                desk_->options().labeler_id, desk_->labeled(), desk_->pending(), desk_->unconfirmed());
+  if (!options_.summary_path.empty()) {
+    const Status st = stats_.WriteSummary(options_.summary_path, desk_->options().labeler_id,
+                                          desk_->labeled(), sys_.gold_checked, sys_.gold_accuracy, Now());
+    if (st.ok())
+      spdlog::info("{}: labeler summary in {}", desk_->options().labeler_id, options_.summary_path);
+    else
+      spdlog::error("{}: labeler summary: {}", desk_->options().labeler_id, st.message());
+  }
   return exit;
 }
 

@@ -20,6 +20,7 @@
 #include "common/service/messages.h"
 #include "oracle_console/display.h"
 #include "oracle_console/label_desk.h"
+#include "oracle_console/labeler_stats.h"
 #include "oracle_console/oracle_service.h"
 
 namespace atena::console {
@@ -27,10 +28,13 @@ namespace atena::console {
 struct ConsoleAppOptions {
   int domain = 0;                            // shown while no learner is seen
   const GraphSet* graphs = nullptr;          // the scans' maps for the detail view; null: none
+  const ObjectIndex* objects = nullptr;      // per-viewpoint object annotations (evidence); null: none
   double status_period_s = 1.0;              // own heartbeat
   double learner_fresh_s = 5.0;              // a learner is listed while its last Status is this recent
   int key_timeout_ms = 100;                  // the longest a turn waits for a key (and Stop() for Run)
   std::function<Clock::time_point()> clock;  // null: Clock::now
+  // Where the labeler's figures (LabelerStats) go as JSON when the run ends; "" = nowhere.
+  std::string summary_path;
 };
 
 enum class ConsoleExit { kQuit, kStopped };
@@ -53,6 +57,7 @@ class ConsoleApp {
 
   const ViewState& view() const { return view_; }
   const SystemView& system() const { return sys_; }
+  const LabelerStats& stats() const { return stats_; }
 
  private:
   Clock::time_point Now() const { return options_.clock ? options_.clock() : Clock::now(); }
@@ -62,6 +67,8 @@ class ConsoleApp {
   void FitView();
   // Applies one key; true when it ends the run.
   bool OnKey(int key);
+  // The selected request's evidence in the detail view (built once per request), else null.
+  const Evidence* SelectedEvidence();
 
   ConsoleAppOptions options_;
   LabelDesk* desk_;
@@ -72,7 +79,10 @@ class ConsoleApp {
   ViewState view_;
   SystemView sys_;
   std::map<std::string, Clock::time_point> learner_seen_;
+  std::optional<Key> evidence_key_;
+  Evidence evidence_;
   atena::Heartbeat heartbeat_;
+  LabelerStats stats_;
 };
 
 }  // namespace atena::console

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/graph/graph_set.h"
+#include "oracle_console/evidence.h"
 #include "oracle_console/label_desk.h"
 
 namespace atena::console {
@@ -22,21 +23,31 @@ struct SystemView {
   double human_share = -1;   // < 0: unknown
   double human_budget = -1;  // the learner's target share (budget routing); < 0: none
   long rollbacks = 0;        // the learner's collapse-guard rollbacks
+  // This labeler as the learner judges it (its Status counters labeler/<id>/...): gold checks
+  // answered and the share right; whether its labels are down-weighted or dropped.
+  long gold_checked = -1;  // < 0: the learner runs no gold checks
+  double gold_accuracy = 0;
+  bool filtered = false;
+  // This labeler as the console measures it (LabelerStats).
+  double median_decision_s = -1;  // < 0: no decision timed yet
+  double undo_rate = 0;
   int domain = 0;
 };
 
 struct ViewState {
   Mode mode = Mode::kQueue;
   size_t selected = 0;
+  int scroll = 0;       // first evidence line shown in the detail view (PgUp/PgDn)
   std::string message;  // last action's outcome, shown above the status line
 };
 
 class Display {
  public:
   virtual ~Display() = default;
-  // `graphs` may be null (no map).
+  // `graphs` may be null (no map); `evidence` is the selected request's in the detail view, else
+  // null.
   virtual void Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys,
-                    const GraphSet* graphs) = 0;
+                    const GraphSet* graphs, const Evidence* evidence) = 0;
   // Next key, or -1 after `timeout_ms` without one. The loop reads no other input, so this wait is
   // also what paces it.
   virtual int ReadKey(int timeout_ms) = 0;

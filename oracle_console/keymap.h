@@ -7,7 +7,20 @@
 
 namespace atena::console {
 
-enum class Action { kSuccess, kFailure, kSkip, kUndo, kDown, kUp, kOpen, kBack, kHelp, kQuit };
+enum class Action {
+  kSuccess,
+  kFailure,
+  kSkip,
+  kUndo,
+  kDown,
+  kUp,
+  kPageDown,
+  kPageUp,
+  kOpen,
+  kBack,
+  kHelp,
+  kQuit
+};
 
 struct Binding {
   Action action;
@@ -17,15 +30,18 @@ struct Binding {
 };
 
 // ncurses codes, spelled out so that this header needs no curses.h.
-inline constexpr int kKeyDown = 0402, kKeyUp = 0403, kKeyEnter = 0527, kKeyEscape = 27;
+inline constexpr int kKeyDown = 0402, kKeyUp = 0403, kKeyNextPage = 0522, kKeyPrevPage = 0523,
+                     kKeyEnter = 0527, kKeyEscape = 27;
 
-inline constexpr std::array<Binding, 10> kKeymap{{
+inline constexpr std::array<Binding, 12> kKeymap{{
     {Action::kSuccess, {'s', 0, 0}, "s", "success: the agent reached the goal"},
     {Action::kFailure, {'f', 0, 0}, "f", "failure: it did not"},
     {Action::kSkip, {' ', 0, 0}, "space", "skip: leave it for later or for another labeler"},
     {Action::kUndo, {'u', 0, 0}, "u", "undo the last decision while it is still pending"},
     {Action::kDown, {'j', kKeyDown, 0}, "j / down", "next episode"},
     {Action::kUp, {'k', kKeyUp, 0}, "k / up", "previous episode"},
+    {Action::kPageDown, {kKeyNextPage, 0, 0}, "pgdn", "detail: scroll the evidence down; queue: a page down"},
+    {Action::kPageUp, {kKeyPrevPage, 0, 0}, "pgup", "detail: scroll the evidence up; queue: a page up"},
     {Action::kOpen, {'\n', '\r', kKeyEnter}, "enter", "open the episode's detail"},
     {Action::kBack, {kKeyEscape, 0, 0}, "esc", "back to the queue"},
     {Action::kHelp, {'?', 0, 0}, "?", "this help"},

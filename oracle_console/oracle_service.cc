@@ -48,6 +48,7 @@ void OracleService::Schedule(const console::QueuedRequest& q, Clock::time_point 
   t.instr_id = r.instr_id;
   t.scan = r.scan;
   t.pred_obj_id = r.pred_obj_id;
+  t.start_heading = r.start_heading;
   bool ok = g != nullptr;
   for (size_t i = 0; ok && i < r.path_ids.size(); ++i) {
     const int v = g->index_of(r.path_ids[i]);

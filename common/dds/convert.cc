@@ -57,6 +57,7 @@ void ToWire(const TrajectoryMsg& m, wire::Trajectory* out) {
     w.action(s.action);
   }
   out->path() = m.path_ids;
+  out->start_heading(t.start_heading);
   out->stopped(t.stopped);
   out->object_dim(static_cast<uint32_t>(t.objects.cols()));
   out->obj_ids().assign(t.obj_ids.begin(), t.obj_ids.end());
@@ -80,6 +81,7 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w) {
   for (int32_t tok : w.tokens())
     if (tok < 0) return bad("negative token id");
   if (w.path().empty()) return bad("empty path");
+  if (!std::isfinite(w.start_heading())) return bad("non-finite start heading");
   TrajectoryMsg m;
   m.agent_id = w.agent_id();
   m.model_id = w.model_id();
@@ -95,6 +97,7 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w) {
   t.policy_version = w.policy_version();
   t.tokens.assign(w.tokens().begin(), w.tokens().end());
   t.stopped = w.stopped();
+  t.start_heading = w.start_heading();
   t.steps.resize(w.steps().size());
   m.candidate_ids.resize(w.steps().size());
   size_t state_dim = w.steps()[0].state().size();
@@ -154,6 +157,7 @@ void ToWire(const LabelRequestMsg& m, wire::LabelRequest* out) {
   out->scan(m.scan);
   out->instruction(m.instruction);
   out->path() = m.path_ids;
+  out->start_heading(m.start_heading);
   out->step_confidence() = m.step_confidence;
   out->mean_entropy(m.mean_entropy);
   out->pred_obj_id(m.pred_obj_id);
@@ -179,7 +183,8 @@ Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w) {
   if (w.path().empty()) return Status::Error(who + ": empty path");
   if (w.path().size() > kMaxSteps + 1 || w.step_confidence().size() > kMaxSteps)
     return Status::Error(who + ": too many steps");
-  if (!AllFinite(w.step_confidence()) || !std::isfinite(w.mean_entropy()))
+  if (!AllFinite(w.step_confidence()) || !std::isfinite(w.mean_entropy()) ||
+      !std::isfinite(w.start_heading()))
     return Status::Error(who + ": non-finite values");
   const Result<Task> dataset = ParseTask(w.dataset());
   if (!dataset.ok()) return Status::Error(who + ": dataset: " + dataset.message());
@@ -188,6 +193,7 @@ Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w) {
   m.scan = w.scan();
   m.instruction = w.instruction();
   m.path_ids = w.path();
+  m.start_heading = w.start_heading();
   m.step_confidence = w.step_confidence();
   m.mean_entropy = w.mean_entropy();
   m.pred_obj_id = w.pred_obj_id();

@@ -28,7 +28,10 @@ struct Trajectory {
   std::vector<int> tokens;
   std::vector<StepRecord> steps;
   std::vector<int> path;  // graph indices, start first (consecutive entries differ)
-  bool stopped = false;   // chose STOP (false: hit the step limit)
+  // The heading the episode started with (radians, Matterport convention): with the path it fixes
+  // every heading the agent had, which the console's step-by-step account needs.
+  double start_heading = 0.0;
+  bool stopped = false;  // chose STOP (false: hit the step limit)
   // REVERIE grounding at the final viewpoint.
   std::vector<int> obj_ids;
   RowMatrixXf objects;

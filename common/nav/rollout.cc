@@ -49,6 +49,7 @@ void Rollout(const model::Policy<float>& policy, const NavContext& ctx, const Na
   const int goal = g.index_of(episode.path.back());
   ATENA_CHECK(vp >= 0 && goal >= 0);
   double heading = episode.heading;
+  out->start_heading = episode.heading;
   out->path.push_back(vp);
   policy.Begin(out->tokens, ep);
   const model::Mask all_valid;

@@ -66,6 +66,7 @@ struct LabelRequestMsg {
   std::string scan;
   std::string instruction;
   std::vector<std::string> path_ids;
+  double start_heading = 0;  // radians: the heading the agent started with (Trajectory::start_heading)
   std::vector<float> step_confidence;
   float mean_entropy = 0;
   int pred_obj_id = -1;

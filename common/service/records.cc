@@ -57,6 +57,7 @@ std::string EncodeTrajectory(const TrajectoryMsg& m) {
   r.mutable_objects()->Add(t.objects.data(), t.objects.data() + t.objects.size());
   r.mutable_ground_probs()->Add(t.ground_probs.data(), t.ground_probs.data() + t.ground_probs.size());
   r.set_pred_obj_id(t.pred_obj_id);
+  r.set_start_heading(t.start_heading);
   r.set_sent_ns(m.sent_ns);
   return r.SerializeAsString();
 }
@@ -125,6 +126,8 @@ Result<TrajectoryMsg> DecodeTrajectory(std::string_view bytes) {
   t.objects = Eigen::Map<const RowMatrixXf>(r.objects().data(), orow, ocol);
   t.ground_probs = Eigen::Map<const Eigen::VectorXf>(r.ground_probs().data(), r.ground_probs_size());
   t.pred_obj_id = r.pred_obj_id();
+  if (!std::isfinite(r.start_heading())) return bad("non-finite start heading");
+  t.start_heading = r.start_heading();
   return m;
 }
 

@@ -16,29 +16,6 @@ namespace {
 
 enum Pair { kGood = 1, kBad = 2, kPend = 3, kDim = 4, kHead = 5 };
 
-std::vector<std::string> Wrap(const std::string& text, int width) {
-  std::vector<std::string> lines;
-  std::string line, word;
-  auto flush_word = [&] {
-    if (word.empty()) return;
-    if (!line.empty() && static_cast<int>(line.size() + 1 + word.size()) > width) {
-      lines.push_back(line);
-      line.clear();
-    }
-    line += (line.empty() ? "" : " ") + word;
-    word.clear();
-  };
-  for (char c : text) {
-    if (c == ' ' || c == '\n')
-      flush_word();
-    else
-      word += c;
-  }
-  flush_word();
-  if (!line.empty()) lines.push_back(line);
-  return lines;
-}
-
 std::string Age(Clock::time_point since) {
   const long s = std::chrono::duration_cast<std::chrono::seconds>(Clock::now() - since).count();
   char buf[32];
@@ -129,55 +106,102 @@ void Screen::DrawQueue(const LabelDesk& desk, const ViewState& view, int top, in
   }
 }
 
-void Screen::DrawDetail(const QueuedRequest& q, const GraphSet* graphs, int top, int height) {
-  const auto& r = q.request;
+// The instruction wrapped at `width`, as byte ranges of each line.
+static std::vector<std::pair<size_t, size_t>> WrapRanges(const std::string& text, int width) {
+  std::vector<std::pair<size_t, size_t>> lines;
+  size_t i = 0;
+  while (i < text.size()) {
+    while (i < text.size() && text[i] == ' ') ++i;
+    if (i >= text.size()) break;
+    size_t end = i, last_break = std::string::npos;
+    int cols = 0;
+    while (end < text.size() && text[end] != '\n' && cols < width) {
+      if (text[end] == ' ') last_break = end;
+      if ((static_cast<unsigned char>(text[end]) & 0xC0) != 0x80) ++cols;
+      ++end;
+    }
+    if (end < text.size() && text[end] != '\n' && text[end] != ' ' && last_break != std::string::npos)
+      end = last_break;
+    lines.emplace_back(i, end);
+    i = end + (end < text.size() && text[end] == '\n');
+  }
+  return lines;
+}
+
+void Screen::DrawInstruction(const LabelRequestMsg& r, const Evidence* ev, int top, int max_lines) {
   const int width = COLS - 2;
-  attron(A_BOLD);
-  mvprintw(top, 0, "%s  (agent %s, scan %s, weights v%lu)", r.instr_id.c_str(), r.agent_id.c_str(),
-           r.scan.c_str(), static_cast<unsigned long>(r.policy_version));
-  attroff(A_BOLD);
-  int y = top + 1;
-  for (const auto& line : Wrap(r.instruction, width)) {
-    if (y >= top + 5) break;
-    mvprintw(y++, 1, "%s", line.c_str());
+  int y = top;
+  for (const auto& [b, e] : WrapRanges(r.instruction, width)) {
+    if (y >= top + max_lines) break;
+    move(y++, 1);
+    // Highlighted words (naming what is visible at the stop) in bold and underlined, so that
+    // the eye finds them without colour too.
+    size_t i = b;
+    while (i < e) {
+      bool strong = false;
+      size_t next = e;
+      if (ev != nullptr)
+        for (const Span& h : ev->highlights) {
+          if (i >= h.begin && i < h.end) {
+            strong = true;
+            next = std::min(next, h.end);
+          } else if (h.begin > i) {
+            next = std::min(next, h.begin);
+          }
+        }
+      if (strong) attron(A_BOLD | A_UNDERLINE | (color_ ? COLOR_PAIR(kGood) : 0));
+      addnstr(r.instruction.c_str() + i, static_cast<int>(next - i));
+      if (strong) attroff(A_BOLD | A_UNDERLINE | (color_ ? COLOR_PAIR(kGood) : 0));
+      i = next;
+    }
   }
-  std::string conf = "confidence per step:";
-  for (float c : r.step_confidence) {
-    char buf[16];
-    std::snprintf(buf, sizeof(buf), " %.2f", c);
-    conf += buf;
+}
+
+void Screen::DrawEvidence(const Evidence& ev, int scroll, int top, int left, int height, int width) {
+  const auto lines = EvidenceLines(ev, width - 1);
+  const int n = static_cast<int>(lines.size());
+  const bool scrolls = n > height;
+  const int rows = scrolls ? height - 1 : height;  // the last row says where we are
+  const int first = std::clamp(scroll, 0, std::max(0, n - rows));
+  for (int k = 0; k < rows && first + k < n; ++k) {
+    move(top + k, left);
+    int used = 0;
+    for (const auto& part : lines[first + k]) {
+      if (used >= width - 1) break;
+      if (part.strong) attron(A_BOLD | (color_ ? COLOR_PAIR(kGood) : 0));
+      addnstr(part.text.c_str(), static_cast<int>(part.text.size()));
+      if (part.strong) attroff(A_BOLD | (color_ ? COLOR_PAIR(kGood) : 0));
+      used += static_cast<int>(part.text.size());
+    }
   }
-  mvprintw(y++, 1, "%.*s", width, conf.c_str());
-  if (r.dataset == Task::kReverie)
-    mvprintw(y++, 1, "object picked: %s", r.pred_obj_id < 0 ? "none" : std::to_string(r.pred_obj_id).c_str());
+  if (scrolls) {
+    if (color_) attron(COLOR_PAIR(kDim));
+    mvprintw(top + height - 1, left, "-- lines %d-%d of %d: pgup/pgdn --", first + 1,
+             std::min(n, first + rows), n);
+    if (color_) attroff(COLOR_PAIR(kDim));
+  }
+}
+
+void Screen::DrawMap(const LabelRequestMsg& r, const NavGraph& g, int top, int left, int height, int width) {
   // Top-down map of the scan's floor the agent stopped on: · viewpoints, S start, E stop, * path.
-  const NavGraph* g = graphs ? graphs->find(r.scan) : nullptr;
-  const int map_top = y + 1, map_h = top + height - map_top, map_w = width;
-  if (g == nullptr || map_h < 4) {
-    std::string path = "path:";
-    for (const auto& id : r.path_ids) path += " " + id.substr(0, 6);
-    mvprintw(map_top, 1, "%.*s", width, path.c_str());
-    if (g == nullptr) mvprintw(map_top + 1, 1, "(no map: start the console with --world or --connectivity)");
-    return;
-  }
   std::vector<int> path;
-  for (const auto& id : r.path_ids) path.push_back(g->index_of(id));
+  for (const auto& id : r.path_ids) path.push_back(g.index_of(id));
   const int last = path.empty() ? -1 : path.back();
-  const double floor_z = last >= 0 ? g->position(last).z() : 0.0;
+  const double floor_z = last >= 0 ? g.position(last).z() : 0.0;
   double x0 = 1e18, x1 = -1e18, y0 = 1e18, y1 = -1e18;
   std::vector<int> on_floor;
-  for (int i = 0; i < g->size(); ++i) {
-    if (std::abs(g->position(i).z() - floor_z) > 1.5) continue;  // one storey ≈ 3 m
+  for (int i = 0; i < g.size(); ++i) {
+    if (std::abs(g.position(i).z() - floor_z) > 1.5) continue;  // one storey ≈ 3 m
     on_floor.push_back(i);
-    x0 = std::min(x0, g->position(i).x());
-    x1 = std::max(x1, g->position(i).x());
-    y0 = std::min(y0, g->position(i).y());
-    y1 = std::max(y1, g->position(i).y());
+    x0 = std::min(x0, g.position(i).x());
+    x1 = std::max(x1, g.position(i).x());
+    y0 = std::min(y0, g.position(i).y());
+    y1 = std::max(y1, g.position(i).y());
   }
   auto cell = [&](int v, int* cx, int* cy) {
-    const auto& p = g->position(v);
-    *cx = 1 + static_cast<int>((p.x() - x0) / std::max(1e-6, x1 - x0) * (map_w - 2));
-    *cy = map_top + static_cast<int>((y1 - p.y()) / std::max(1e-6, y1 - y0) * (map_h - 1));
+    const auto& p = g.position(v);
+    *cx = left + static_cast<int>((p.x() - x0) / std::max(1e-6, x1 - x0) * (width - 1));
+    *cy = top + static_cast<int>((y1 - p.y()) / std::max(1e-6, y1 - y0) * (height - 1));
   };
   int cx, cy;
   if (color_) attron(COLOR_PAIR(kDim));
@@ -187,11 +211,49 @@ void Screen::DrawDetail(const QueuedRequest& q, const GraphSet* graphs, int top,
   }
   if (color_) attroff(COLOR_PAIR(kDim));
   for (size_t i = 0; i < path.size(); ++i) {
-    if (path[i] < 0 || std::abs(g->position(path[i]).z() - floor_z) > 1.5) continue;
+    if (path[i] < 0 || std::abs(g.position(path[i]).z() - floor_z) > 1.5) continue;
     cell(path[i], &cx, &cy);
     attron(A_BOLD);
     mvaddstr(cy, cx, i == 0 ? "S" : (i + 1 == path.size() ? "E" : "*"));
     attroff(A_BOLD);
+  }
+}
+
+void Screen::DrawDetail(const QueuedRequest& q, const GraphSet* graphs, const Evidence* ev, int scroll,
+                        int top, int height) {
+  const auto& r = q.request;
+  const int width = COLS - 2;
+  attron(A_BOLD);
+  mvprintw(top, 0, "%s  (agent %s, scan %s, weights v%lu)", r.instr_id.c_str(), r.agent_id.c_str(),
+           r.scan.c_str(), static_cast<unsigned long>(r.policy_version));
+  attroff(A_BOLD);
+  const int instr_lines = std::min<int>(4, static_cast<int>(WrapRanges(r.instruction, width).size()));
+  DrawInstruction(r, ev, top + 1, instr_lines);
+  int y = top + 1 + instr_lines;
+  std::string conf = "confidence per step:";
+  for (float c : r.step_confidence) {
+    char buf[16];
+    std::snprintf(buf, sizeof(buf), " %.2f", c);
+    conf += buf;
+  }
+  mvprintw(y++, 1, "%.*s", width, conf.c_str());
+  // The body: evidence beside the map on wide terminals, above it on narrow ones; the map gets
+  // what is left and disappears (a one-line path instead) when too little is.
+  const NavGraph* g = graphs ? graphs->find(r.scan) : nullptr;
+  const int body_top = y + 1, body_h = top + height - body_top;
+  if (body_h < 2) return;
+  const bool side = COLS >= 110 && g != nullptr;
+  const int map_w = side ? std::min(60, COLS * 2 / 5) : width;
+  const int map_h = side ? body_h : (g != nullptr && body_h >= 10 ? std::max(4, body_h * 2 / 5) : 0);
+  const int ev_w = side ? COLS - map_w - 2 : width;
+  const int ev_h = side ? body_h : body_h - map_h - (map_h > 0 ? 1 : 0);
+  if (ev != nullptr && ev_h > 0) DrawEvidence(*ev, scroll, body_top, 1, ev_h, ev_w);
+  if (g != nullptr && map_h >= 4) {
+    DrawMap(r, *g, side ? body_top : body_top + ev_h + 1, side ? COLS - map_w : 1, map_h, map_w - 1);
+  } else if (ev == nullptr || !ev->has_map) {
+    std::string path = "path:";
+    for (const auto& id : r.path_ids) path += " " + id.substr(0, 6);
+    mvprintw(top + height - 1, 1, "%.*s", width, path.c_str());
   }
 }
 
@@ -216,10 +278,14 @@ void Screen::DrawHelp() {
   attroff(A_BOLD);
   int y = 3;
   for (const auto& b : kKeymap) mvprintw(y++, 4, "%-10s %s", b.name, b.help);
-  mvprintw(y + 1, 2, "Decisions wait out the grace period (…), then are sent and resent (→) until the");
-  mvprintw(y + 2, 2, "learner confirms them: ✓ success, ✗ failure, ⊘ taken by another labeler,");
-  mvprintw(y + 3, 2, "? the learner did not know it (timed out). ↶ undone.");
-  mvprintw(y + 5, 2, "Press esc or ? to go back.");
+  // The same glyphs as the decision list: ASCII stand-ins when the terminal has no UTF-8.
+  mvprintw(y + 1, 2, "Decisions wait out the grace period (%s), then are sent and resent (%s) until the",
+           g_utf8 ? "…" : ".", g_utf8 ? "→" : ">");
+  mvprintw(y + 2, 2, "learner confirms them: %s success, %s failure, %s taken by another labeler,",
+           g_utf8 ? "✓" : "+", g_utf8 ? "✗" : "x", g_utf8 ? "⊘" : "/");
+  mvprintw(y + 3, 2, "? the learner did not know it (timed out). %s undone.", g_utf8 ? "↶" : "<");
+  mvprintw(y + 4, 2, "Detail view: * marks objects the instruction names; pgup/pgdn scroll the evidence.");
+  mvprintw(y + 6, 2, "Press esc or ? to go back.");
 }
 
 void Screen::DrawStatus(const LabelDesk& desk, const SystemView& sys, const ViewState& view) {
@@ -233,19 +299,29 @@ void Screen::DrawStatus(const LabelDesk& desk, const SystemView& sys, const View
       n += std::snprintf(share + n, sizeof(share) - n, " (budget %.0f%%)", 100 * sys.human_budget);
     if (sys.rollbacks > 0) std::snprintf(share + n, sizeof(share) - n, " | rollbacks %ld", sys.rollbacks);
   }
+  // This labeler: time per decision and undo share (measured here), gold accuracy (the learner's).
+  char me[96] = "";
+  int m = 0;
+  if (sys.median_decision_s >= 0)
+    m += std::snprintf(me + m, sizeof(me) - m, " | %.1f s/decision | undo %.0f%%", sys.median_decision_s,
+                       100 * sys.undo_rate);
+  if (sys.gold_checked > 0)
+    std::snprintf(me + m, sizeof(me) - m, " | gold %.0f%% of %ld%s", 100 * sys.gold_accuracy,
+                  sys.gold_checked, sys.filtered ? " (filtered)" : "");
   if (color_) attron(COLOR_PAIR(kHead));
   mvprintw(LINES - 1, 0,
            " learner: %s | model v%lu | queue %zu | pending %zu | waiting %zu | confirmed %ld | %.1f/min | "
-           "to humans %s ",
+           "to humans %s%s ",
            learners.c_str(), static_cast<unsigned long>(sys.model_version), desk.Queue().size(),
-           desk.pending(), desk.unconfirmed(), desk.labeled(), desk.labels_per_minute(Clock::now()), share);
+           desk.pending(), desk.unconfirmed(), desk.labeled(), desk.labels_per_minute(Clock::now()), share,
+           me);
   clrtoeol();
   if (color_) attroff(COLOR_PAIR(kHead));
   if (!view.message.empty()) mvprintw(LINES - 2, 0, "%.*s", COLS - 1, view.message.c_str());
 }
 
-void Screen::Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys,
-                  const GraphSet* graphs) {
+void Screen::Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys, const GraphSet* graphs,
+                  const Evidence* evidence) {
   erase();
   if (COLS < kMinCols || LINES < kMinRows) {
     mvprintw(0, 0, "terminal too small: %dx%d, need %dx%d", COLS, LINES, kMinCols, kMinRows);
@@ -259,11 +335,13 @@ void Screen::Draw(const LabelDesk& desk, const ViewState& view, const SystemView
              sys.domain);
     mvprintw(LINES / 2 + 1, std::max(0, COLS / 2 - 20), "? help   q quit");
   } else {
-    const int recent_h = std::min<int>(12, static_cast<int>(desk.options().history) + 1);
+    // The detail view needs the rows more than the decision list does.
+    int recent_h = std::min<int>(12, static_cast<int>(desk.options().history) + 1);
+    if (view.mode == Mode::kDetail) recent_h = std::min(recent_h, std::max(3, LINES / 6));
     const int main_h = LINES - 3 - recent_h;
     const auto q = desk.Queue();
     if (view.mode == Mode::kDetail && view.selected < q.size())
-      DrawDetail(*q[view.selected], graphs, 0, main_h);
+      DrawDetail(*q[view.selected], graphs, evidence, view.scroll, 0, main_h);
     else
       DrawQueue(desk, view, 0, main_h);
     DrawRecent(desk, main_h + 1, recent_h);

@@ -19,12 +19,16 @@ class Screen final : public Display {
   Screen& operator=(const Screen&) = delete;
   // Next key, or -1 after `timeout_ms` without one (KEY_RESIZE is returned as a key).
   int ReadKey(int timeout_ms) override;
-  void Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys,
-            const GraphSet* graphs) override;
+  void Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys, const GraphSet* graphs,
+            const Evidence* evidence) override;
 
  private:
   void DrawQueue(const LabelDesk& desk, const ViewState& view, int top, int height);
-  void DrawDetail(const QueuedRequest& q, const GraphSet* graphs, int top, int height);
+  void DrawDetail(const QueuedRequest& q, const GraphSet* graphs, const Evidence* ev, int scroll, int top,
+                  int height);
+  void DrawInstruction(const LabelRequestMsg& r, const Evidence* ev, int top, int max_lines);
+  void DrawEvidence(const Evidence& ev, int scroll, int top, int left, int height, int width);
+  void DrawMap(const LabelRequestMsg& r, const NavGraph& g, int top, int left, int height, int width);
   void DrawHelp();
   void DrawRecent(const LabelDesk& desk, int top, int height);
   void DrawStatus(const LabelDesk& desk, const SystemView& sys, const ViewState& view);

@@ -6,7 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
+#include <limits>
 #include <thread>
+
+#include "common/service/records.h"
 
 namespace atena {
 namespace {
@@ -241,6 +245,33 @@ TEST(DdsChannel, LabelRequestWithAnUnknownDatasetIsRejected) {
   EXPECT_NE(bad.message().find("dataset"), std::string::npos) << bad.message();
   w.open(false);
   EXPECT_TRUE(dds::FromWire(w).ok());
+}
+
+// The start heading travels with the trajectory (wire and the learner's log) and on to the
+// console in the label request: the console's account of the path starts from it.
+TEST(DdsChannel, StartHeadingTravelsToTheConsoleAndMustBeFinite) {
+  TrajectoryMsg t = SmallTrajectory(3, Task::kR2R);
+  t.traj.start_heading = 1.25;
+  wire::Trajectory wt;
+  dds::ToWire(t, &wt);
+  auto tb = dds::FromWire(wt);
+  ASSERT_TRUE(tb.ok()) << tb.message();
+  EXPECT_DOUBLE_EQ(tb->traj.start_heading, 1.25);
+  auto rec = DecodeTrajectory(EncodeTrajectory(*tb));  // as the learner logs what it received
+  ASSERT_TRUE(rec.ok()) << rec.message();
+  EXPECT_DOUBLE_EQ(rec->traj.start_heading, 1.25);
+  wt.start_heading(std::nan(""));
+  EXPECT_FALSE(dds::FromWire(wt).ok());
+
+  LabelRequestMsg m = Request(8);
+  m.start_heading = 4.5;
+  wire::LabelRequest w;
+  dds::ToWire(m, &w);
+  auto back = dds::FromWire(w);
+  ASSERT_TRUE(back.ok()) << back.message();
+  EXPECT_DOUBLE_EQ(back->start_heading, 4.5);
+  w.start_heading(std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(dds::FromWire(w).ok());
 }
 
 }  // namespace

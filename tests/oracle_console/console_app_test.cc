@@ -50,7 +50,8 @@ class ScriptedDisplay final : public Display {
   using Step = std::function<int(int timeout_ms)>;
   explicit ScriptedDisplay(Clock::time_point* now) : now_(now) {}
 
-  void Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys, const GraphSet*) override {
+  void Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys, const GraphSet*,
+            const Evidence*) override {
     const auto recent = desk.Recent();
     frames.push_back({view.mode, view.message, desk.Queue().size(), desk.pending(), sys.learners.size(),
                       recent.empty() ? "" : EntryText(*recent[0])});
