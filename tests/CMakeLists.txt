@@ -26,86 +26,11 @@ endforeach()
 # The layout rules on the source tree (deploy/check-layout.sh names every violation).
 add_test(NAME Layout.DependencyRules COMMAND ${PROJECT_SOURCE_DIR}/deploy/check-layout.sh)
 
-# deploy/adapt-experiment.sh (issue 12's experiment in one command), its smoke version: every step
-# on the small embedded world, then every output a user is promised must be there and non-empty.
-# No ';' in these scripts: CMake would split the argument there.
-add_test(NAME Deploy.AdaptExperimentQuick COMMAND bash -c [=[
-set -euo pipefail
-out="$1"
-rm -rf "$out"
-plots=--no-plots
-if command -v gnuplot >/dev/null
-then plots=""
-fi
-"$2" --embedded --quick --out "$out" --bin "$3" $plots
-need() {
-  if ! grep -q -- "$1" "$2"
-  then
-    echo "$2 does not hold $1" >&2
-    exit 1
-  fi
-}
-files="world/connectivity/scans.txt summary.md"
-for t in r2r reverie
-do
-  files="$files $t.ckpt ${t}_pretrain.json ${t}_head.ckpt ${t}_head.json"
-  for run in table noise-0.1 noise-0.25 long budget lambda
-  do
-    files="$files $t/$run.json $t/$run.log"
-    if [ -z "$plots" ]
-    then files="$files $t/$run.plots/running_sr.png"
-    fi
-  done
-  if [ -z "$plots" ]
-  then files="$files $t/long.plots/per_pass.png $t/budget.plots/sweep_budget.png $t/lambda.plots/sweep_lambda.png"
-  fi
-  need '"label": "atena+ -anchor"' "$out/$t/table.json"
-  need '"passes": 3' "$out/$t/long.json"
-  need "^### $t: val_unseen split" "$out/summary.md"
-done
-for f in $files
-do
-  if [ ! -s "$out/$f" ]
-  then
-    echo "missing or empty: $out/$f" >&2
-    exit 1
-  fi
-done
-echo "all $(echo $files | wc -w) outputs present and non-empty"
-]=] _ ${CMAKE_BINARY_DIR}/adapt-experiment-quick ${PROJECT_SOURCE_DIR}/deploy/adapt-experiment.sh ${ATENA_BIN_DIR})
+# deploy/adapt-experiment.sh (issue 12's experiment in one command): its smoke version end to end,
+# and bad flags refused before any work (the checks are scripts in tests/deploy).
+add_test(NAME Deploy.AdaptExperimentQuick COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/adapt_experiment_quick.sh
+  ${CMAKE_BINARY_DIR}/adapt-experiment-quick ${PROJECT_SOURCE_DIR}/deploy/adapt-experiment.sh ${ATENA_BIN_DIR})
 set_tests_properties(Deploy.AdaptExperimentQuick PROPERTIES TIMEOUT 600)
-
-# Bad invocations stop before any work with exit 2 and a message naming what is wrong.
-add_test(NAME Deploy.AdaptExperimentBadFlags COMMAND bash -c [=[
-set -uo pipefail
-script="$1"
-bin="$2"
-out="$(mktemp -d)"
-mkdir "$out/vln"
-bad=0
-check() {
-  want="$1"
-  shift
-  msg="$("$script" --out "$out/o" --bin "$bin" --no-plots "$@" 2>&1)"
-  rc=$?
-  if [ $rc != 2 ] || [[ "$msg" != *"$want"* ]] || [ -e "$out/o" ]
-  then
-    echo "FAIL: $* exited $rc (want 2), said: $msg (want it to name '$want'), created --out: $([ -e "$out/o" ] && echo yes || echo no)"
-    bad=1
-  else
-    echo "ok: $* -> $msg"
-  fi
-}
-check "'--bogus'" --bogus
-check "/nonexistent/vln" --vln /nonexistent/vln
-check "$out/vln/matterport3d/connectivity/scans.txt" --vln "$out/vln"
-check "--task 'foo'" --task foo
-check "--seeds '1,x'" --seeds 1,x
-check "--threads '0'" --threads 0
-check "--holdout-scans" --holdout-scans 5
-check "--task needs a value" --quick --task
-check "no atena-world in $out" --bin "$out"
-rm -rf "$out"
-exit $bad
-]=] _ ${PROJECT_SOURCE_DIR}/deploy/adapt-experiment.sh ${ATENA_BIN_DIR})
+add_test(NAME Deploy.AdaptExperimentBadFlags COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/adapt_experiment_bad_flags.sh
+  ${PROJECT_SOURCE_DIR}/deploy/adapt-experiment.sh ${ATENA_BIN_DIR})
 set_tests_properties(Deploy.AdaptExperimentBadFlags PROPERTIES TIMEOUT 60)
