@@ -79,6 +79,27 @@ std::optional<int> ParseFlags(int argc, char** argv, ConsoleRun* r) {
   return std::nullopt;
 }
 
+// Real data without episode files: what the interactive console shows needs only the scans'
+// connectivity and the object boxes (the labeler never sees the episodes). Null otherwise.
+const atena::proto::Data* MapsOnly(const atena::proto::Data& d) {
+  const bool episodes = !d.train().empty() || !d.val().empty();
+  return d.world().empty() && !d.connectivity().empty() && !episodes ? &d : nullptr;
+}
+
+atena::Result<atena::Dataset> LoadMapsAndObjects(const atena::proto::Data& d) {
+  atena::Dataset ds;
+  auto graphs = atena::GraphSet::LoadDir(d.connectivity());
+  if (!graphs.ok()) return graphs.status().WithContext("--connectivity");
+  ds.graphs = std::move(graphs).value();
+  if (!d.bbox().empty()) {
+    auto objects = atena::ObjectIndex::Load(d.bbox());
+    if (!objects.ok()) return objects.status().WithContext("--bbox");
+    ds.objects = std::move(objects).value();
+    ds.has_objects = true;
+  }
+  return ds;
+}
+
 // The defaults that depend on other fields (the id, the state directory), then the checks no
 // single field can make.
 atena::Status CompleteFlags(ConsoleRun* r) {
@@ -95,7 +116,9 @@ atena::Status CompleteFlags(ConsoleRun* r) {
   ATENA_RETURN_IF_ERROR(
       atena::ValidateOracleConfig(atena::config::ToOracleConfig(r->cfg.oracle(), r->cfg.seed())));
   const bool has_data = !r->cfg.data().world().empty() || !r->cfg.data().connectivity().empty();
-  if (has_data) ATENA_RETURN_IF_ERROR(atena::config::ToDatasetSpec(r->cfg.data()).status());
+  // A person needs only the maps and the objects; the scripted oracle needs the episodes too.
+  if (has_data && (r->scripted || MapsOnly(r->cfg.data()) == nullptr))
+    ATENA_RETURN_IF_ERROR(atena::config::ToDatasetSpec(r->cfg.data()).status());
   if (r->scripted && !has_data)
     return atena::Status::InvalidArgument(
         "--scripted needs the dataset (--world DIR, or --connectivity with --train/--val)");
@@ -163,7 +186,8 @@ int main(int argc, char** argv) {
   // The map needs the scans' connectivity; the labeler never needs (or sees) the episodes' goals.
   std::optional<atena::Dataset> ds;
   if (!r.cfg.data().world().empty() || !r.cfg.data().connectivity().empty()) {
-    auto loaded = atena::config::LoadData(r.cfg.data());
+    auto loaded = !r.scripted && MapsOnly(r.cfg.data()) ? LoadMapsAndObjects(r.cfg.data())
+                                                        : atena::config::LoadData(r.cfg.data());
     if (!loaded.ok()) return Fail(loaded.status());
     ds = std::move(loaded).value();
   }
