@@ -9,6 +9,8 @@ namespace atena::console {
 namespace {
 
 constexpr size_t kMaxWarnings = 100;
+constexpr uint64_t kMinCompactBytes = 4096;
+constexpr uint64_t kMaxCompactBytes = uint64_t{1} << 30;
 
 std::string KeyText(const Key& k) { return k.first + "/" + std::to_string(k.second); }
 
@@ -52,6 +54,12 @@ Status ValidateDeskOptions(const DeskOptions& o) {
     return Status::InvalidArgument("desk options: tombstone_s must be > 0 seconds, got " +
                                    std::to_string(o.tombstone_s));
   if (o.max_tombstones < 1) return Status::InvalidArgument("desk options: max_tombstones must be at least 1");
+  if (o.journal_compact_bytes != 0 &&
+      (o.journal_compact_bytes < kMinCompactBytes || o.journal_compact_bytes > kMaxCompactBytes))
+    return Status::InvalidArgument("desk options: journal_compact_bytes must be 0 (only on open) or in [" +
+                                   std::to_string(kMinCompactBytes) + ", " +
+                                   std::to_string(kMaxCompactBytes) + "] bytes, got " +
+                                   std::to_string(o.journal_compact_bytes));
   return Status::Ok();
 }
 
@@ -113,80 +121,29 @@ Result<std::unique_ptr<LabelDesk>> LabelDesk::Open(const DeskOptions& options, C
   return desk;
 }
 
+DigestLimits LabelDesk::Limits() const {
+  return DigestLimits{options_.history, options_.max_tombstones,
+                      static_cast<uint64_t>(options_.tombstone_s * 1000)};
+}
+
 Status LabelDesk::Replay(Clock::time_point now) {
   // Only what is not finished stays: decisions awaiting their confirmation, plus the newest
   // `history` finished ones (for the screen) and the recent confirmations (as tombstones).
-  struct Live {
-    JournalEntry decided;
-    bool sent = false;
-    uint64_t order = 0;
-  };
-  struct Done {
-    DecisionEntry entry;
-    uint64_t order = 0;
-  };
-  std::map<Key, Live> live;
-  std::deque<Done> done;
-  std::deque<std::pair<Key, uint64_t>> buried;  // (key, learner epoch), oldest first
-  uint64_t order = 0;
-  const uint64_t wall = WallMs();
-  const auto tomb_ms = static_cast<uint64_t>(options_.tombstone_s * 1000);
-  auto finish = [&](std::map<Key, Live>::iterator it, EntryState state, const JournalEntry& e) {
-    DecisionEntry d;
-    d.key = it->first;
-    d.instr_id = it->second.decided.instr_id;
-    d.success = it->second.decided.success;
-    d.state = state;
-    d.decided = now;
-    d.due = now;
-    d.outcome = OutcomeOf(e.outcome);
-    d.note = "before restart";
-    done.push_back({std::move(d), it->second.order});
-    if (done.size() > options_.history) done.pop_front();
-    if (e.unix_ms + tomb_ms >= wall) {
-      buried.emplace_back(it->first, e.learner_epoch);
-      if (buried.size() > options_.max_tombstones) buried.pop_front();
-    }
-    live.erase(it);
-  };
-  auto scan = ScanJournal(options_.journal_path, [&](const JournalEntry& e) {
-    seq_ = std::max(seq_, e.seq);
-    const Key key(e.agent_id, e.episode_uid);
-    if (e.kind == JournalEntry::Kind::kDecided) {
-      live[key] = Live{e, false, order++};
-      return;
-    }
-    auto it = live.find(key);
-    if (it == live.end()) return;
-    switch (e.kind) {
-      case JournalEntry::Kind::kSent:
-        it->second.sent = true;
-        break;
-      case JournalEntry::Kind::kUndone:  // (older journals: also a cancellation)
-        if (!it->second.sent) live.erase(it);
-        break;
-      case JournalEntry::Kind::kCancelled:
-        if (!it->second.sent) finish(it, EntryState::kCancelled, e);
-        break;
-      case JournalEntry::Kind::kConfirmed:
-        finish(it, EntryState::kConfirmed, e);
-        break;
-      case JournalEntry::Kind::kDecided:
-        break;
-    }
-  });
+  digest_.emplace(Limits());
+  auto scan = ScanJournal(options_.journal_path, [&](const JournalEntry& e) { digest_->Add(e); });
   if (!scan.ok()) return scan.status();
+  seq_ = digest_->max_seq();
+  const uint64_t wall = WallMs();
 
   std::vector<std::pair<uint64_t, DecisionEntry>> in_order;
-  for (Done& d : done) in_order.emplace_back(d.order, std::move(d.entry));
-  for (const auto& [key, r] : live) {
+  for (const JournalDigest::Open* o : digest_->open()) {
     DecisionEntry d;
-    d.key = key;
-    d.instr_id = r.decided.instr_id;
-    d.success = r.decided.success;
+    d.key = Key(o->decided.agent_id, o->decided.episode_uid);
+    d.instr_id = o->decided.instr_id;
+    d.success = o->decided.success;
     d.decided = now;
     d.due = now;
-    if (r.sent) {
+    if (o->sent) {
       // Maybe written, maybe not, maybe lost with its acknowledgement: written again at once.
       d.state = EntryState::kSent;
       d.sent_before_restart = true;
@@ -197,13 +154,30 @@ Status LabelDesk::Replay(Clock::time_point now) {
       d.state = EntryState::kPending;
       d.note = "replayed from journal";
     }
-    in_order.emplace_back(r.order, std::move(d));
+    in_order.emplace_back(o->position, std::move(d));
   }
-  std::sort(in_order.begin(), in_order.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const JournalDigest::Finished& f : digest_->Kept(wall)) {
+    const Key key(f.record.agent_id, f.record.episode_uid);
+    if (f.tombstone) Bury(key, f.record.learner_epoch, now);
+    if (!f.shown) continue;
+    DecisionEntry d;
+    d.key = key;
+    d.instr_id = f.record.instr_id;
+    d.success = f.record.success;
+    d.state =
+        f.record.kind == JournalEntry::Kind::kConfirmed ? EntryState::kConfirmed : EntryState::kCancelled;
+    d.decided = now;
+    d.due = now;
+    d.outcome = OutcomeOf(f.record.outcome);
+    d.note = "before restart";
+    in_order.emplace_back(f.position, std::move(d));
+  }
+  std::sort(in_order.begin(), in_order.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   for (auto& [o, d] : in_order) decisions_.push_back(std::move(d));
-  for (const auto& [key, epoch] : buried) Bury(key, epoch, now);
 
+  if (journal_->removed_temp())
+    Warn("removed " + JournalWriter::TempPath(options_.journal_path) +
+         ", an unfinished compaction (the journal itself was complete)");
   if (!scan->damage.empty()) {
     Warn(scan->damage);
     // The cut-off tail is kept beside the journal: if the path named the wrong file, or a disk
@@ -214,7 +188,47 @@ Status LabelDesk::Replay(Clock::time_point now) {
     Warn(ec ? "could not keep a copy of the damaged journal: " + ec.message()
             : "the whole damaged journal was copied to " + aside);
   }
+  // A restart is the natural time to drop what is finished; a damaged tail goes with it.
+  if (digest_->Compacted(wall).size() < scan->records || !scan->damage.empty()) {
+    const uint64_t rewrites = journal_->rewrites();
+    const Status st = Compact(wall);
+    if (!st.ok()) Warn(st.message());
+    if (journal_->rewrites() != rewrites) return Status::Ok();  // the new file is the journal
+  }
   return journal_->CutTail(scan->good_bytes);
+}
+
+Status LabelDesk::Compact(uint64_t wall_ms) {
+  const auto t0 = Clock::now();
+  const std::vector<JournalEntry> records = digest_->Compacted(wall_ms);
+  const uint64_t before = journal_->size();
+  const uint64_t rewrites = journal_->rewrites();
+  const Status st = journal_->Rewrite(records, options_.rewrite_hook);
+  if (journal_->rewrites() == rewrites) {
+    compacted_bytes_ = before;  // not again before the journal doubles
+    return st;
+  }
+  // Renamed into place (even if its directory could not be synced, see Rewrite): it is the journal.
+  digest_->Forget(wall_ms);
+  if (!records.empty()) seq_ = std::max(seq_, records.back().seq);
+  compacted_bytes_ = journal_->size();
+  ++journal_stats_.compactions;
+  journal_stats_.last_before_bytes = before;
+  journal_stats_.last_after_bytes = journal_->size();
+  journal_stats_.last_records = records.size();
+  journal_stats_.last_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  return st;
+}
+
+void LabelDesk::MaybeCompact() {
+  // Past the threshold, and twice what the last compaction left: a journal whose open decisions
+  // alone pass the threshold is not rewritten at every append.
+  const uint64_t size = journal_->size();
+  if (options_.journal_compact_bytes == 0 || size < options_.journal_compact_bytes ||
+      size < 2 * compacted_bytes_)
+    return;
+  const Status st = Compact(WallMs());
+  if (!st.ok()) Warn(st.message());
 }
 
 DecisionEntry* LabelDesk::Latest(const Key& key) {
@@ -241,6 +255,8 @@ Status LabelDesk::Append(JournalEntry::Kind kind, const DecisionEntry& e, uint32
   j.learner_epoch = epoch;
   ATENA_RETURN_IF_ERROR(journal_->Append(j));
   seq_ = j.seq;
+  digest_->Add(j);
+  MaybeCompact();  // after the record is durable: the caller acts on it whatever the compaction does
   return Status::Ok();
 }
 
@@ -608,6 +624,7 @@ DeskSizes LabelDesk::sizes() const {
   s.learners = learner_epoch_.size();
   s.confirm_times = confirm_times_.size();
   s.warnings = warnings_.size();
+  s.journal_digest = digest_ ? digest_->size() : 0;
   return s;
 }
 

@@ -19,6 +19,13 @@
 // Memory is bounded: decided episodes leave the tables once confirmed, undone or cancelled (the
 // newest `history` stay visible); closed requests are remembered (to ignore late re-deliveries)
 // for `tombstone_s` or the newest `max_tombstones`, whichever is fewer.
+//
+// So is the journal: it is compacted (rewritten with only what a replay needs: the decisions not
+// confirmed yet, and the finished ones replay still shows or remembers as closed, one record
+// each) when the desk opens it and whenever it grows past `journal_compact_bytes` and twice what
+// the last compaction left. Its size after a compaction is at most
+//   (2 × open decisions + history + max_tombstones) × the longest record (~60 bytes + the ids),
+// and between compactions at most max(journal_compact_bytes, 2 × that) plus one record.
 #pragma once
 
 #include <chrono>
@@ -48,6 +55,10 @@ struct DeskOptions {
   size_t history = 10;       // decisions kept visible
   double tombstone_s = 600;       // how long a closed request is remembered; > 0
   size_t max_tombstones = 10000;  // and at most this many; >= 1
+  // The journal is compacted while running once it is this long (and twice what the last
+  // compaction left); 0 = only when opened; else [4 KiB, 1 GiB].
+  uint64_t journal_compact_bytes = uint64_t{4} << 20;
+  RewriteHook rewrite_hook;  // tests: called between the steps of each compaction
 };
 Status ValidateDeskOptions(const DeskOptions& o);
 
@@ -84,6 +95,15 @@ std::string EntryText(const DecisionEntry& e);
 struct DeskSizes {
   size_t queue = 0, decisions = 0, tombstones = 0, tombstone_order = 0, taken = 0, skip_order = 0,
          slots = 0, learners = 0, confirm_times = 0, warnings = 0;
+  size_t journal_digest = 0;  // what the journal's compaction keeps track of
+};
+
+// The journal's compactions in this process.
+struct JournalStats {
+  uint64_t compactions = 0;
+  uint64_t last_before_bytes = 0, last_after_bytes = 0;  // the file's length around the last one
+  uint64_t last_records = 0;                             // records it wrote
+  double last_ms = 0;                                    // how long it took
 };
 
 class LabelDesk {
@@ -137,6 +157,8 @@ class LabelDesk {
   const std::vector<std::string>& warnings() const { return warnings_; }
   const DeskOptions& options() const { return options_; }
   DeskSizes sizes() const;
+  const JournalStats& journal_stats() const { return journal_stats_; }
+  uint64_t journal_bytes() const { return journal_ ? journal_->size() : 0; }
 
  private:
   struct Tombstone {
@@ -151,6 +173,10 @@ class LabelDesk {
 
   LabelDesk() = default;
   Status Replay(Clock::time_point now);
+  DigestLimits Limits() const;
+  // Rewrites the journal from the digest (see the top of this file); MaybeCompact when it is due.
+  Status Compact(uint64_t wall_ms);
+  void MaybeCompact();
   Status Append(JournalEntry::Kind kind, const DecisionEntry& e, uint32_t outcome = 0, uint64_t epoch = 0);
   DecisionEntry* Latest(const Key& key);  // the newest decision for `key`, or null
   const DecisionEntry* Latest(const Key& key) const;
@@ -167,6 +193,9 @@ class LabelDesk {
 
   DeskOptions options_;
   std::unique_ptr<JournalWriter> journal_;
+  std::optional<JournalDigest> digest_;  // with journal_: what the journal holds that replay needs
+  uint64_t compacted_bytes_ = 0;         // the journal's length after the last compaction
+  JournalStats journal_stats_;
   std::map<Key, QueuedRequest> queue_;
   std::deque<DecisionEntry> decisions_;  // open ones, and the newest `history` finished
   std::map<Key, Tombstone> closed_;      // requests the learner closed (ignore re-deliveries)

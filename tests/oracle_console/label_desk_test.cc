@@ -405,11 +405,16 @@ TEST(LabelDesk, JournalReplaySendsEveryUnconfirmedDecisionOnRestart) {
   EXPECT_TRUE(desk->Due(t2 + seconds(1000)).empty());
   EXPECT_TRUE(desk->TakeResends(t2 + seconds(1000)).empty());
   EXPECT_EQ(desk->pending() + desk->unconfirmed(), 0u);
-  // The journal keeps numbering where it left off.
+  // Compacted at each restart: all that is left are the two confirmations (as closed requests),
+  // and the numbering goes on where it left off (10 records: 4 decided, 2 sent, 2 confirmed, 2
+  // undone; resends are not journaled).
   auto c = ReadJournal(journal);
   ASSERT_TRUE(c.ok());
-  ASSERT_EQ(c->entries.size(), 10u);  // 4 decided, 2 sent, 2 confirmed, 2 undone (resends are not journaled)
+  ASSERT_EQ(c->entries.size(), 2u);
   for (size_t i = 1; i < c->entries.size(); ++i) EXPECT_GT(c->entries[i].seq, c->entries[i - 1].seq);
+  EXPECT_EQ(c->entries.back().seq, 10u);
+  EXPECT_EQ(c->entries.front().episode_uid, 4u);
+  EXPECT_TRUE(c->entries.front().compacted);
   EXPECT_EQ(c->entries.back().kind, JournalEntry::Kind::kConfirmed);
   EXPECT_EQ(c->entries.back().outcome, 1u + static_cast<uint32_t>(LabelOutcome::kDuplicate));
 }

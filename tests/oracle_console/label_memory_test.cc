@@ -59,6 +59,7 @@ TEST(LabelMemory, DeskTablesStayBoundedOverFiftyThousandRequests) {
   o.grace_s = 0.5;
   o.tombstone_s = 300;  // bound by time here (the count bound is reached in the oracle's test)
   o.journal_path = dir.file("me.journal");
+  o.journal_compact_bytes = 0;  // the whole stream stays in the journal, for the replay below
   LocalTopic<LabelRequestMsg> requests;
   LocalTopic<LabelMsg> labels;
   LocalTopic<LabelAckMsg> acks;
