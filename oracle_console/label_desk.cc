@@ -33,6 +33,9 @@ std::optional<LabelOutcome> OutcomeOf(uint32_t code) {
   return static_cast<LabelOutcome>(code - 1);
 }
 
+// A closing that names who labeled it (not a timeout, not unknown).
+bool OtherLabeler(const std::string& closed_by) { return !closed_by.empty() && closed_by != "timeout"; }
+
 std::string ClosedNote(const std::string& closed_by) {
   if (closed_by == "timeout") return "timed out";
   if (closed_by.empty()) return "closed by the learner";
@@ -93,8 +96,10 @@ std::string EntryText(const DecisionEntry& e) {
         what = "sent (no confirmation channel)";
       else if (*e.outcome == LabelOutcome::kApplied)
         what = "confirmed";
+      else if (*e.outcome == LabelOutcome::kDuplicate && e.kept_ours)
+        what = "confirmed";
       else if (*e.outcome == LabelOutcome::kDuplicate)
-        what = e.kept_ours ? "confirmed" : "taken by another console";
+        what = OtherLabeler(e.closed_by) ? "taken by " + e.closed_by : "taken by another console";
       else
         what = "learner did not know it";
       break;
@@ -103,7 +108,8 @@ std::string EntryText(const DecisionEntry& e) {
       what = EntryStateName(e.state);
       break;
   }
-  if (!e.note.empty() && e.note != what) what += " (" + e.note + ")";
+  // The note adds to what the state says, never repeats it ("undone", not "undone (undone)").
+  if (!e.note.empty() && what.find(e.note) == std::string::npos) what += " (" + e.note + ")";
   return what;
 }
 
@@ -149,7 +155,7 @@ Status LabelDesk::Replay(Clock::time_point now) {
       d.sent_before_restart = true;
       d.resend_now = true;
       d.last_sent = now;
-      d.note = "sent before restart";
+      d.note = "from before restart";
     } else {
       d.state = EntryState::kPending;
       d.note = "replayed from journal";
@@ -385,8 +391,8 @@ void LabelDesk::Confirm(DecisionEntry* e, std::optional<LabelOutcome> outcome, C
     e->kept_ours = e->closed_by == options_.labeler_id;
     if (e->kept_ours)
       e->note = "applied from an earlier send";
-    else if (!e->closed_by.empty() && e->closed_by != "timeout")
-      e->note = "by " + e->closed_by;
+    else if (OtherLabeler(e->closed_by))
+      e->note.clear();  // the state's text names them
     else if (e->sends > 1 || e->sent_before_restart)
       e->note = "or an earlier send of ours";
     else
@@ -467,7 +473,7 @@ Result<Key> LabelDesk::Undo(Clock::time_point now) {
   DecisionEntry& e = *it;
   ATENA_RETURN_IF_ERROR(Append(JournalEntry::Kind::kUndone, e).WithContext("undo " + KeyText(e.key)));
   e.state = EntryState::kUndone;
-  e.note = "undone";
+  e.note.clear();  // the state says it
   const Key key = e.key;
   QueuedRequest back;
   if (auto t = taken_.find(key); t != taken_.end()) {

@@ -377,7 +377,7 @@ TEST(LabelDesk, JournalReplaySendsEveryUnconfirmedDecisionOnRestart) {
     EXPECT_EQ(recent[1]->instr_id, "agent_2");
     EXPECT_EQ(recent[2]->key, Key("agent", 1));
     EXPECT_EQ(recent[2]->state, EntryState::kSent);
-    EXPECT_EQ(EntryText(*recent[2]), "sent, waiting for learner (sent before restart)");
+    EXPECT_EQ(EntryText(*recent[2]), "sent, waiting for learner (from before restart)");
     auto u = desk->Undo(t1);
     ASSERT_TRUE(u.ok()) << u.message();
     EXPECT_EQ(*u, Key("agent", 2));
