@@ -4,7 +4,6 @@
 // Skips when tmux is not installed.
 #include <gtest/gtest.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -14,46 +13,13 @@
 #include "tests/support/process_util.h"
 #include "tests/support/test_util.h"
 #include "tests/support/test_world.h"
+#include "tests/support/tmux_util.h"
 
 namespace atena {
 namespace {
 
-std::string Shell(const std::string& cmd) {
-  std::string out;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (p == nullptr) return out;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof(buf), p)) > 0) out.append(buf, n);
-  ::pclose(p);
-  return out;
-}
-
-class Tmux {
- public:
-  explicit Tmux(std::string name) : name_(std::move(name)) {}
-  ~Tmux() { Shell("tmux kill-session -t " + name_ + " 2>/dev/null"); }
-  bool Start(const std::string& cmd) {
-    return std::system(("tmux new-session -d -s " + name_ + " -x 120 -y 40 '" + cmd + "'").c_str()) == 0;
-  }
-  std::string Screen() { return Shell("tmux capture-pane -p -t " + name_); }
-  void Keys(const std::string& keys) { Shell("tmux send-keys -t " + name_ + " " + keys); }
-  // Waits until the screen matches `re`; returns the screen.
-  std::string WaitFor(const std::string& re, double seconds) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-    std::string s;
-    while (std::chrono::steady_clock::now() < deadline) {
-      s = Screen();
-      if (std::regex_search(s, std::regex(re))) return s;
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-    ADD_FAILURE() << "screen never matched /" << re << "/:\n" << s;
-    return s;
-  }
-
- private:
-  std::string name_;
-};
+using testing::Shell;
+using testing::Tmux;
 
 // The instr_id on the selected (">") queue row.
 std::string Selected(const std::string& screen) {
@@ -63,7 +29,7 @@ std::string Selected(const std::string& screen) {
 }
 
 TEST(ConsoleTmux, LabelsTypedInTheConsoleAreExactlyTheOnesApplied) {
-  if (Shell("command -v tmux").empty()) GTEST_SKIP() << "tmux is not installed";
+  if (!testing::HaveTmux()) GTEST_SKIP() << "tmux is not installed";
   testing::TempDir dir;
   const std::string world = dir.file("world"), ckpt = dir.file("policy.ckpt");
   testing::MakeWorldAndCheckpoint(world, ckpt);
@@ -133,6 +99,8 @@ TEST(ConsoleTmux, LabelsTypedInTheConsoleAreExactlyTheOnesApplied) {
 
 namespace atena {
 namespace {
+
+using testing::Shell;
 
 // One keymap drives the handler, the help screen and the README: the README's table must be
 // exactly what the binary prints.
