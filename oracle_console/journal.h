@@ -96,7 +96,6 @@ class JournalDigest {
   // Drops the finished decisions Kept(wall_ms) would not keep (after a compaction wrote it).
   void Forget(uint64_t wall_ms);
 
-  uint64_t records() const { return records_; }  // records added
   uint64_t max_seq() const { return max_seq_; }
   size_t size() const { return open_.size() + finished_.size(); }  // entries held
 

@@ -24,7 +24,7 @@
 // confirmed yet, and the finished ones replay still shows or remembers as closed, one record
 // each) when the desk opens it and whenever it grows past `journal_compact_bytes` and twice what
 // the last compaction left. Its size after a compaction is at most
-//   (2 × open decisions + history + max_tombstones) × the longest record (~60 bytes + the ids),
+//   (2 × open decisions + history + max_tombstones) × the longest record (~45 bytes + the ids),
 // and between compactions at most max(journal_compact_bytes, 2 × that) plus one record.
 #pragma once
 

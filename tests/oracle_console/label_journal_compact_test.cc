@@ -270,7 +270,9 @@ TEST(LabelJournalCompact, TenThousandDecisionsStayBoundedAndNothingOpenIsLost) {
   EXPECT_GE(m.decisions, 10000);
   EXPECT_FALSE(m.unsent.empty());
   EXPECT_FALSE(m.unconfirmed.empty());
-  EXPECT_LE(LongestFrame(path), kMaxFrame);
+  const uint64_t longest = LongestFrame(path);
+  EXPECT_LE(longest, kMaxFrame);
+  RecordProperty("longest_frame_bytes", static_cast<int>(longest));
   // label_desk.h's bound: after a compaction (2 × open + history + max_tombstones) records; in
   // between, at most the larger of the threshold and twice that, plus one record.
   const uint64_t compacted_bound = (2 * r.peak_open + o.history + o.max_tombstones) * kMaxFrame;
