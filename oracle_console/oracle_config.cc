@@ -19,6 +19,7 @@ console::DeskOptions ToDeskOptions(const proto::Console& c) {
   d.journal_path = c.journal();
   d.history = static_cast<size_t>(c.history());
   d.resend_s = c.resend_s();
+  d.journal_compact_bytes = static_cast<uint64_t>(c.journal_compact_bytes());
   return d;
 }
 
