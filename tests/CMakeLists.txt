@@ -34,3 +34,9 @@ set_tests_properties(Deploy.AdaptExperimentQuick PROPERTIES TIMEOUT 600)
 add_test(NAME Deploy.AdaptExperimentBadFlags COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/adapt_experiment_bad_flags.sh
   ${PROJECT_SOURCE_DIR}/deploy/adapt-experiment.sh ${ATENA_BIN_DIR})
 set_tests_properties(Deploy.AdaptExperimentBadFlags PROPERTIES TIMEOUT 60)
+
+# deploy/console-typist.sh (issue 13, section 4): 5 episodes decided by the scripted typist reading
+# a console in tmux; skipped (77) where tmux is absent.
+add_test(NAME Deploy.ConsoleTypist COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/console_typist_check.sh
+  ${CMAKE_BINARY_DIR}/console-typist ${PROJECT_SOURCE_DIR}/deploy/console-typist.sh ${ATENA_BIN_DIR})
+set_tests_properties(Deploy.ConsoleTypist PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)

@@ -1,0 +1,176 @@
+#!/usr/bin/env bash
+# Does the console's evidence let a person decide? (issue 13, section 4.) A scripted typist reads
+# ONE interactive atena-console in a tmux session of its own — only the screen, with its ANSI
+# attributes — and types keys like a person: Enter on the selected episode, read the detail, s or
+# f, until N episodes are decided. Its rule, from what the screen shows only: success iff the
+# instruction's goal (its last sentence) contains a highlighted word (a word naming an object
+# visible at the stop). The truth is atena-eval --per-episode on the agent's predictions; the
+# report compares the typist's accuracy with the same rule on the old view (no evidence: it never
+# fires, always failure) and gives the confusion matrix and the typist's throughput.
+#   learner: --sampling all (every episode goes to a person), a label timeout longer than the run
+#   agent:   embedded world, --split val_unseen, --max-episodes N, async (the queue fills while
+#            the typist works), --predictions
+#   console: tmux -L <socket of its own>, 150x50, LANG=C.UTF-8
+# Everything runs in a DDS domain and a state dir of its own (OUT/state), so nothing meets another
+# run; processes and the tmux server are stopped on exit (also on failure or Ctrl-C).
+# Without --world/--checkpoint it makes both in OUT: atena-world with the quickstart's settings
+# and a small policy (atena-pretrain, D=32, 2 epochs: about a minute on 2 cores).
+# Usage: deploy/console-typist.sh [--episodes 200] [--out DIR] [--world DIR --checkpoint CKPT]
+#                                 [--bin DIR (default build/bin)]
+#                                 [--cpu]   (also: console CPU idle and with a 1,000-request queue)
+# Output: OUT/report.json (and printed), OUT/decisions.json, OUT/screens.txt (every detail screen
+# decided on, as text), OUT/eval.json, OUT/logs/. Exit status non-zero names the failed step.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+repo="$PWD"
+bin="$repo/build/bin"
+episodes=200 out="" world="" ckpt="" cpu=0
+die() { echo "console-typist.sh: $*" >&2; exit 1; }
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --episodes) episodes="${2:-}"; shift 2 ;;
+    --out) out="${2:-}"; shift 2 ;;
+    --world) world="${2:-}"; shift 2 ;;
+    --checkpoint) ckpt="${2:-}"; shift 2 ;;
+    --bin) bin="$(realpath "${2:-}")"; shift 2 ;;
+    --cpu) cpu=1; shift ;;
+    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+    *) die "unknown argument '$1' (see --help)" ;;
+  esac
+done
+[[ "$episodes" =~ ^[1-9][0-9]*$ ]] || die "--episodes expects a positive integer, got '$episodes'"
+{ [ -n "$world" ] && [ -z "$ckpt" ]; } || { [ -z "$world" ] && [ -n "$ckpt" ]; } &&
+  die "--world and --checkpoint go together (neither: both are made in OUT)"
+command -v tmux >/dev/null || die "tmux is not installed"
+command -v python3 >/dev/null || die "python3 is not installed"
+for b in atena-learner atena-agent atena-console atena-eval atena-world atena-pretrain; do
+  [ -x "$bin/$b" ] || die "$bin/$b is missing (cmake --build build/release --target $b)"
+done
+out="${out:-$(mktemp -d /tmp/atena-typist.XXXXXX)}"
+mkdir -p "$out/logs" "$out/state"
+out="$(realpath "$out")"
+export ATENA_STATE_DIR="$out/state"
+# A domain of its own: the pid spreads concurrent runs over 150..229.
+export ATENA_DOMAIN_ID="${ATENA_DOMAIN_ID:-$((150 + $$ % 80))}"
+sock="atena-typist-$$"
+tm() { tmux -L "$sock" "$@"; }
+declare -A PIDS=()
+stop_all() {
+  local n
+  for n in "${!PIDS[@]}"; do
+    kill -INT "${PIDS[$n]}" 2>/dev/null || true
+  done
+  for n in "${!PIDS[@]}"; do
+    for _ in $(seq 100); do kill -0 "${PIDS[$n]}" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "${PIDS[$n]}" 2>/dev/null || true
+    wait "${PIDS[$n]}" 2>/dev/null || true
+  done
+  PIDS=()
+  tm kill-server 2>/dev/null || true
+}
+trap stop_all EXIT
+trap 'exit 130' INT TERM
+step() { echo "== $*"; }
+fail() { echo "console-typist.sh: step '$1' failed${2:+: $2}" >&2; exit 1; }
+
+if [ -z "$world" ]; then
+  world="$out/world" ckpt="$out/r2r.ckpt"
+  step "world: atena-world --seed 1 (the quickstart's) into $world"
+  "$bin/atena-world" --out "$world" --seed 1 --overwrite --quiet >"$out/logs/world.log" 2>&1 ||
+    fail world "see $out/logs/world.log"
+  step "policy: atena-pretrain D=32, 2 epochs into $ckpt"
+  "$bin/atena-pretrain" --world "$world" --task r2r --epochs 2 --dim 32 --heads 2 --ffn 64 \
+    --val-episodes 100 --out "$ckpt" >"$out/pretrain.json" 2>"$out/logs/pretrain.log" ||
+    fail pretrain "see $out/logs/pretrain.log"
+fi
+world="$(realpath "$world")" ckpt="$(realpath "$ckpt")"
+[ -f "$world/R2R_val_unseen.json" ] || fail world "$world/R2R_val_unseen.json is missing"
+cfg="$repo/deploy/config/r2r.textproto"
+
+start_learner() {  # $1 tag
+  "$bin/atena-learner" --config "$cfg" --checkpoint "$ckpt" --sampling all --label-timeout 86400 --fresh \
+    --id "typist-learner" --summary "$out/learner_$1.json" >"$out/logs/learner_$1.log" 2>&1 &
+  PIDS[learner]=$!
+}
+start_console() {  # $1 tag: one interactive console, 150x50, in the tmux server of this run only
+  tm new-session -d -s typist -x 150 -y 50 \
+    "cd '$out' && env LANG=C.UTF-8 LC_ALL=C.UTF-8 TERM=screen-256color ATENA_STATE_DIR='$ATENA_STATE_DIR' \
+     ATENA_DOMAIN_ID=$ATENA_DOMAIN_ID '$bin/atena-console' --world '$world' --id typist --grace 1 \
+     --log-file '$out/logs/console_$1.log'; echo \$? > '$out/console_$1.rc'; sleep 600" ||
+    fail console "tmux new-session"
+  local pid=""
+  for _ in $(seq 100); do
+    pid="$(pgrep -P "$(tm display-message -p -t typist '#{pane_pid}')" -x atena-console || true)"
+    [ -n "$pid" ] && break
+    sleep 0.1
+  done
+  [ -n "$pid" ] || fail console "atena-console did not start (see $out/logs/console_$1.log)"
+  CONSOLE_PID=$pid
+  # Ready once the learner is seen (the screen leaves "waiting for learner").
+  for _ in $(seq 300); do
+    tm capture-pane -p -t typist | grep -q "learner: typist-learner" && return 0
+    sleep 0.1
+  done
+  tm capture-pane -p -t typist >&2
+  fail console "the console did not see the learner within 30 s"
+}
+start_agent() {  # $1 tag, $2 episodes
+  "$bin/atena-agent" --config "$cfg" --checkpoint "$ckpt" --world "$world" --split val_unseen --fresh \
+    --mode async --max-episodes "$2" --wait-learner 60 --drain-timeout 120 --id "typist-agent-$1" \
+    --predictions "$out/preds_$1.json" --summary "$out/agent_$1.json" >"$out/logs/agent_$1.log" 2>&1 &
+  PIDS[agent]=$!
+}
+
+step "learner (sampling all), console in tmux -L $sock (150x50), DDS domain $ATENA_DOMAIN_ID, state $out/state"
+start_learner run
+start_console run
+step "agent: $episodes val_unseen episodes (async); the typist reads the screen and types"
+start_agent run "$episodes"
+python3 "$repo/deploy/console_typist.py" type --socket "$sock" --target typist --episodes "$episodes" \
+  --out "$out" --timeout 180 || fail typist "see the screen above and $out/logs"
+wait "${PIDS[agent]}" || fail agent "atena-agent exited $? (see $out/logs/agent_run.log)"
+unset "PIDS[agent]"
+[ -f "$out/preds_run.json" ] || fail agent "no predictions in $out/preds_run.json"
+
+extra="$out/extra.json"
+echo '{}' >"$extra"
+if [ "$cpu" = 1 ]; then
+  # The console's CPU from /proc/<pid>/stat (utime+stime, clock ticks), per wall second over
+  # 10 s: idle (queue empty, learner up, nobody typing), then with a 1,000-request queue that
+  # nobody works on (a second agent streams 1,000 more episodes; the typist does not type).
+  cpu_share() {  # $1 pid, $2 seconds
+    local a b
+    a=$(awk '{print $14+$15}' "/proc/$1/stat") || return 1
+    sleep "$2"
+    b=$(awk '{print $14+$15}' "/proc/$1/stat") || return 1
+    python3 -c "import os; print(round(($b - $a) / os.sysconf('SC_CLK_TCK') / $2, 4))"
+  }
+  step "console CPU at idle (10 s)"
+  cpu_idle=$(cpu_share "$CONSOLE_PID" 10) || fail cpu "the console (pid $CONSOLE_PID) is gone"
+  step "console CPU with a 1,000-request queue: a second agent streams 1,000 episodes, nobody types"
+  start_agent queue 1000
+  t0=$(date +%s)
+  until tm capture-pane -p -t typist | grep -q "queue 1000 "; do
+    [ $(( $(date +%s) - t0 )) -lt 600 ] || fail cpu "the queue did not reach 1,000 within 600 s"
+    kill -0 "${PIDS[agent]}" 2>/dev/null || tm capture-pane -p -t typist | grep -q "queue 1000 " ||
+      fail cpu "the second agent exited before the queue reached 1,000 (see $out/logs/agent_queue.log)"
+    sleep 1
+  done
+  fill_s=$(( $(date +%s) - t0 ))
+  cpu_queue=$(cpu_share "$CONSOLE_PID" 10) || fail cpu "the console (pid $CONSOLE_PID) is gone"
+  rss_kb=$(awk '/^VmRSS/ {print $2}' "/proc/$CONSOLE_PID/status")
+  wait "${PIDS[agent]}" || fail cpu "the second agent exited $? (see $out/logs/agent_queue.log)"
+  unset "PIDS[agent]"
+  echo "{\"console_cpu_idle\": $cpu_idle, \"console_cpu_queue_1000\": $cpu_queue, \"queue_1000_fill_s\": $fill_s, \"console_rss_kb_queue_1000\": $rss_kb}" >"$extra"
+fi
+tm send-keys -t typist q
+for _ in $(seq 100); do [ -f "$out/console_run.rc" ] && break; sleep 0.1; done
+[ "$(cat "$out/console_run.rc" 2>/dev/null)" = 0 ] || fail console "atena-console did not quit cleanly on q"
+
+step "truth: atena-eval --per-episode"
+"$bin/atena-eval" --connectivity "$world/connectivity" --episodes "$world/R2R_val_unseen.json" \
+  --predictions "$out/preds_run.json" --per-episode >"$out/eval.json" 2>"$out/logs/eval.log" ||
+  fail eval "see $out/logs/eval.log"
+step "report: $out/report.json"
+python3 "$repo/deploy/console_typist.py" report --decisions "$out/decisions.json" --eval "$out/eval.json" \
+  --extra "$extra" --out "$out/report.json" || fail report
