@@ -67,6 +67,7 @@ stop_all() {
   done
   PIDS=()
   tm kill-server 2>/dev/null || true
+  rm -f "${TMUX_TMPDIR:-/tmp}/tmux-$(id -u)/$sock"  # the server leaves its socket file behind
 }
 trap stop_all EXIT
 trap 'exit 130' INT TERM
