@@ -16,7 +16,8 @@
 # Without --world/--checkpoint it makes both in OUT: atena-world with the quickstart's settings
 # and a small policy (atena-pretrain, D=32, 2 epochs: about a minute on 2 cores).
 # Usage: deploy/console-typist.sh [--episodes 200] [--out DIR] [--world DIR --checkpoint CKPT]
-#                                 [--bin DIR (default build/bin)]
+#                                 [--bin DIR (default build/bin)] [--split val_unseen|val_seen|train]
+#   --split val_seen/train: where the rule may be calibrated (never from val_unseen's results)
 #                                 [--cpu]   (also: console CPU idle and with a 1,000-request queue)
 # Output: OUT/report.json (and printed), OUT/decisions.json, OUT/screens.txt (every detail screen
 # decided on, as text), OUT/eval.json, OUT/logs/. Exit status non-zero names the failed step.
@@ -24,7 +25,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 repo="$PWD"
 bin="$repo/build/bin"
-episodes=200 out="" world="" ckpt="" cpu=0
+episodes=200 out="" world="" ckpt="" cpu=0 split=val_unseen
 die() { echo "console-typist.sh: $*" >&2; exit 1; }
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -33,11 +34,13 @@ while [ $# -gt 0 ]; do
     --world) world="${2:-}"; shift 2 ;;
     --checkpoint) ckpt="${2:-}"; shift 2 ;;
     --bin) bin="$(realpath "${2:-}")"; shift 2 ;;
+    --split) split="${2:-}"; shift 2 ;;
     --cpu) cpu=1; shift ;;
-    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
 done
+case "$split" in val_unseen|val_seen|train) ;; *) die "--split expects val_unseen, val_seen or train, got '$split'" ;; esac
 [[ "$episodes" =~ ^[1-9][0-9]*$ ]] || die "--episodes expects a positive integer, got '$episodes'"
 { [ -n "$world" ] && [ -z "$ckpt" ]; } || { [ -z "$world" ] && [ -n "$ckpt" ]; } &&
   die "--world and --checkpoint go together (neither: both are made in OUT)"
@@ -85,7 +88,7 @@ if [ -z "$world" ]; then
     fail pretrain "see $out/logs/pretrain.log"
 fi
 world="$(realpath "$world")" ckpt="$(realpath "$ckpt")"
-[ -f "$world/R2R_val_unseen.json" ] || fail world "$world/R2R_val_unseen.json is missing"
+[ -f "$world/R2R_$split.json" ] || fail world "$world/R2R_$split.json is missing"
 cfg="$repo/deploy/config/r2r.textproto"
 
 start_learner() {  # $1 tag
@@ -96,7 +99,7 @@ start_learner() {  # $1 tag
 start_console() {  # $1 tag: one interactive console, 150x50, in the tmux server of this run only
   tm new-session -d -s typist -x 150 -y 50 \
     "cd '$out' && env LANG=C.UTF-8 LC_ALL=C.UTF-8 TERM=screen-256color ATENA_STATE_DIR='$ATENA_STATE_DIR' \
-     ATENA_DOMAIN_ID=$ATENA_DOMAIN_ID '$bin/atena-console' --world '$world' --id typist --grace 1 \
+     ATENA_DOMAIN_ID=$ATENA_DOMAIN_ID '$bin/atena-console' --world '$world' --split $split --id typist --grace 1 \
      --log-file '$out/logs/console_$1.log'; echo \$? > '$out/console_$1.rc'; sleep 600" ||
     fail console "tmux new-session"
   local pid=""
@@ -116,7 +119,7 @@ start_console() {  # $1 tag: one interactive console, 150x50, in the tmux server
   fail console "the console did not see the learner within 30 s"
 }
 start_agent() {  # $1 tag, $2 episodes
-  "$bin/atena-agent" --config "$cfg" --checkpoint "$ckpt" --world "$world" --split val_unseen --fresh \
+  "$bin/atena-agent" --config "$cfg" --checkpoint "$ckpt" --world "$world" --split "$split" --fresh \
     --mode async --max-episodes "$2" --wait-learner 60 --drain-timeout 120 --id "typist-agent-$1" \
     --predictions "$out/preds_$1.json" --summary "$out/agent_$1.json" >"$out/logs/agent_$1.log" 2>&1 &
   PIDS[agent]=$!
@@ -125,7 +128,7 @@ start_agent() {  # $1 tag, $2 episodes
 step "learner (sampling all), console in tmux -L $sock (150x50), DDS domain $ATENA_DOMAIN_ID, state $out/state"
 start_learner run
 start_console run
-step "agent: $episodes val_unseen episodes (async); the typist reads the screen and types"
+step "agent: $episodes $split episodes (async); the typist reads the screen and types"
 start_agent run "$episodes"
 python3 "$repo/deploy/console_typist.py" type --socket "$sock" --target typist --episodes "$episodes" \
   --out "$out" --timeout 180 || fail typist "see the screen above and $out/logs"
@@ -134,7 +137,7 @@ unset "PIDS[agent]"
 [ -f "$out/preds_run.json" ] || fail agent "no predictions in $out/preds_run.json"
 
 extra="$out/extra.json"
-echo '{}' >"$extra"
+echo "{\"split\": \"$split\"}" >"$extra"
 if [ "$cpu" = 1 ]; then
   # The console's CPU from /proc/<pid>/stat (utime+stime, clock ticks), per wall second over
   # 10 s: idle (queue empty, learner up, nobody typing), then with a 1,000-request queue that
@@ -162,14 +165,14 @@ if [ "$cpu" = 1 ]; then
   rss_kb=$(awk '/^VmRSS/ {print $2}' "/proc/$CONSOLE_PID/status")
   wait "${PIDS[agent]}" || fail cpu "the second agent exited $? (see $out/logs/agent_queue.log)"
   unset "PIDS[agent]"
-  echo "{\"console_cpu_idle\": $cpu_idle, \"console_cpu_queue_1000\": $cpu_queue, \"queue_1000_fill_s\": $fill_s, \"console_rss_kb_queue_1000\": $rss_kb}" >"$extra"
+  echo "{\"split\": \"$split\", \"console_cpu_idle\": $cpu_idle, \"console_cpu_queue_1000\": $cpu_queue, \"queue_1000_fill_s\": $fill_s, \"console_rss_kb_queue_1000\": $rss_kb}" >"$extra"
 fi
 tm send-keys -t typist q
 for _ in $(seq 100); do [ -f "$out/console_run.rc" ] && break; sleep 0.1; done
 [ "$(cat "$out/console_run.rc" 2>/dev/null)" = 0 ] || fail console "atena-console did not quit cleanly on q"
 
 step "truth: atena-eval --per-episode"
-"$bin/atena-eval" --connectivity "$world/connectivity" --episodes "$world/R2R_val_unseen.json" \
+"$bin/atena-eval" --connectivity "$world/connectivity" --episodes "$world/R2R_$split.json" \
   --predictions "$out/preds_run.json" --per-episode >"$out/eval.json" 2>"$out/logs/eval.log" ||
   fail eval "see $out/logs/eval.log"
 step "report: $out/report.json"
