@@ -19,13 +19,16 @@
 #                                 [--bin DIR (default build/bin)] [--split val_unseen|val_seen|train]
 #   --split val_seen/train: where the rule may be calibrated (never from val_unseen's results)
 #                                 [--cpu]   (also: console CPU idle and with a 1,000-request queue)
+#                                 [--latency K]  (a sync agent, K+1 requests answered at once: key
+#                                                 to the next request on the screen, p50/p99; an
+#                                                 upper bound of publication-to-screen)
 # Output: OUT/report.json (and printed), OUT/decisions.json, OUT/screens.txt (every detail screen
 # decided on, as text), OUT/eval.json, OUT/logs/. Exit status non-zero names the failed step.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repo="$PWD"
 bin="$repo/build/bin"
-episodes=200 out="" world="" ckpt="" cpu=0 split=val_unseen
+episodes=200 out="" world="" ckpt="" cpu=0 split=val_unseen latency=0
 die() { echo "console-typist.sh: $*" >&2; exit 1; }
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -36,12 +39,14 @@ while [ $# -gt 0 ]; do
     --bin) bin="$(realpath "${2:-}")"; shift 2 ;;
     --split) split="${2:-}"; shift 2 ;;
     --cpu) cpu=1; shift ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    --latency) latency="${2:-}"; shift 2 ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
 done
 case "$split" in val_unseen|val_seen|train) ;; *) die "--split expects val_unseen, val_seen or train, got '$split'" ;; esac
 [[ "$episodes" =~ ^[1-9][0-9]*$ ]] || die "--episodes expects a positive integer, got '$episodes'"
+[[ "$latency" =~ ^[0-9]+$ ]] || die "--latency expects a count, got '$latency'"
 { [ -n "$world" ] && [ -z "$ckpt" ]; } || { [ -z "$world" ] && [ -n "$ckpt" ]; } &&
   die "--world and --checkpoint go together (neither: both are made in OUT)"
 command -v tmux >/dev/null || die "tmux is not installed"
@@ -99,7 +104,7 @@ start_learner() {  # $1 tag
 start_console() {  # $1 tag: one interactive console, 150x50, in the tmux server of this run only
   tm new-session -d -s typist -x 150 -y 50 \
     "cd '$out' && env LANG=C.UTF-8 LC_ALL=C.UTF-8 TERM=screen-256color ATENA_STATE_DIR='$ATENA_STATE_DIR' \
-     ATENA_DOMAIN_ID=$ATENA_DOMAIN_ID '$bin/atena-console' --world '$world' --split $split --id typist --grace 1 \
+     ATENA_DOMAIN_ID=$ATENA_DOMAIN_ID '$bin/atena-console' --world '$world' --split $split --id typist --grace 0 \
      --log-file '$out/logs/console_$1.log'; echo \$? > '$out/console_$1.rc'; sleep 600" ||
     fail console "tmux new-session"
   local pid=""
@@ -118,9 +123,9 @@ start_console() {  # $1 tag: one interactive console, 150x50, in the tmux server
   tm capture-pane -p -t typist >&2
   fail console "the console did not see the learner within 30 s"
 }
-start_agent() {  # $1 tag, $2 episodes
+start_agent() {  # $1 tag, $2 episodes, $3 mode (default async)
   "$bin/atena-agent" --config "$cfg" --checkpoint "$ckpt" --world "$world" --split "$split" --fresh \
-    --mode async --max-episodes "$2" --wait-learner 60 --drain-timeout 120 --id "typist-agent-$1" \
+    --mode "${3:-async}" --sync-timeout 30 --max-episodes "$2" --wait-learner 60 --drain-timeout 120 --id "ta-$1" \
     --predictions "$out/preds_$1.json" --summary "$out/agent_$1.json" >"$out/logs/agent_$1.log" 2>&1 &
   PIDS[agent]=$!
 }
@@ -138,6 +143,21 @@ unset "PIDS[agent]"
 
 extra="$out/extra.json"
 echo "{\"split\": \"$split\"}" >"$extra"
+merge_extra() {  # $1 JSON object: merged into $extra
+  python3 -c 'import json,sys; e=json.load(open(sys.argv[1])); e.update(json.loads(sys.argv[2])); json.dump(e, open(sys.argv[1], "w"))' "$extra" "$1"
+}
+if [ "$latency" -gt 0 ]; then
+  # The learner publishes a LabelRequest with requested_unix_ms, but neither it nor the console
+  # logs it, so publication is not observable here. A sync agent's next request follows our
+  # label's update: key-to-next-request bounds publication-to-screen from above.
+  step "latency: a sync agent, $((latency + 1)) requests answered at once; key to the next request on the screen"
+  start_agent lat "$((latency + 1))" sync
+  python3 "$repo/deploy/console_typist.py" appear --socket "$sock" --target typist --agent ta-lat \
+    --count "$((latency + 1))" >"$out/latency_ms.txt" || fail latency "see $out/logs/agent_lat.log"
+  wait "${PIDS[agent]}" || fail latency "atena-agent exited $? (see $out/logs/agent_lat.log)"
+  unset "PIDS[agent]"
+  merge_extra "$(python3 -c 'import json,sys; x=sorted(float(l) for l in open(sys.argv[1])); q=lambda p: x[min(len(x)-1, round(p*(len(x)-1)))]; print(json.dumps(dict(key_to_next_request_ms_p50=q(0.5), key_to_next_request_ms_p99=q(0.99), key_to_next_request_ms_max=x[-1], key_to_next_request_samples=len(x))))' "$out/latency_ms.txt")"
+fi
 if [ "$cpu" = 1 ]; then
   # The console's CPU from /proc/<pid>/stat (utime+stime, clock ticks), per wall second over
   # 10 s: idle (queue empty, learner up, nobody typing), then with a 1,000-request queue that
@@ -165,8 +185,13 @@ if [ "$cpu" = 1 ]; then
   rss_kb=$(awk '/^VmRSS/ {print $2}' "/proc/$CONSOLE_PID/status")
   wait "${PIDS[agent]}" || fail cpu "the second agent exited $? (see $out/logs/agent_queue.log)"
   unset "PIDS[agent]"
-  echo "{\"split\": \"$split\", \"console_cpu_idle\": $cpu_idle, \"console_cpu_queue_1000\": $cpu_queue, \"queue_1000_fill_s\": $fill_s, \"console_rss_kb_queue_1000\": $rss_kb}" >"$extra"
+  merge_extra "{\"console_cpu_idle\": $cpu_idle, \"console_cpu_queue_1000\": $cpu_queue, \"queue_1000_fill_s\": $fill_s, \"console_rss_kb_queue_1000\": $rss_kb}"
 fi
+# q asks first while a decision is unconfirmed (the latency runs answer theirs): wait them out.
+for _ in $(seq 300); do
+  tm capture-pane -p -t typist | grep -q "pending 0 | waiting 0 " && break
+  sleep 0.1
+done
 tm send-keys -t typist q
 for _ in $(seq 100); do [ -f "$out/console_run.rc" ] && break; sleep 0.1; done
 [ "$(cat "$out/console_run.rc" 2>/dev/null)" = 0 ] || fail console "atena-console did not quit cleanly on q"

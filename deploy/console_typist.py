@@ -235,6 +235,38 @@ def cmd_type(a):
     return 0
 
 
+def cmd_appear(a):
+    """Answers (f, at once) the next `a.count` requests of agent `a.agent`, a sync agent: its next
+    episode, hence its next request, follows only the update our label caused. Prints, per
+    request after the first, the ms from our key to the next request's first capture: label to
+    the learner, update, weights to the agent, one episode (~1 ms), trajectory to the learner,
+    LabelRequest to the console, drawn. An upper bound of publication-to-screen."""
+    tmux = Tmux(a.socket, a.target)
+    answered, last_key = set(), None
+    while len(answered) < a.count:
+        end = time.monotonic() + a.timeout
+        row = None
+        while row is None:
+            for t in tmux.capture().text[1:]:
+                parts = t[1:].split()
+                if len(parts) >= 2 and parts[1] == a.agent and parts[0] not in answered:
+                    row = parts[0]
+                    break
+            if row is None:
+                if time.monotonic() > end:
+                    print(f"appear: no new request of {a.agent} on the screen within {a.timeout} s", file=sys.stderr)
+                    return 1
+                time.sleep(0.002)
+        seen = time.monotonic()
+        if last_key is not None:
+            print(round(1000 * (seen - last_key), 1), flush=True)
+        # The request is the only row (the queue was empty): selected, s/f act on it from the queue.
+        tmux.keys("f")
+        last_key = time.monotonic()
+        answered.add(row)
+    return 0
+
+
 def pct(xs, q):
     xs = sorted(xs)
     return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))] if xs else None
@@ -294,13 +326,19 @@ def main():
     t.add_argument("--episodes", type=int, required=True)
     t.add_argument("--out", required=True)
     t.add_argument("--timeout", type=float, default=120)
+    ap = sub.add_parser("appear")
+    ap.add_argument("--socket", required=True)
+    ap.add_argument("--target", required=True)
+    ap.add_argument("--agent", required=True)
+    ap.add_argument("--count", type=int, required=True)
+    ap.add_argument("--timeout", type=float, default=30)
     r = sub.add_parser("report")
     r.add_argument("--decisions", required=True)
     r.add_argument("--eval", required=True)
     r.add_argument("--out", required=True)
     r.add_argument("--extra", default="")
     a = p.parse_args()
-    return cmd_type(a) if a.cmd == "type" else cmd_report(a)
+    return dict(type=cmd_type, appear=cmd_appear, report=cmd_report)[a.cmd](a)
 
 
 if __name__ == "__main__":
