@@ -96,9 +96,10 @@ class Screen:
         m = DETAIL_HEAD.match(self.text[0])
         if not m:
             return None
-        text, marks = "", []
+        text, marks, complete = "", [], False
         for row, t in zip(self.rows[1:], self.text[1:]):
             if t.startswith(" confidence per step:"):
+                complete = True
                 break
             # Wrapped lines start at column 1; the wrap dropped the space at the break.
             cells = row[1:]
@@ -110,6 +111,10 @@ class Screen:
             for c in cells:
                 text += c.ch
                 marks.append(c.bold and c.under)
+        # A frame captured while ncurses was still writing it can hold the new header above the
+        # old queue rows: without the row after the instruction it is not a detail view yet.
+        if not complete:
+            return None
         return m.group(1), text, marks
 
     def selected(self):
@@ -158,17 +163,30 @@ class Tmux:
                              check=True, capture_output=True, text=True).stdout
         return Screen(out.rstrip("\n"))
 
+    def stable(self):
+        """A frame read twice alike."""
+        prev = self.capture()
+        while True:
+            s = self.capture()
+            if s.raw == prev.raw:
+                return s
+            prev = s
+
     def keys(self, *k):
         subprocess.run(self.base + ["send-keys", "-t", self.target] + list(k), check=True)
 
 
 def wait_for(tmux, pred, timeout):
+    """The first frame for which pred holds, read twice alike (a person does not read a screen
+    while it is being drawn)."""
     end = time.monotonic() + timeout
+    prev = None
     while True:
         s = tmux.capture()
         v = pred(s)
-        if v:
+        if v and prev is not None and prev.raw == s.raw:
             return s, v
+        prev = s if v else None
         if time.monotonic() > end:
             return s, None
         time.sleep(0.02)
@@ -187,7 +205,7 @@ def cmd_type(a):
             print(f"typist: no new episode on the screen for {a.timeout:.0f} s after "
                   f"{len(decisions)} decisions", file=sys.stderr)
             return 1
-        s = tmux.capture()
+        s = tmux.stable()
         sel = s.selected()
         if sel is None:
             if s.detail():  # a detail left open (should not happen): back to the queue
