@@ -10,7 +10,8 @@
 #   learner: --sampling all (every episode goes to a person), a label timeout longer than the run
 #   agent:   embedded world, --split val_unseen, --max-episodes N, async (the queue fills while
 #            the typist works), --predictions
-#   console: tmux -L <socket of its own>, 150x50, LANG=C.UTF-8
+#   console: tmux -L <socket of its own>, 150x50, LANG=C.UTF-8, --grace 0 (the typist never
+#            undoes; its labels leave at once, which the latency round trip needs)
 # Everything runs in a DDS domain and a state dir of its own (OUT/state), so nothing meets another
 # run; processes and the tmux server are stopped on exit (also on failure or Ctrl-C).
 # Without --world/--checkpoint it makes both in OUT: atena-world with the quickstart's settings
@@ -40,7 +41,7 @@ while [ $# -gt 0 ]; do
     --split) split="${2:-}"; shift 2 ;;
     --cpu) cpu=1; shift ;;
     --latency) latency="${2:-}"; shift 2 ;;
-    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,28p' "$0"; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
 done
