@@ -41,7 +41,7 @@ while [ $# -gt 0 ]; do
     --split) split="${2:-}"; shift 2 ;;
     --cpu) cpu=1; shift ;;
     --latency) latency="${2:-}"; shift 2 ;;
-    -h|--help) sed -n '2,28p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
 done
