@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 bad=0
 say() { echo "check-layout: $*"; bad=1; }
 
-allowed="CMakeLists.txt CMakePresets.json README.md agent common deploy idl learner oracle_console tests"
+allowed="CMakeLists.txt CMakePresets.json README.md agent common deploy docs idl learner oracle_console tests"
 for entry in $(git ls-files | cut -d/ -f1 | sort -u); do
   case "$entry" in .*) continue ;; esac
   [[ " $allowed " == *" $entry "* ]] || say "top-level '$entry' is not in the design's layout"
