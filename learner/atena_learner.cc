@@ -17,9 +17,11 @@
 #include "common/config/config_flags.h"
 #include "common/config/convert.h"
 #include "common/config/state_dir.h"
+#include "common/core/hash.h"
 #include "common/core/json_file.h"
 #include "common/dds/dds_channel.h"
 #include "common/nav/experiment.h"
+#include "common/nav/oracle.h"
 #include "learner/learner_config.h"
 #include "learner/learner_service.h"
 #include "learner/learner_state.h"
@@ -56,7 +58,16 @@ const FlagTable kLearnerFlags = atena::config::Concat(
       {"--snapshot-every", "learner.snapshot_every",
        "Snapshot (and compact the log) after this many records"},
       {"--fresh", "learner.fresh",
-       "Start from the checkpoint; an existing journal is moved to <journal-dir>.previous"}},
+       "Start from the checkpoint; an existing journal is moved to <journal-dir>.previous"},
+      {"--gold-rate", "learner.gold_rate",
+       "Share of episodes scored against the truth (gold checks; needs the data flags)"},
+      {"--labeler-filter", "learner.labeler_filter",
+       "Labels of a labeler below the gold-accuracy threshold"},
+      {"--labeler-min-gold-accuracy", "learner.labeler_min_gold_accuracy",
+       "Gold accuracy below which a labeler is filtered"},
+      {"--labeler-min-gold-checks", "learner.labeler_min_gold_checks",
+       "Gold checks before a labeler is judged"}},
+     atena::config::DataFlagRows(),
      atena::config::DdsFlagRows(),
      atena::config::LogFlagRows()});
 
@@ -80,6 +91,22 @@ int main(int argc, char** argv) {
     atena::config::ApplyRecipe(given, &ac, &sc);
   }
   atena::LearnerOptions lo = atena::ToLearnerOptions(lc);
+  // Gold checks know the answer only with the dataset (the same success rule as atena-eval's).
+  std::optional<atena::Dataset> gold_data;
+  std::optional<atena::ScriptedOracle> gold_oracle;
+  if (lo.gold_rate > 0 && !flags.print_config()) {
+    if (cfg->data().world().empty() && cfg->data().connectivity().empty())
+      return Fail(atena::Status::InvalidArgument(
+          "--gold-rate > 0 needs the dataset: give --world DIR, or --connectivity with --train/--val (and "
+          "--bbox for REVERIE)"));
+    auto ds = atena::config::LoadData(cfg->data());
+    if (!ds.ok()) return Fail(ds.status().WithContext("--gold-rate"));
+    gold_data = std::move(ds).value();
+    gold_oracle.emplace(&gold_data->graphs, gold_data->split(cfg->data().split()), gold_data->objects_or_null(),
+                        atena::OracleConfig{});
+    lo.gold_truth = [o = &*gold_oracle](const atena::Trajectory& t) { return o->Truth(t); };
+    lo.gold_seed = atena::SplitMix64(cfg->seed() ^ 0x60'1dULL);
+  }
   if (lc.durable())
     lo.journal_dir =
         atena::config::PathOrDefault(lc.journal_dir(), cfg->state_dir(), "learner-" + lo.learner_id);
@@ -203,7 +230,25 @@ int main(int argc, char** argv) {
                      {"adapt_ms_mean", s.received ? s.adapt_ms_total / static_cast<double>(s.received) : 0.0},
                      {"human_share", s.human_share()},
                      {"rollbacks", s.rollbacks},
-                     {"self_gated", s.self_gated}};
+                     {"self_gated", s.self_gated},
+                     {"gold_episodes", s.gold_episodes},
+                     {"gold_requested", s.gold_requested},
+                     {"gold_answered", s.gold_answered},
+                     {"gold_timeouts", s.gold_timeouts},
+                     {"gold_unknown", s.gold_unknown},
+                     {"labels_dropped", s.labels_dropped}};
+  {
+    nlohmann::json per = nlohmann::json::object();
+    for (const auto& [id, ls] : (*learner)->labelers())
+      per[id] = {{"gold_checked", ls.gold_checked},
+                 {"gold_correct", ls.gold_correct},
+                 {"gold_accuracy", ls.gold_checked ? nlohmann::json(ls.gold_accuracy()) : nlohmann::json()},
+                 {"labels_received", ls.received},
+                 {"labels_applied", ls.applied},
+                 {"labels_dropped", ls.dropped},
+                 {"filtered", lc.labeler_filter() != atena::proto::Learner::OFF && ls.below}};
+    out["labelers"] = per;
+  }
   if (const atena::LearnerCore* shared = (*learner)->model(atena::kSharedModelId)) {
     out["version"] = shared->version();
     if (!state_file.empty()) {

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cstring>
 #include <set>
 
@@ -40,6 +41,12 @@ uint64_t Fingerprint(const model::Policy<float>& base, const adapt::AdaptConfig&
        std::to_string(a.fstta_slow_episodes) + "|" + adapt::SamplingName(s.kind) + "|" +
        std::to_string(s.total_episodes) + "|" + std::to_string(s.seed) + "|" +
        std::to_string(o.model_per_agent) + "|" + std::to_string(o.timeout_to_self);
+  // Gold checks and the labeler filter decide what a replayed label does: only when on, so that
+  // journals made without them stay valid.
+  if (o.gold_rate != 0 || o.labeler_filter != LabelerFilter::kOff)
+    k += "|gold " + std::to_string(o.gold_rate) + "|" + std::to_string(o.gold_seed) + "|" +
+         std::to_string(static_cast<int>(o.labeler_filter)) + "|" + std::to_string(o.labeler_min_gold_accuracy) +
+         "|" + std::to_string(o.labeler_min_gold_checks);
   uint64_t h = Checksum64(k.data(), k.size());
   auto add = [&h](const model::ParamSet<float>& ps) {
     for (int i = 0; i < ps.size(); ++i) {
@@ -105,6 +112,13 @@ Status ValidateLearnerOptions(const LearnerOptions& o) {
   if (o.exit_after < 0) return Status::InvalidArgument("exit-after must be >= 0");
   if (o.snapshot_every < 1) return Status::InvalidArgument("snapshot interval must be >= 1 record");
   if (o.remember_episodes < 1) return Status::InvalidArgument("remembered episodes must be >= 1");
+  if (!(o.gold_rate >= 0 && o.gold_rate <= 1)) return Status::InvalidArgument("gold rate must be in [0, 1]");
+  if (o.gold_rate > 0 && !o.gold_truth)
+    return Status::InvalidArgument("gold rate > 0 needs the dataset's ground truth (--world or real data)");
+  if (!(o.labeler_min_gold_accuracy >= 0 && o.labeler_min_gold_accuracy <= 1))
+    return Status::InvalidArgument("labeler minimum gold accuracy must be in [0, 1]");
+  if (o.labeler_min_gold_checks < 1) return Status::InvalidArgument("labeler minimum gold checks must be >= 1");
+  if (o.labelers_listed < 0) return Status::InvalidArgument("labelers listed must be >= 0");
   return Status::Ok();
 }
 
@@ -223,6 +237,11 @@ const LearnerCore* LearnerService::model(const std::string& model_id) const {
   return it == models_.end() ? nullptr : it->second.core.get();
 }
 
+std::map<std::string, LabelerStats> LearnerService::labelers() const {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  return labelers_;
+}
+
 LearnerStats LearnerService::stats() const {
   std::lock_guard<std::mutex> lock(stats_mu_);
   return stats_;
@@ -257,9 +276,9 @@ void LearnerService::PublishChanged() {
 }
 
 void LearnerService::Finish(Model* m, const std::string& model_id, const TrajectoryMsg& t,
-                            std::optional<bool> label, AckRoute route) {
+                            std::optional<bool> label, AckRoute route, double human_lr_scale) {
   const auto t0 = Clock::now();
-  const adapt::UpdateResult r = m->core->Apply(t.traj, label);
+  const adapt::UpdateResult r = m->core->Apply(t.traj, label, human_lr_scale);
   if ((r.updated || r.rolled_back) && !replaying_) m->dirty = true;  // published once per batch
   if (r.rolled_back && !replaying_) {
     const GuardState& g = m->core->guard();
@@ -316,7 +335,8 @@ void LearnerService::Remember(const Key& key, Done d) {
 bool LearnerService::AckIfKnown(const TrajectoryMsg& t) {
   const Key key{t.agent_id, t.episode_uid};
   bool known = false;
-  if (auto p = pending_.find(key); p != pending_.end()) {
+  // A self-routed gold episode is done (adapted on); its open request is not the agent's business.
+  if (auto p = pending_.find(key); p != pending_.end() && !p->second.score_only) {
     auto m = models_.find(p->second.model_id);
     Acknowledge(t, p->second.model_id, m == models_.end() ? 0 : m->second.core->version(), false,
                 AckRoute::kHuman, true, true);
@@ -403,20 +423,37 @@ void LearnerService::ProcessTrajectory(TrajectoryMsg&& t) {
   Model* m = *mr;
   const std::string model_id = ModelIdFor(t.agent_id);
   const int index = m->seen++;
+  bool truth = false;
+  const bool gold = DrawGold(t, &truth);
   if (!m->core->WantsHuman(t.traj, index)) {
     {
       std::lock_guard<std::mutex> lock(stats_mu_);
       ++stats_.self_labeled;
+      if (gold) ++stats_.gold_episodes, ++stats_.gold_requested;
     }
     Finish(m, model_id, t, std::nullopt, AckRoute::kSelf);
+    if (!gold) return;
+    // Also asked of people, exactly as a human-routed episode is: a console cannot tell.
+    Pending& g = pending_[Key{t.agent_id, t.episode_uid}];
+    g.slot = AcquireSlot();
+    g.model_id = model_id;
+    g.deadline = Clock::now() + Seconds(options_.label_timeout_s);
+    g.gold = true;
+    g.truth = truth;
+    g.score_only = true;
+    g.traj = std::move(t);
+    if (!replaying_) PublishRequest(g);
     return;
   }
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
     ++stats_.human_requested;
+    if (gold) ++stats_.gold_episodes;
   }
   Key key{t.agent_id, t.episode_uid};
   Pending& p = pending_[key];
+  p.gold = gold;
+  p.truth = truth;
   p.slot = AcquireSlot();
   p.model_id = model_id;
   p.deadline = Clock::now() + Seconds(options_.label_timeout_s);
@@ -424,6 +461,53 @@ void LearnerService::ProcessTrajectory(TrajectoryMsg&& t) {
   if (replaying_) return;
   Acknowledge(p.traj, model_id, m->core->version(), false, AckRoute::kHuman, true);
   PublishRequest(p);
+}
+
+bool LearnerService::DrawGold(const TrajectoryMsg& t, bool* truth) {
+  if (options_.gold_rate <= 0) return false;
+  const uint64_t h = SplitMix64(options_.gold_seed ^ Fnv1a64(t.agent_id) ^ SplitMix64(t.episode_uid + 0x9e37));
+  if (UnitFromBits(h) >= options_.gold_rate) return false;
+  Result<bool> r = options_.gold_truth(t.traj);
+  if (!r.ok()) {
+    if (!replaying_ && !gold_unknown_logged_) {
+      gold_unknown_logged_ = true;
+      spdlog::debug("learner: episode {} cannot be a gold check: {} (further ones are only counted)",
+                    t.traj.instr_id, r.message());
+    }
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    ++stats_.gold_unknown;
+    return false;
+  }
+  *truth = *r;
+  return true;
+}
+
+bool LearnerService::Filtered(const LabelerStats& ls) const {
+  return options_.labeler_filter != LabelerFilter::kOff && ls.below;
+}
+
+double LearnerService::HumanLrScale(const LabelerStats& ls) const {
+  if (options_.labeler_filter != LabelerFilter::kWeight || !ls.below) return 1.0;
+  return std::clamp((ls.gold_accuracy() - 0.5) / 0.5, 0.0, 1.0);
+}
+
+void LearnerService::ScoreGold(LabelerStats* ls, const std::string& labeler_id, bool success, bool truth) {
+  ++ls->gold_checked;
+  if (success == truth) ++ls->gold_correct;
+  const bool below = ls->gold_checked >= options_.labeler_min_gold_checks &&
+                     ls->gold_accuracy() < options_.labeler_min_gold_accuracy;
+  if (below == ls->below) return;
+  ls->below = below;
+  if (replaying_) return;
+  const char* action = options_.labeler_filter == LabelerFilter::kOff      ? "filter off: labels still applied"
+                       : options_.labeler_filter == LabelerFilter::kWeight ? "its labels are weighted down"
+                                                                           : "its labels are dropped";
+  if (below)
+    spdlog::warn("learner: labeler {} gold accuracy {:.3f} after {} checks is below {:.2f}: {}", labeler_id,
+                 ls->gold_accuracy(), ls->gold_checked, options_.labeler_min_gold_accuracy, action);
+  else
+    spdlog::info("learner: labeler {} gold accuracy {:.3f} after {} checks is back at or above {:.2f}",
+                 labeler_id, ls->gold_accuracy(), ls->gold_checked, options_.labeler_min_gold_accuracy);
 }
 
 void LearnerService::PublishRequest(const Pending& p) {
@@ -472,18 +556,55 @@ void LearnerService::SendLabelAck(const LabelMsg& l, LabelOutcome outcome) {
 
 void LearnerService::ProcessLabel(const LabelMsg& l) {
   auto it = pending_.find(Key{l.agent_id, l.episode_uid});
+  if (it->second.refused.count(l.labeler_id)) {  // its resend: answered the same, counted nothing
+    SendLabelAck(l, LabelOutcome::kRejected);
+    return;
+  }
+  double lr_scale = 1.0;
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    LabelerStats& ls = labelers_[l.labeler_id];
+    ++ls.received;
+    ls.last_active = ++labeler_clock_;
+    // Judged on its record before this label: the truth of this episode decides nothing about it.
+    const bool drop = options_.labeler_filter == LabelerFilter::kDrop && ls.below && !it->second.score_only;
+    lr_scale = HumanLrScale(ls);
+    if (it->second.gold) ScoreGold(&ls, l.labeler_id, l.success, it->second.truth);
+    if (drop) {
+      ++ls.dropped;
+      ++stats_.labels_dropped;
+      it->second.refused.insert(l.labeler_id);
+    } else if (!it->second.score_only) {
+      ++ls.applied;
+    }
+    if (drop) {
+      if (!replaying_)
+        spdlog::info("learner: label from {} for {} episode {} dropped (gold accuracy {:.3f} below {:.2f}); "
+                     "the episode waits for another labeler",
+                     l.labeler_id, l.agent_id, l.episode_uid, ls.gold_accuracy(),
+                     options_.labeler_min_gold_accuracy);
+    }
+  }
+  if (it->second.refused.count(l.labeler_id)) {
+    SendLabelAck(l, LabelOutcome::kRejected);
+    return;
+  }
   Pending p = std::move(it->second);
   pending_.erase(it);
   CloseRequest(p.slot, l.agent_id, l.episode_uid, l.labeler_id);  // consoles drop it from their queues
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
-    ++stats_.human_answered;
+    ++(p.score_only ? stats_.gold_answered : stats_.human_answered);
   }
   if (!replaying_)
     spdlog::info("learner: label {} for {} ({} episode {}) from {}", l.success ? "success" : "failure",
                  p.traj.traj.instr_id, l.agent_id, l.episode_uid, l.labeler_id);
+  if (p.score_only) {  // adapted on already when it was routed: the answer was only scored
+    SendLabelAck(l, LabelOutcome::kApplied);
+    return;
+  }
   auto mr = ModelFor(p.traj.agent_id);
-  if (mr.ok()) Finish(*mr, p.model_id, p.traj, l.success, AckRoute::kHuman);
+  if (mr.ok()) Finish(*mr, p.model_id, p.traj, l.success, AckRoute::kHuman, lr_scale);
   SendLabelAck(l, LabelOutcome::kApplied);
 }
 
@@ -524,6 +645,11 @@ void LearnerService::ProcessTimeout(const Key& key) {
   Pending p = std::move(it->second);
   pending_.erase(it);
   CloseRequest(p.slot, p.traj.agent_id, p.traj.episode_uid, "timeout");
+  if (p.score_only) {  // nobody answered a gold check: nothing to score, the episode was done
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    ++stats_.gold_timeouts;
+    return;
+  }
   auto mr = ModelFor(p.traj.agent_id);
   if (!mr.ok()) return;
   if (!replaying_)
@@ -574,10 +700,31 @@ void LearnerService::HandlePeer(const StatusMsg& s) {
   ++stats_.weights_republished;
 }
 
+namespace {
+// The most recently active labelers' gold record (labeler/<id>/...), bounded so that a Status
+// stays small however many people have labelled. gold_accuracy only once there is a check.
+StatusCounters WithLabelers(StatusCounters c, const std::map<std::string, LabelerStats>& labelers, int listed,
+                            bool filter_on) {
+  std::vector<std::pair<uint64_t, const std::string*>> recent;
+  for (const auto& [id, ls] : labelers) recent.emplace_back(ls.last_active, &id);
+  std::sort(recent.begin(), recent.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  if (static_cast<int>(recent.size()) > listed) recent.resize(listed);
+  for (const auto& [unused, id] : recent) {
+    const LabelerStats& ls = labelers.at(*id);
+    const std::string k = "labeler/" + *id + "/";
+    c.emplace_back(k + "gold_checked", static_cast<double>(ls.gold_checked));
+    if (ls.gold_checked > 0) c.emplace_back(k + "gold_accuracy", ls.gold_accuracy());
+    c.emplace_back(k + "filtered", filter_on && ls.below ? 1.0 : 0.0);
+  }
+  return c;
+}
+}  // namespace
+
 void LearnerService::PublishStatus(bool force) {
   const auto now = Clock::now();
   if (!force && !heartbeat_.Due(now)) return;  // the counters below take the stats lock
   const LearnerStats st = stats();
+  const auto labelers = this->labelers();
   ModelRef model;  // none with a model per agent: each agent's heartbeat says which version it runs
   if (!options_.model_per_agent)
     model = {kSharedModelId, models_.empty() ? 0 : models_.begin()->second.core->version()};
@@ -586,6 +733,7 @@ void LearnerService::PublishStatus(bool force) {
       std::string(adapt::MethodName(adapt_.method)) + (options_.model_per_agent ? ", model per agent" : "") +
           (journal_failed_ ? ", journal failed" : ""),
       model,
+      WithLabelers(
       {{"received", static_cast<double>(st.received)},
        {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
        {"self_labeled", static_cast<double>(st.self_labeled)},
@@ -603,7 +751,11 @@ void LearnerService::PublishStatus(bool force) {
         model.id.empty() || models_.empty() ? -1.0 : models_.begin()->second.core->sampler().threshold()},
        {"rollbacks", static_cast<double>(st.rollbacks)},
        {"self_gated", static_cast<double>(st.self_gated)},
-       {"models", static_cast<double>(models_.size())}},
+       {"models", static_cast<double>(models_.size())},
+       {"gold_episodes", static_cast<double>(st.gold_episodes)},
+       {"gold_requested", static_cast<double>(st.gold_requested)},
+       {"labels_dropped", static_cast<double>(st.labels_dropped)}},
+      labelers, options_.labelers_listed, options_.labeler_filter != LabelerFilter::kOff),
       true);
 }
 
@@ -754,6 +906,10 @@ proto::LearnerSnapshot LearnerService::MakeSnapshot() const {
     pe->set_trajectory(EncodeTrajectory(p.traj));
     pe->set_model_id(p.model_id);
     pe->set_slot(p.slot);
+    pe->set_gold(p.gold);
+    pe->set_truth(p.truth);
+    pe->set_score_only(p.score_only);
+    for (const auto& r : p.refused) pe->add_refused(r);
   }
   for (const Key& k : done_order_) {
     const Done& d = done_.at(k);
@@ -787,6 +943,27 @@ proto::LearnerSnapshot LearnerService::MakeSnapshot() const {
   c->set_labels_unmatched(st.labels_unmatched);
   c->set_rollbacks(st.rollbacks);
   c->set_self_gated(st.self_gated);
+  c->set_gold_episodes(st.gold_episodes);
+  c->set_gold_requested(st.gold_requested);
+  c->set_gold_unknown(st.gold_unknown);
+  c->set_gold_answered(st.gold_answered);
+  c->set_gold_timeouts(st.gold_timeouts);
+  c->set_labels_dropped(st.labels_dropped);
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    for (const auto& [id, ls] : labelers_) {
+      proto::LabelerRecord* r = s.add_labelers();
+      r->set_labeler_id(id);
+      r->set_gold_checked(ls.gold_checked);
+      r->set_gold_correct(ls.gold_correct);
+      r->set_received(ls.received);
+      r->set_applied(ls.applied);
+      r->set_dropped(ls.dropped);
+      r->set_last_active(ls.last_active);
+      r->set_below(ls.below);
+    }
+    s.set_labeler_clock(labeler_clock_);
+  }
   return s;
 }
 
@@ -836,6 +1013,10 @@ Status LearnerService::RestoreSnapshot(const proto::LearnerSnapshot& s) {
     Pending& p = pending_[Key{t->agent_id, t->episode_uid}];
     p.model_id = pe.model_id();
     p.slot = pe.slot();
+    p.gold = pe.gold();
+    p.truth = pe.truth();
+    p.score_only = pe.score_only();
+    p.refused = {pe.refused().begin(), pe.refused().end()};
     if (p.slot >= slots_.size()) slots_.resize(p.slot + 1, false);
     slots_[p.slot] = true;
     p.deadline = Clock::now() + Seconds(options_.label_timeout_s);
@@ -862,6 +1043,23 @@ Status LearnerService::RestoreSnapshot(const proto::LearnerSnapshot& s) {
   stats_.rollbacks = c.rollbacks();
   stats_.self_gated = c.self_gated();
   stats_.labels_unmatched = c.labels_unmatched();
+  stats_.gold_episodes = c.gold_episodes();
+  stats_.gold_requested = c.gold_requested();
+  stats_.gold_unknown = c.gold_unknown();
+  stats_.gold_answered = c.gold_answered();
+  stats_.gold_timeouts = c.gold_timeouts();
+  stats_.labels_dropped = c.labels_dropped();
+  for (const auto& r : s.labelers()) {
+    LabelerStats& ls = labelers_[r.labeler_id()];
+    ls.gold_checked = r.gold_checked();
+    ls.gold_correct = r.gold_correct();
+    ls.received = r.received();
+    ls.applied = r.applied();
+    ls.dropped = r.dropped();
+    ls.last_active = r.last_active();
+    ls.below = r.below();
+  }
+  labeler_clock_ = s.labeler_clock();
   return Status::Ok();
 }
 

@@ -19,10 +19,13 @@
 
 #include <atomic>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
+#include <vector>
 
 #include "common/nav/roles.h"
 #include "common/service/channel.h"
@@ -46,6 +49,13 @@ struct LearnerPorts {
   Writer<StatusMsg>* status = nullptr;
   Reader<StatusMsg>* peers = nullptr;  // agents' heartbeats: a lagging agent gets its weights again
 };
+
+// What the learner does with labels of a labeler whose gold accuracy is below the threshold.
+enum class LabelerFilter { kOff, kWeight, kDrop };
+
+// Ground truth of an episode (the task's success rule on the dataset's episode, as ScriptedOracle
+// computes it); an error = unknown (instr_id or scan not in the dataset): not a gold check.
+using GoldTruth = std::function<Result<bool>(const Trajectory&)>;
 
 struct LearnerOptions {
   std::string learner_id = kRoleLearner;
@@ -72,6 +82,17 @@ struct LearnerOptions {
   // The checkpoint's pre-trained self head (atena-train-head), or null for the fresh head of
   // head_seed; must outlive the service.
   const model::ParamSet<float>* pretrained_head = nullptr;
+  // Gold checks: each episode is one with this probability, decided by a hash of (gold_seed,
+  // agent, episode uid), so a replay or a resend decides the same. Needs `gold_truth` when > 0.
+  // Routed to a person: scored and applied as any label. Routed to self: adapted on as today and
+  // also published as an ordinary LabelRequest whose answer is scored only.
+  double gold_rate = 0;
+  uint64_t gold_seed = 1;
+  GoldTruth gold_truth;
+  LabelerFilter labeler_filter = LabelerFilter::kOff;
+  double labeler_min_gold_accuracy = 0.7;
+  long labeler_min_gold_checks = 20;  // no judgement before that many gold checks
+  int labelers_listed = 32;           // Status lists the most recently active labelers only
 };
 Status ValidateLearnerOptions(const LearnerOptions& o);
 
@@ -87,6 +108,12 @@ struct LearnerStats {
   long rollbacks = 0;                                     // collapse guard: last good weights restored
   long self_gated = 0;                                    // self-labels left without update by the margin
   long replayed = 0;                                      // log records replayed at start
+  long gold_episodes = 0;   // episodes that became gold checks (either route)
+  long gold_requested = 0;  // of them self-routed: published as label requests to be scored
+  long gold_unknown = 0;    // drawn for gold but their truth is unknown (not gold)
+  long gold_answered = 0;   // of them answered (scored only)
+  long gold_timeouts = 0;   // self-routed gold requests nobody answered (nothing scored)
+  long labels_dropped = 0;  // refused by the drop filter
   uint64_t epoch = 0;
   long pending_human = 0;              // gauge
   double weights_bytes = 0;            // payload of the last Weights message (tensor values only)
@@ -102,6 +129,19 @@ struct LearnerStats {
   double human_share() const {
     const long routed = self_labeled + human_requested;
     return routed ? static_cast<double>(human_requested) / routed : 0.0;
+  }
+};
+
+// One labeler's record (LabelMsg::labeler_id).
+struct LabelerStats {
+  long gold_checked = 0, gold_correct = 0;
+  long received = 0;  // labels that reached an open request
+  long applied = 0;   // used for an update
+  long dropped = 0;   // refused by the drop filter
+  uint64_t last_active = 0;
+  bool below = false;  // judged (enough gold checks) and below the accuracy threshold
+  double gold_accuracy() const {
+    return gold_checked ? static_cast<double>(gold_correct) / static_cast<double>(gold_checked) : 0.0;
   }
 };
 
@@ -128,6 +168,8 @@ class LearnerService {
   long episodes_routed(const std::string& model_id) const;
   // The model serving `model_id` (nullptr if none yet).
   const LearnerCore* model(const std::string& model_id) const;
+  // Every labeler seen so far, by id.
+  std::map<std::string, LabelerStats> labelers() const;
 
  private:
   struct Model {
@@ -142,6 +184,9 @@ class LearnerService {
     std::string model_id;
     uint32_t slot = 0;  // LabelRequest instance
     std::chrono::steady_clock::time_point deadline;
+    bool gold = false, truth = false;
+    bool score_only = false;          // self-routed gold: adapted on already, the label is scored only
+    std::set<std::string> refused;    // labelers the drop filter refused for this episode
   };
   using Key = std::pair<std::string, uint64_t>;
 
@@ -158,7 +203,15 @@ class LearnerService {
   std::string ModelIdFor(const std::string& agent_id) const;
   // Applies the update (its weights go out with the batch: PublishChanged) and acks the agent.
   void Finish(Model* m, const std::string& model_id, const TrajectoryMsg& t, std::optional<bool> label,
-              AckRoute route);
+              AckRoute route, double human_lr_scale = 1.0);
+  // Whether the episode is drawn for a gold check (and its truth, when it is known).
+  bool DrawGold(const TrajectoryMsg& t, bool* truth);
+  // Scores `l` against a gold episode's truth; logs a labeler crossing the threshold.
+  void ScoreGold(LabelerStats* ls, const std::string& labeler_id, bool success, bool truth);
+  // Whether the filter acts on `ls` now (judged and below the threshold, filter on).
+  bool Filtered(const LabelerStats& ls) const;
+  // The weight filter's lr_human multiplier for `ls` (1 when not filtered).
+  double HumanLrScale(const LabelerStats& ls) const;
   // Every trajectory is acknowledged (applied, skipped, rejected, or pending a label), so that
   // an agent never waits for an update that will not come. Failures are logged and counted.
   void Acknowledge(const TrajectoryMsg& t, const std::string& model_id, uint64_t weights_version,
@@ -224,6 +277,9 @@ class LearnerService {
   std::vector<bool> slots_;  // LabelRequest slots in use
   mutable std::mutex stats_mu_;
   LearnerStats stats_;
+  std::map<std::string, LabelerStats> labelers_;  // guarded by stats_mu_
+  uint64_t labeler_clock_ = 0;
+  bool gold_unknown_logged_ = false;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   Heartbeat heartbeat_;
   const std::atomic<bool>* stop_ = nullptr;  // Run's, so that a retried write gives up on stop

@@ -103,6 +103,14 @@ class Adapter {
   // Parameters the method learns outside the policy (ATENA's self-prediction head), or null:
   // what a learner's resume state must carry besides the policy.
   virtual model::ParamSet<float>* MethodParams() { return nullptr; }
+  // Multiplies lr_human of the following human-labeled updates (a learner weighting down a
+  // labeler with poor gold accuracy); 1 = as configured. Honoured by the MEO family (meo-al,
+  // atena, atena+), the methods whose update uses lr_human.
+  void set_human_lr_scale(double s) { human_lr_scale_ = s; }
+  double human_lr_scale() const { return human_lr_scale_; }
+
+ protected:
+  double human_lr_scale_ = 1.0;
 };
 
 // The atena+ recipe's values of the safeguard options (tuned on training scans and val_seen;

@@ -113,7 +113,7 @@ UpdateResult MeoAdapter::Update(const Trajectory& traj, std::optional<bool> huma
   } else {
     return r;  // meo-al: certain episodes get no update
   }
-  double lr = r.route == Route::kHuman ? cfg_.lr_human : cfg_.lr_self;
+  double lr = r.route == Route::kHuman ? cfg_.lr_human * human_lr_scale_ : cfg_.lr_self;
   if (!r.label) lr *= cfg_.failure_lr_scale;
   if (lr == 0.0) return r;  // failure updates turned off: nothing would change
   // L_mix = ±(1/T)·Σ H(q_t): minimised on success, maximised on failure.

@@ -271,7 +271,7 @@ Result<LabelAckMsg> FromWire(const wire::LabelAck& w) {
   if (w.labeler_id().empty() || w.agent_id().empty())
     return Status::Error("LabelAck for episode " + std::to_string(w.episode_uid()) +
                          ": empty labeler_id or agent_id");
-  if (w.outcome() > 2) return Status::Error("LabelAck: unknown outcome " + std::to_string(w.outcome()));
+  if (w.outcome() > 3) return Status::Error("LabelAck: unknown outcome " + std::to_string(w.outcome()));
   LabelAckMsg m;
   KeyFromWire(w, &m);
   m.agent_id = w.agent_id();

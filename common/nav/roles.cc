@@ -68,8 +68,11 @@ bool LearnerCore::WantsHuman(const Trajectory& traj, int index) {
   return adapt::UsesFeedback(adapter_->method()) && sampler_->AskHuman(index, traj.mean_entropy());
 }
 
-adapt::UpdateResult LearnerCore::Apply(const Trajectory& traj, std::optional<bool> human_label) {
+adapt::UpdateResult LearnerCore::Apply(const Trajectory& traj, std::optional<bool> human_label,
+                                       double human_lr_scale) {
+  adapter_->set_human_lr_scale(human_lr_scale);
   auto r = adapter_->Update(traj, human_label);
+  adapter_->set_human_lr_scale(1.0);
   if (r.updated) ++version_;
   if (adapt_.guard_window > 0 && human_label.has_value()) {
     ++guard_.labels;

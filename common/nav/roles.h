@@ -68,7 +68,9 @@ class LearnerCore {
   // Applies the method's update; bumps the version when the weights changed. With the collapse
   // guard on, a human label that closes a window far below the first one restores the last
   // good weights (a new version; result.rolled_back).
-  adapt::UpdateResult Apply(const Trajectory& traj, std::optional<bool> human_label);
+  // `human_lr_scale` multiplies lr_human for this update only (Adapter::set_human_lr_scale).
+  adapt::UpdateResult Apply(const Trajectory& traj, std::optional<bool> human_label,
+                            double human_lr_scale = 1.0);
   const adapt::FeedbackSampler& sampler() const { return *sampler_; }
   adapt::FeedbackSampler* mutable_sampler() { return sampler_.get(); }
   const GuardState& guard() const { return guard_; }

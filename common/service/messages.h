@@ -117,6 +117,9 @@ enum class LabelOutcome : uint8_t {
   kApplied = 0,    // this label was used
   kDuplicate = 1,  // the episode was labelled already (this label again, or another console's)
   kUnknown = 2,    // no such episode is waiting for a label (never requested, or timed out)
+  // Not used: the learner's labeler filter (drop) refuses this labeler's labels for now (its gold
+  // accuracy is below the threshold); the episode stays open for another labeler.
+  kRejected = 3,
 };
 struct LabelAckMsg {
   std::string labeler_id;  // key
