@@ -600,6 +600,8 @@ void LearnerService::ProcessLabel(const LabelMsg& l) {
     spdlog::info("learner: label {} for {} ({} episode {}) from {}", l.success ? "success" : "failure",
                  p.traj.traj.instr_id, l.agent_id, l.episode_uid, l.labeler_id);
   if (p.score_only) {  // adapted on already when it was routed: the answer was only scored
+    // A later label is a duplicate, as for any labelled episode (kUnknown would tell it apart).
+    if (auto d = done_.find(Key{l.agent_id, l.episode_uid}); d != done_.end()) d->second.human = true;
     SendLabelAck(l, LabelOutcome::kApplied);
     return;
   }

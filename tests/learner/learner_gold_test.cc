@@ -8,9 +8,11 @@
 #include <functional>
 #include <thread>
 
+#include "common/config/config_file.h"
 #include "common/nav/oracle.h"
 #include "common/nav/roles.h"
 #include "common/service/local_channel.h"
+#include "learner/learner_config.h"
 #include "learner/learner_service.h"
 #include "tests/support/reader_util.h"
 #include "tests/support/test_util.h"
@@ -282,6 +284,16 @@ TEST_F(LearnerGoldTest, ConsolesCannotTellGoldRequests) {
     EXPECT_EQ(x.policy_version, y.policy_version);
     EXPECT_EQ(x.requested_unix_ms == 0, y.requested_unix_ms == 0);
   }
+  // A second console's late answer is a duplicate in both.
+  TakeAll(a.label_ack_tap);
+  TakeAll(b.label_ack_tap);
+  const LabelMsg late{ra[0].agent_id, ra[0].episode_uid, true, "late", 0};
+  ASSERT_TRUE(a.console->Write(late).ok());
+  ASSERT_TRUE(b.console->Write(late).ok());
+  (*gold)->Poll();
+  (*human)->Poll();
+  EXPECT_EQ(TakeAll(a.label_ack_tap).at(0).outcome, LabelOutcome::kDuplicate);
+  EXPECT_EQ(TakeAll(b.label_ack_tap).at(0).outcome, LabelOutcome::kDuplicate);
 }
 
 TEST_F(LearnerGoldTest, SelfRoutedGoldTimeoutScoresNothing) {
@@ -465,6 +477,21 @@ TEST_F(LearnerGoldTest, KillAndRestartKeepTheCountersExact) {
     EXPECT_EQ(s.gold_answered, rs.gold_answered);
     EXPECT_EQ(s.pending_human, 0);
   }
+}
+
+TEST(LearnerGoldOptions, SchemaDefaultsEqualTheOptions) {
+  proto::Deployment d;
+  config::FillDefaults(&d);
+  const LearnerOptions l = ToLearnerOptions(d.learner()), el;
+  EXPECT_EQ(l.gold_rate, el.gold_rate);
+  EXPECT_EQ(l.labeler_filter, el.labeler_filter);
+  EXPECT_EQ(l.labeler_min_gold_accuracy, el.labeler_min_gold_accuracy);
+  EXPECT_EQ(l.labeler_min_gold_checks, el.labeler_min_gold_checks);
+  proto::Learner w;
+  w.set_labeler_filter(proto::Learner::WEIGHT);
+  EXPECT_EQ(ToLearnerOptions(w).labeler_filter, LabelerFilter::kWeight);
+  w.set_labeler_filter(proto::Learner::DROP);
+  EXPECT_EQ(ToLearnerOptions(w).labeler_filter, LabelerFilter::kDrop);
 }
 
 TEST(LearnerGoldOptions, RateNeedsTruthAndRange) {
