@@ -104,7 +104,21 @@ int main(int argc, char** argv) {
     gold_data = std::move(ds).value();
     gold_oracle.emplace(&gold_data->graphs, gold_data->split(cfg->data().split()), gold_data->objects_or_null(),
                         atena::OracleConfig{});
-    lo.gold_truth = [o = &*gold_oracle](const atena::Trajectory& t) { return o->Truth(t); };
+    // Over DDS the path arrives as viewpoint ids (the indices are the agent's): only what the
+    // success rule reads — the episode and the final viewpoint — is rebuilt.
+    lo.gold_truth = [o = &*gold_oracle,
+                     g = &gold_data->graphs](const atena::TrajectoryMsg& m) -> atena::Result<bool> {
+      atena::Trajectory q;
+      q.instr_id = m.traj.instr_id;
+      q.scan = m.traj.scan;
+      if (m.path_ids.empty()) return o->Truth(m.traj);
+      const atena::NavGraph* graph = g->find(m.traj.scan);
+      if (graph == nullptr) return atena::Status::NotFound("unknown scan " + m.traj.scan);
+      const int final_vp = graph->index_of(m.path_ids.back());
+      if (final_vp < 0) return atena::Status::NotFound("unknown viewpoint " + m.path_ids.back());
+      q.path = {final_vp};
+      return o->Truth(q);
+    };
     lo.gold_seed = atena::SplitMix64(cfg->seed() ^ 0x60'1dULL);
   }
   if (lc.durable())

@@ -467,7 +467,7 @@ bool LearnerService::DrawGold(const TrajectoryMsg& t, bool* truth) {
   if (options_.gold_rate <= 0) return false;
   const uint64_t h = SplitMix64(options_.gold_seed ^ Fnv1a64(t.agent_id) ^ SplitMix64(t.episode_uid + 0x9e37));
   if (UnitFromBits(h) >= options_.gold_rate) return false;
-  Result<bool> r = options_.gold_truth(t.traj);
+  Result<bool> r = options_.gold_truth(t);
   if (!r.ok()) {
     if (!replaying_ && !gold_unknown_logged_) {
       gold_unknown_logged_ = true;

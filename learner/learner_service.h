@@ -54,8 +54,9 @@ struct LearnerPorts {
 enum class LabelerFilter { kOff, kWeight, kDrop };
 
 // Ground truth of an episode (the task's success rule on the dataset's episode, as ScriptedOracle
-// computes it); an error = unknown (instr_id or scan not in the dataset): not a gold check.
-using GoldTruth = std::function<Result<bool>(const Trajectory&)>;
+// computes it); an error = unknown (instr_id or scan not in the dataset): not a gold check. Given
+// the message: over DDS the trajectory's path holds no graph indices, only `path_ids`.
+using GoldTruth = std::function<Result<bool>(const TrajectoryMsg&)>;
 
 struct LearnerOptions {
   std::string learner_id = kRoleLearner;

@@ -92,7 +92,7 @@ LearnerOptions GoldOptions(double rate) {
   LearnerOptions o;
   o.gold_rate = rate;
   o.gold_seed = 7;
-  o.gold_truth = [](const Trajectory& t) { return w_->oracle->Truth(t); };
+  o.gold_truth = [](const TrajectoryMsg& t) { return w_->oracle->Truth(t.traj); };
   o.status_period_s = 1e-6;  // a Status on every poll
   return o;
 }
@@ -498,7 +498,7 @@ TEST(LearnerGoldOptions, RateNeedsTruthAndRange) {
   LearnerOptions o;
   o.gold_rate = 0.1;
   EXPECT_FALSE(ValidateLearnerOptions(o).ok());
-  o.gold_truth = [](const Trajectory&) -> Result<bool> { return true; };
+  o.gold_truth = [](const TrajectoryMsg&) -> Result<bool> { return true; };
   EXPECT_TRUE(ValidateLearnerOptions(o).ok());
   o.gold_rate = 1.5;
   EXPECT_FALSE(ValidateLearnerOptions(o).ok());
