@@ -479,6 +479,49 @@ TEST_F(LearnerGoldTest, KillAndRestartKeepTheCountersExact) {
   }
 }
 
+class DroppedAcrossAKill : public LearnerGoldTest, public ::testing::WithParamInterface<long> {};
+INSTANTIATE_TEST_SUITE_P(LogOnlyAndSnapshot, DroppedAcrossAKill, ::testing::Values(1000L, 1L));
+
+TEST_P(DroppedAcrossAKill, DroppedLabelStaysRefused) {
+  testing::TempDir dir;
+  LearnerOptions o = GoldOptions(1);
+  o.labeler_filter = LabelerFilter::kDrop;
+  o.labeler_min_gold_checks = 5;
+  o.journal_dir = dir.file("j");
+  o.snapshot_every = GetParam();  // 1: the state comes from the snapshot, not the log
+  LabelRequestMsg open;
+  {
+    Bus bus;
+    auto l = Start(&bus, o, Sampling(0.0));
+    ASSERT_TRUE(l.ok()) << l.message();
+    Feed(l->get(), &bus, 0, 5, Wrong());
+    const auto reqs = Feed(l->get(), &bus, 5, 6, Wrong());
+    ASSERT_EQ(reqs.size(), 1u);
+    open = reqs[0];
+    ASSERT_EQ((*l)->labelers().at("wrong").dropped, 1);
+  }  // killed: no clean stop
+  Bus bus;
+  auto l = Start(&bus, o, Sampling(0.0));
+  ASSERT_TRUE(l.ok()) << l.message();
+  const auto again = TakeAll(bus.request_tap);
+  ASSERT_EQ(again.size(), 1u) << "the open request is published again";
+  EXPECT_EQ(again[0].episode_uid, open.episode_uid);
+  LabelerStats ls = (*l)->labelers().at("wrong");
+  EXPECT_EQ(ls.gold_checked, 6);
+  EXPECT_EQ(ls.dropped, 1);
+  EXPECT_TRUE(ls.below);
+  ASSERT_TRUE(bus.console->Write(LabelMsg{open.agent_id, open.episode_uid, false, "wrong", 0}).ok());
+  (*l)->Poll();
+  EXPECT_EQ(TakeAll(bus.label_ack_tap).at(0).outcome, LabelOutcome::kRejected);
+  ls = (*l)->labelers().at("wrong");
+  EXPECT_EQ(ls.gold_checked, 6) << "a resend is not scored again";
+  EXPECT_EQ(ls.received, 6);
+  ASSERT_TRUE(bus.console->Write(LabelMsg{open.agent_id, open.episode_uid, true, "good", 0}).ok());
+  (*l)->Poll();
+  EXPECT_EQ(TakeAll(bus.label_ack_tap).at(0).outcome, LabelOutcome::kApplied);
+  EXPECT_EQ((*l)->stats().pending_human, 0);
+}
+
 TEST(LearnerGoldOptions, SchemaDefaultsEqualTheOptions) {
   proto::Deployment d;
   config::FillDefaults(&d);
