@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "common/config/config_file.h"
+#include "common/dds/convert.h"
 #include "common/nav/oracle.h"
 #include "common/nav/roles.h"
 #include "common/service/local_channel.h"
@@ -520,6 +521,20 @@ TEST_P(DroppedAcrossAKill, DroppedLabelStaysRefused) {
   (*l)->Poll();
   EXPECT_EQ(TakeAll(bus.label_ack_tap).at(0).outcome, LabelOutcome::kApplied);
   EXPECT_EQ((*l)->stats().pending_human, 0);
+}
+
+TEST(LearnerGoldWire, RejectedOutcomeCrossesTheWire) {
+  LabelAckMsg a;
+  a.labeler_id = "wrong";
+  a.agent_id = "agent-1";
+  a.outcome = LabelOutcome::kRejected;
+  wire::LabelAck w;
+  dds::ToWire(a, &w);
+  auto back = dds::FromWire(w);
+  ASSERT_TRUE(back.ok()) << back.message();
+  EXPECT_EQ(back->outcome, LabelOutcome::kRejected);
+  w.outcome(4);
+  EXPECT_FALSE(dds::FromWire(w).ok());
 }
 
 TEST(LearnerGoldOptions, SchemaDefaultsEqualTheOptions) {
