@@ -29,7 +29,7 @@ bool Finished(EntryState s) { return s != EntryState::kPending && s != EntryStat
 // The journal's encoding of an outcome: 0 = none (no acknowledgement channel), 1 + LabelOutcome.
 uint32_t OutcomeCode(std::optional<LabelOutcome> o) { return o ? 1u + static_cast<uint32_t>(*o) : 0u; }
 std::optional<LabelOutcome> OutcomeOf(uint32_t code) {
-  if (code == 0 || code > 3) return std::nullopt;
+  if (code == 0 || code > 1u + static_cast<uint32_t>(LabelOutcome::kRejected)) return std::nullopt;
   return static_cast<LabelOutcome>(code - 1);
 }
 
@@ -100,6 +100,8 @@ std::string EntryText(const DecisionEntry& e) {
         what = "confirmed";
       else if (*e.outcome == LabelOutcome::kDuplicate)
         what = OtherLabeler(e.closed_by) ? "taken by " + e.closed_by : "taken by another console";
+      else if (*e.outcome == LabelOutcome::kRejected)
+        what = "refused by the learner";
       else
         what = "learner did not know it";
       break;
@@ -397,6 +399,8 @@ void LabelDesk::Confirm(DecisionEntry* e, std::optional<LabelOutcome> outcome, C
       e->note = "or an earlier send of ours";
     else
       e->note.clear();
+  } else if (*outcome == LabelOutcome::kRejected) {
+    e->note = "gold checks put this labeler below threshold";
   } else {
     e->note = "timed out or never requested";
   }

@@ -35,6 +35,7 @@ LinkReport ExchangeLabels(LabelDesk* desk, const OraclePorts& ports, Clock::time
       if (*outcome == LabelOutcome::kApplied) ++r.applied;
       if (*outcome == LabelOutcome::kDuplicate) ++r.duplicate;
       if (*outcome == LabelOutcome::kUnknown) ++r.unknown;
+      if (*outcome == LabelOutcome::kRejected) ++r.refused;
     }
   }
   for (const LabelMsg& l : desk->Due(now)) {

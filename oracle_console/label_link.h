@@ -17,6 +17,7 @@ struct LinkReport {
   int sent = 0;      // decisions sent for the first time
   int resent = 0;    // unconfirmed decisions written again
   int applied = 0, duplicate = 0, unknown = 0;  // confirmations, by the learner's outcome
+  int refused = 0;  // confirmations saying the learner refuses this labeler's labels (kRejected)
   int unacked = 0;                              // confirmed without a LabelAck (no channel)
   std::string error;                            // the last write or journal error; "" none
 };

@@ -112,7 +112,7 @@ void OracleService::Poll() {
   const console::LinkReport link = console::ExchangeLabels(desk_.get(), ports_, now);
   stats_.answered += link.sent;
   stats_.resent += link.resent;
-  stats_.confirmed += link.applied + link.duplicate + link.unknown + link.unacked;
+  stats_.confirmed += link.applied + link.duplicate + link.unknown + link.refused + link.unacked;
   stats_.ack_duplicate += link.duplicate;
   stats_.ack_unknown += link.unknown;
   stats_.rejected += link.rejected;

@@ -37,6 +37,7 @@ const char* Glyph(const DecisionEntry& e) {
       return g_utf8 ? "→" : ">";
     case EntryState::kConfirmed:
       if (e.outcome == LabelOutcome::kUnknown) return "?";
+      if (e.outcome == LabelOutcome::kRejected) return "!";
       if (e.outcome == LabelOutcome::kDuplicate && !e.kept_ours) return g_utf8 ? "⊘" : "/";
       return e.success ? (g_utf8 ? "✓" : "+") : (g_utf8 ? "✗" : "x");
     case EntryState::kUndone:

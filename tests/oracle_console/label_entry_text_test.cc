@@ -102,7 +102,10 @@ TEST(LabelEntryText, EveryStateReadsOnceAndSaysWhatHappened) {
     shown["cancelled, timed out"] = TextOf(d, 10);
     d.OnRequest(Request(11, false, ""), t0 + seconds(3));
     shown["cancelled, closer unknown"] = TextOf(d, 11);
-    // Left: 7, 8 sent; 12, 13 pending.
+    // The learner's labeler filter refuses our labels (gold accuracy below its threshold).
+    ASSERT_EQ(d.OnAck(Ack(8, LabelOutcome::kRejected), t0 + seconds(3)), LabelOutcome::kRejected);
+    shown["refused"] = TextOf(d, 8);
+    // Left: 7 sent; 12, 13 pending.
   }
   {
     DeskOptions o = Options(journal);
@@ -114,6 +117,7 @@ TEST(LabelEntryText, EveryStateReadsOnceAndSaysWhatHappened) {
     shown["replayed confirmed"] = TextOf(d, 1);
     shown["replayed unknown"] = TextOf(d, 6);
     shown["replayed cancelled"] = TextOf(d, 11);
+    shown["replayed refused"] = TextOf(d, 8);
     ASSERT_EQ(*d.Undo(t0 + seconds(10)), K(13));
     shown["replayed, then undone"] = TextOf(d, 13);
   }
@@ -148,6 +152,8 @@ TEST(LabelEntryText, EveryStateReadsOnceAndSaysWhatHappened) {
       {"replayed cancelled", "cancelled (before restart)"},
       {"replayed, then undone", "undone"},
       {"unacked", "sent (no confirmation channel)"},
+      {"refused", "refused by the learner (gold checks put this labeler below threshold)"},
+      {"replayed refused", "refused by the learner (before restart)"},
   };
   EXPECT_EQ(shown, expected);
   for (const auto& [what, text] : shown) EXPECT_EQ(RepeatedWord(text), "") << what << ": \"" << text << "\"";
