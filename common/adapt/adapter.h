@@ -113,8 +113,9 @@ class Adapter {
   double human_lr_scale_ = 1.0;
 };
 
-// The atena+ recipe's values of the safeguard options (tuned on training scans and val_seen;
-// see the README's results). Only the fields a recipe sets are meaningful.
+// The atena+ recipe's values of the safeguard options: first choices, set before any held-out
+// run and not tuned since (a 3-seed val_seen ablation did not separate the parts; see the README's
+// results). Only the fields a recipe sets are meaningful.
 struct Recipe {
   double self_margin, anchor, failure_lr_scale, guard_z;
   int guard_window;
