@@ -61,8 +61,7 @@ const FlagTable kLearnerFlags = atena::config::Concat(
        "Start from the checkpoint; an existing journal is moved to <journal-dir>.previous"},
       {"--gold-rate", "learner.gold_rate",
        "Share of episodes scored against the truth (gold checks; needs the data flags)"},
-      {"--labeler-filter", "learner.labeler_filter",
-       "Labels of a labeler below the gold-accuracy threshold"},
+      {"--labeler-filter", "learner.labeler_filter", "Labels of a labeler below the gold-accuracy threshold"},
       {"--labeler-min-gold-accuracy", "learner.labeler_min_gold_accuracy",
        "Gold accuracy below which a labeler is filtered"},
       {"--labeler-min-gold-checks", "learner.labeler_min_gold_checks",
@@ -102,8 +101,8 @@ int main(int argc, char** argv) {
     auto ds = atena::config::LoadData(cfg->data());
     if (!ds.ok()) return Fail(ds.status().WithContext("--gold-rate"));
     gold_data = std::move(ds).value();
-    gold_oracle.emplace(&gold_data->graphs, gold_data->split(cfg->data().split()), gold_data->objects_or_null(),
-                        atena::OracleConfig{});
+    gold_oracle.emplace(&gold_data->graphs, gold_data->split(cfg->data().split()),
+                        gold_data->objects_or_null(), atena::OracleConfig{});
     // Over DDS the path arrives as viewpoint ids (the indices are the agent's): only what the
     // success rule reads — the episode and the final viewpoint — is rebuilt.
     lo.gold_truth = [o = &*gold_oracle,

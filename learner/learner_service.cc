@@ -45,8 +45,8 @@ uint64_t Fingerprint(const model::Policy<float>& base, const adapt::AdaptConfig&
   // journals made without them stay valid.
   if (o.gold_rate != 0 || o.labeler_filter != LabelerFilter::kOff)
     k += "|gold " + std::to_string(o.gold_rate) + "|" + std::to_string(o.gold_seed) + "|" +
-         std::to_string(static_cast<int>(o.labeler_filter)) + "|" + std::to_string(o.labeler_min_gold_accuracy) +
-         "|" + std::to_string(o.labeler_min_gold_checks);
+         std::to_string(static_cast<int>(o.labeler_filter)) + "|" +
+         std::to_string(o.labeler_min_gold_accuracy) + "|" + std::to_string(o.labeler_min_gold_checks);
   uint64_t h = Checksum64(k.data(), k.size());
   auto add = [&h](const model::ParamSet<float>& ps) {
     for (int i = 0; i < ps.size(); ++i) {
@@ -117,7 +117,8 @@ Status ValidateLearnerOptions(const LearnerOptions& o) {
     return Status::InvalidArgument("gold rate > 0 needs the dataset's ground truth (--world or real data)");
   if (!(o.labeler_min_gold_accuracy >= 0 && o.labeler_min_gold_accuracy <= 1))
     return Status::InvalidArgument("labeler minimum gold accuracy must be in [0, 1]");
-  if (o.labeler_min_gold_checks < 1) return Status::InvalidArgument("labeler minimum gold checks must be >= 1");
+  if (o.labeler_min_gold_checks < 1)
+    return Status::InvalidArgument("labeler minimum gold checks must be >= 1");
   if (o.labelers_listed < 0) return Status::InvalidArgument("labelers listed must be >= 0");
   return Status::Ok();
 }
@@ -465,7 +466,8 @@ void LearnerService::ProcessTrajectory(TrajectoryMsg&& t) {
 
 bool LearnerService::DrawGold(const TrajectoryMsg& t, bool* truth) {
   if (options_.gold_rate <= 0) return false;
-  const uint64_t h = SplitMix64(options_.gold_seed ^ Fnv1a64(t.agent_id) ^ SplitMix64(t.episode_uid + 0x9e37));
+  const uint64_t h =
+      SplitMix64(options_.gold_seed ^ Fnv1a64(t.agent_id) ^ SplitMix64(t.episode_uid + 0x9e37));
   if (UnitFromBits(h) >= options_.gold_rate) return false;
   Result<bool> r = options_.gold_truth(t);
   if (!r.ok()) {
@@ -499,7 +501,7 @@ void LearnerService::ScoreGold(LabelerStats* ls, const std::string& labeler_id, 
   if (below == ls->below) return;
   ls->below = below;
   if (replaying_) return;
-  const char* action = options_.labeler_filter == LabelerFilter::kOff      ? "filter off: labels still applied"
+  const char* action = options_.labeler_filter == LabelerFilter::kOff ? "filter off: labels still applied"
                        : options_.labeler_filter == LabelerFilter::kWeight ? "its labels are weighted down"
                                                                            : "its labels are dropped";
   if (below)
@@ -579,10 +581,10 @@ void LearnerService::ProcessLabel(const LabelMsg& l) {
     }
     if (drop) {
       if (!replaying_)
-        spdlog::info("learner: label from {} for {} episode {} dropped (gold accuracy {:.3f} below {:.2f}); "
-                     "the episode waits for another labeler",
-                     l.labeler_id, l.agent_id, l.episode_uid, ls.gold_accuracy(),
-                     options_.labeler_min_gold_accuracy);
+        spdlog::info(
+            "learner: label from {} for {} episode {} dropped (gold accuracy {:.3f} below {:.2f}); "
+            "the episode waits for another labeler",
+            l.labeler_id, l.agent_id, l.episode_uid, ls.gold_accuracy(), options_.labeler_min_gold_accuracy);
     }
   }
   if (it->second.refused.count(l.labeler_id)) {
@@ -736,28 +738,28 @@ void LearnerService::PublishStatus(bool force) {
           (journal_failed_ ? ", journal failed" : ""),
       model,
       WithLabelers(
-      {{"received", static_cast<double>(st.received)},
-       {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
-       {"self_labeled", static_cast<double>(st.self_labeled)},
-       {"human_requested", static_cast<double>(st.human_requested)},
-       {"human_answered", static_cast<double>(st.human_answered)},
-       {"pending_human", static_cast<double>(pending_.size())},
-       {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
-       {"updates", static_cast<double>(st.updates)},
-       {"duplicate_trajectories", static_cast<double>(st.duplicate_trajectories)},
-       {"duplicate_labels", static_cast<double>(st.duplicate_labels)},
-       {"epoch", static_cast<double>(st.epoch)},
-       {"human_share", st.human_share()},
-       {"human_budget", sampling_.kind == adapt::Sampling::kBudget ? sampling_.human_budget : -1.0},
-       {"route_threshold",
-        model.id.empty() || models_.empty() ? -1.0 : models_.begin()->second.core->sampler().threshold()},
-       {"rollbacks", static_cast<double>(st.rollbacks)},
-       {"self_gated", static_cast<double>(st.self_gated)},
-       {"models", static_cast<double>(models_.size())},
-       {"gold_episodes", static_cast<double>(st.gold_episodes)},
-       {"gold_requested", static_cast<double>(st.gold_requested)},
-       {"labels_dropped", static_cast<double>(st.labels_dropped)}},
-      labelers, options_.labelers_listed, options_.labeler_filter != LabelerFilter::kOff),
+          {{"received", static_cast<double>(st.received)},
+           {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
+           {"self_labeled", static_cast<double>(st.self_labeled)},
+           {"human_requested", static_cast<double>(st.human_requested)},
+           {"human_answered", static_cast<double>(st.human_answered)},
+           {"pending_human", static_cast<double>(pending_.size())},
+           {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
+           {"updates", static_cast<double>(st.updates)},
+           {"duplicate_trajectories", static_cast<double>(st.duplicate_trajectories)},
+           {"duplicate_labels", static_cast<double>(st.duplicate_labels)},
+           {"epoch", static_cast<double>(st.epoch)},
+           {"human_share", st.human_share()},
+           {"human_budget", sampling_.kind == adapt::Sampling::kBudget ? sampling_.human_budget : -1.0},
+           {"route_threshold",
+            model.id.empty() || models_.empty() ? -1.0 : models_.begin()->second.core->sampler().threshold()},
+           {"rollbacks", static_cast<double>(st.rollbacks)},
+           {"self_gated", static_cast<double>(st.self_gated)},
+           {"models", static_cast<double>(models_.size())},
+           {"gold_episodes", static_cast<double>(st.gold_episodes)},
+           {"gold_requested", static_cast<double>(st.gold_requested)},
+           {"labels_dropped", static_cast<double>(st.labels_dropped)}},
+          labelers, options_.labelers_listed, options_.labeler_filter != LabelerFilter::kOff),
       true);
 }
 

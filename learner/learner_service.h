@@ -109,7 +109,7 @@ struct LearnerStats {
   long rollbacks = 0;                                     // collapse guard: last good weights restored
   long self_gated = 0;                                    // self-labels left without update by the margin
   long replayed = 0;                                      // log records replayed at start
-  long gold_episodes = 0;   // episodes that became gold checks (either route)
+  long gold_episodes = 0;                                 // episodes that became gold checks (either route)
   long gold_requested = 0;  // of them self-routed: published as label requests to be scored
   long gold_unknown = 0;    // drawn for gold but their truth is unknown (not gold)
   long gold_answered = 0;   // of them answered (scored only)
@@ -186,8 +186,8 @@ class LearnerService {
     uint32_t slot = 0;  // LabelRequest instance
     std::chrono::steady_clock::time_point deadline;
     bool gold = false, truth = false;
-    bool score_only = false;          // self-routed gold: adapted on already, the label is scored only
-    std::set<std::string> refused;    // labelers the drop filter refused for this episode
+    bool score_only = false;        // self-routed gold: adapted on already, the label is scored only
+    std::set<std::string> refused;  // labelers the drop filter refused for this episode
   };
   using Key = std::pair<std::string, uint64_t>;
 

@@ -5,8 +5,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <cerrno>
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 
 #include "common/core/hash.h"
@@ -79,8 +79,8 @@ Status WriteAll(int fd, const std::string& bytes) {
 // One record parsed from the front of a buffer.
 struct Parsed {
   enum { kRecord, kNeedMore, kBad } what = kBad;
-  size_t consumed = 0;     // kRecord: its frame's length
-  std::string why;         // kNeedMore: what is missing should the file end here; kBad: what is wrong
+  size_t consumed = 0;  // kRecord: its frame's length
+  std::string why;      // kNeedMore: what is missing should the file end here; kBad: what is wrong
   proto::JournalRecord rec;
 };
 
@@ -179,7 +179,8 @@ std::string DirOf(const std::string& path) {
 
 }  // namespace
 
-Result<JournalScan> ScanJournal(const std::string& path, const std::function<void(const JournalEntry&)>& visit) {
+Result<JournalScan> ScanJournal(const std::string& path,
+                                const std::function<void(const JournalEntry&)>& visit) {
   JournalScan out;
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) {
@@ -187,8 +188,8 @@ Result<JournalScan> ScanJournal(const std::string& path, const std::function<voi
     if (err == ENOENT) return out;
     return Status::Error("journal " + path + ": cannot open for reading: " + ErrnoText(err));
   }
-  std::string buf;   // unparsed bytes; buf[0] is at file offset out.good_bytes
-  size_t pos = 0;    // parsed prefix of buf
+  std::string buf;  // unparsed bytes; buf[0] is at file offset out.good_bytes
+  size_t pos = 0;   // parsed prefix of buf
   bool eof = false;
   std::string why;
   char chunk[1 << 16];
@@ -290,7 +291,8 @@ Result<std::unique_ptr<JournalWriter>> JournalWriter::Open(const std::string& pa
 
 Status JournalWriter::CutTail(uint64_t good_bytes) {
   struct stat st;
-  if (::fstat(fd_, &st) != 0) return Status::Error("journal " + path_ + ": fstat failed: " + ErrnoText(errno));
+  if (::fstat(fd_, &st) != 0)
+    return Status::Error("journal " + path_ + ": fstat failed: " + ErrnoText(errno));
   const auto size = static_cast<uint64_t>(st.st_size);
   if (size < good_bytes) {
     return Status::Error("journal " + path_ + ": is " + std::to_string(size) +

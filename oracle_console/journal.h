@@ -45,7 +45,8 @@ struct JournalScan {
 
 // Visits the good records in order, reading the file in chunks (memory stays bounded by the
 // longest record, not the file). A missing file reads as empty.
-Result<JournalScan> ScanJournal(const std::string& path, const std::function<void(const JournalEntry&)>& visit);
+Result<JournalScan> ScanJournal(const std::string& path,
+                                const std::function<void(const JournalEntry&)>& visit);
 
 struct JournalContents {
   std::vector<JournalEntry> entries;  // the good prefix

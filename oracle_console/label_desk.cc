@@ -306,8 +306,8 @@ void LabelDesk::Prune(Clock::time_point now) {
     auto it = closed_.find(key);
     if (it != closed_.end() && it->second.at == at) closed_.erase(it);  // else buried again later
   }
-  size_t finished = static_cast<size_t>(
-      std::count_if(decisions_.begin(), decisions_.end(), [](const DecisionEntry& d) { return Finished(d.state); }));
+  size_t finished = static_cast<size_t>(std::count_if(
+      decisions_.begin(), decisions_.end(), [](const DecisionEntry& d) { return Finished(d.state); }));
   for (auto it = decisions_.begin(); it != decisions_.end() && finished > options_.history;) {
     if (Finished(it->state)) {
       it = decisions_.erase(it);
@@ -331,7 +331,8 @@ void LabelDesk::Close(const Key& key, const std::string& closed_by, uint64_t epo
     // not be sent, now or after a restart.
     const Status st = Append(JournalEntry::Kind::kCancelled, *d, 0, epoch);
     if (!st.ok())
-      Warn("cancelling " + KeyText(key) + " could not be journaled (a restart may resend it): " + st.message());
+      Warn("cancelling " + KeyText(key) +
+           " could not be journaled (a restart may resend it): " + st.message());
     d->state = EntryState::kCancelled;
     d->note = ClosedNote(closed_by);
     taken_.erase(key);
@@ -540,8 +541,9 @@ std::vector<LabelMsg> LabelDesk::TakeResends(Clock::time_point now) {
   std::vector<DecisionEntry*> due;
   for (DecisionEntry& e : decisions_)
     if (e.state == EntryState::kSent && (e.resend_now || e.last_sent + period <= now)) due.push_back(&e);
-  std::stable_sort(due.begin(), due.end(),
-                   [](const DecisionEntry* a, const DecisionEntry* b) { return a->last_sent < b->last_sent; });
+  std::stable_sort(due.begin(), due.end(), [](const DecisionEntry* a, const DecisionEntry* b) {
+    return a->last_sent < b->last_sent;
+  });
   std::vector<LabelMsg> out;
   out.reserve(due.size());
   for (DecisionEntry* e : due) {

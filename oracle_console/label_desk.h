@@ -47,12 +47,12 @@ using Key = std::pair<std::string, uint64_t>;  // (agent id, episode uid)
 
 struct DeskOptions {
   std::string labeler_id = "console";
-  double grace_s = 5.0;      // a decision waits this long in the outbox (0: due at once)
+  double grace_s = 5.0;  // a decision waits this long in the outbox (0: due at once)
   // An unconfirmed Label is written again this often (and at once when a learner is seen to have
   // restarted); (0, 3600].
   double resend_s = 2.0;
-  std::string journal_path;  // "" = no journal (tests, scripted runs that need none)
-  size_t history = 10;       // decisions kept visible
+  std::string journal_path;       // "" = no journal (tests, scripted runs that need none)
+  size_t history = 10;            // decisions kept visible
   double tombstone_s = 600;       // how long a closed request is remembered; > 0
   size_t max_tombstones = 10000;  // and at most this many; >= 1
   // The journal is compacted while running once it is this long (and twice what the last
@@ -81,11 +81,11 @@ struct DecisionEntry {
   Clock::time_point last_sent;  // kSent: the last write (replayed: the epoch, so due at once)
   int sends = 0;                // writes by this process
   bool sent_before_restart = false;
-  bool resend_now = false;                // a learner restarted since the last write
-  std::optional<LabelOutcome> outcome;    // kConfirmed by a LabelAck (none: no ack channel)
-  std::string closed_by;                  // kSent: who the learner said closed the request
+  bool resend_now = false;              // a learner restarted since the last write
+  std::optional<LabelOutcome> outcome;  // kConfirmed by a LabelAck (none: no ack channel)
+  std::string closed_by;                // kSent: who the learner said closed the request
   bool kept_ours = false;  // kDuplicate, but the request was closed by this labeler: ours counted
-  std::string note;  // e.g. "taken by console-2", "replayed from journal"
+  std::string note;        // e.g. "taken by console-2", "replayed from journal"
 };
 // What a screen says about a decision: "pending, undo with u", "sent, waiting for learner",
 // "confirmed", "taken by another console", "learner did not know it", ... (and the note).
@@ -93,8 +93,8 @@ std::string EntryText(const DecisionEntry& e);
 
 // How many entries each in-memory table holds (tests of bounded memory).
 struct DeskSizes {
-  size_t queue = 0, decisions = 0, tombstones = 0, tombstone_order = 0, taken = 0, skip_order = 0,
-         slots = 0, learners = 0, confirm_times = 0, warnings = 0;
+  size_t queue = 0, decisions = 0, tombstones = 0, tombstone_order = 0, taken = 0, skip_order = 0, slots = 0,
+         learners = 0, confirm_times = 0, warnings = 0;
   size_t journal_digest = 0;  // what the journal's compaction keeps track of
 };
 
@@ -149,10 +149,10 @@ class LabelDesk {
   // Views.
   std::vector<const QueuedRequest*> Queue() const;  // unskipped oldest first, then skipped
   const QueuedRequest* Find(const Key& key) const;
-  std::vector<const DecisionEntry*> Recent() const;  // newest first, at most options.history
-  size_t pending() const;                            // decisions in the grace period
-  size_t unconfirmed() const;                        // sent, waiting for the learner
-  long labeled() const { return labeled_; }          // confirmed this session
+  std::vector<const DecisionEntry*> Recent() const;       // newest first, at most options.history
+  size_t pending() const;                                 // decisions in the grace period
+  size_t unconfirmed() const;                             // sent, waiting for the learner
+  long labeled() const { return labeled_; }               // confirmed this session
   double labels_per_minute(Clock::time_point now) const;  // confirmations
   const std::vector<std::string>& warnings() const { return warnings_; }
   const DeskOptions& options() const { return options_; }
@@ -202,7 +202,7 @@ class LabelDesk {
   std::deque<std::pair<Clock::time_point, Key>> closed_order_;  // closed_'s insertions, oldest first
   std::map<SlotKey, SlotUse> slots_;                            // open requests' slots
   std::map<std::string, uint64_t> learner_epoch_;               // newest epoch seen per learner
-  std::deque<Clock::time_point> confirm_times_;  // the last minute's, for labels per minute
+  std::deque<Clock::time_point> confirm_times_;                 // the last minute's, for labels per minute
   std::optional<Clock::time_point> first_confirm_;
   std::vector<std::string> warnings_;
   size_t warnings_dropped_ = 0;

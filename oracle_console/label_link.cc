@@ -14,7 +14,8 @@ bool Write(LabelDesk* desk, const OraclePorts& ports, LabelMsg l, Clock::time_po
     st = desk->ConfirmUnacked({l.agent_id, l.episode_uid}, now);
     if (st.ok()) ++r->unacked;
   }
-  if (!st.ok()) r->error = "label for " + l.agent_id + " episode " + std::to_string(l.episode_uid) + ": " + st.message();
+  if (!st.ok())
+    r->error = "label for " + l.agent_id + " episode " + std::to_string(l.episode_uid) + ": " + st.message();
   return st.ok();
 }
 

@@ -12,14 +12,14 @@
 namespace atena::console {
 
 struct LinkReport {
-  int acks = 0;      // LabelAcks taken (every labeler's)
-  int rejected = 0;  // LabelAcks that failed to decode
-  int sent = 0;      // decisions sent for the first time
-  int resent = 0;    // unconfirmed decisions written again
+  int acks = 0;                                 // LabelAcks taken (every labeler's)
+  int rejected = 0;                             // LabelAcks that failed to decode
+  int sent = 0;                                 // decisions sent for the first time
+  int resent = 0;                               // unconfirmed decisions written again
   int applied = 0, duplicate = 0, unknown = 0;  // confirmations, by the learner's outcome
-  int refused = 0;  // confirmations saying the learner refuses this labeler's labels (kRejected)
-  int unacked = 0;                              // confirmed without a LabelAck (no channel)
-  std::string error;                            // the last write or journal error; "" none
+  int refused = 0;    // confirmations saying the learner refuses this labeler's labels (kRejected)
+  int unacked = 0;    // confirmed without a LabelAck (no channel)
+  std::string error;  // the last write or journal error; "" none
 };
 
 // One turn of the exchange over `ports` (label_acks may be null: see OraclePorts).

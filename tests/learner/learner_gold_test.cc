@@ -42,8 +42,8 @@ class LearnerGoldTest : public ::testing::Test {
     const Status loaded =
         testing::WriteAndLoadWorld(w_->dir.path(), {1, 2, {2, 1, 6}, {1, 1, 1}}, testing::kTinyPolicy, w_);
     ASSERT_TRUE(loaded.ok()) << loaded.message();
-    w_->oracle = std::make_unique<ScriptedOracle>(&w_->ds.graphs, w_->ds.split("val_unseen"), nullptr,
-                                                  OracleConfig{});
+    w_->oracle =
+        std::make_unique<ScriptedOracle>(&w_->ds.graphs, w_->ds.split("val_unseen"), nullptr, OracleConfig{});
     AgentCore agent(*w_->policy, NavContext{&w_->enc, &w_->tok}, &w_->ds.graphs);
     const auto& eps = w_->ds.split("val_unseen")->episodes;
     for (int a = 0; a < kAgents; ++a)
@@ -113,8 +113,8 @@ struct Bus {
   Writer<TrajectoryMsg>* agent = traj.NewWriter();
   Writer<LabelMsg>* console = labels.NewWriter();
   LearnerPorts Ports() {
-    return {traj.NewReader(),     labels.NewReader(),     requests.NewWriter(), weights.NewWriter(),
-            acks.NewWriter(),     label_acks.NewWriter(), status.NewWriter(),   nullptr};
+    return {traj.NewReader(), labels.NewReader(),     requests.NewWriter(), weights.NewWriter(),
+            acks.NewWriter(), label_acks.NewWriter(), status.NewWriter(),   nullptr};
   }
   StatusMsg LastStatus() {
     auto all = TakeAll(status_tap);
@@ -164,7 +164,9 @@ Labeler Flips30(const std::string& id = "flipper") {
   return [id, n](const LabelRequestMsg&, bool t) { return std::pair{(*n)++ % 10 < 3 ? !t : t, id}; };
 }
 
-uint64_t Checksum(const LearnerService& l) { return WeightsChecksum(l.model(kSharedModelId)->ExportWeights()); }
+uint64_t Checksum(const LearnerService& l) {
+  return WeightsChecksum(l.model(kSharedModelId)->ExportWeights());
+}
 
 TEST_F(LearnerGoldTest, RateZeroChangesNothing) {
   Bus a, b;
