@@ -20,31 +20,10 @@ namespace atena::console {
 namespace {
 
 using testing::FakeLearner;
+using testing::RecordStarts;
 
 constexpr int kEpisodes = 4;
 bool Truth(uint64_t uid) { return uid % 2 == 1; }
-
-// Offsets where each record of the journal starts, and its end.
-std::vector<uint64_t> RecordStarts(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  const std::string b((std::istreambuf_iterator<char>(in)), {});
-  std::vector<uint64_t> out;
-  size_t p = 0;
-  while (p < b.size()) {
-    out.push_back(p);
-    uint64_t len = 0;
-    int shift = 0;
-    unsigned char c = 0;
-    do {
-      c = static_cast<unsigned char>(b[p++]);
-      len |= static_cast<uint64_t>(c & 0x7f) << shift;
-      shift += 7;
-    } while ((c & 0x80) != 0 && p < b.size());
-    p += len + 8;
-  }
-  out.push_back(b.size());
-  return out;
-}
 
 // The labeler process: a desk on the journal and its own endpoints (a restarted process has new
 // readers, which see only what is written from then on).
@@ -91,7 +70,8 @@ class LabelCrashTest : public ::testing::Test {
   // The person: decides every queued request with its truth.
   static void DecideAll(Labeler& l, Clock::time_point now) {
     std::vector<Key> keys;
-    for (const QueuedRequest* q : l.desk->Queue()) keys.emplace_back(q->request.agent_id, q->request.episode_uid);
+    for (const QueuedRequest* q : l.desk->Queue())
+      keys.emplace_back(q->request.agent_id, q->request.episode_uid);
     for (const Key& k : keys) EXPECT_TRUE(l.desk->Decide(k, Truth(k.second), now).ok());
   }
 
@@ -107,9 +87,9 @@ class LabelCrashTest : public ::testing::Test {
     auto exchange = [this](Labeler& l) { ExchangeLabels(l.desk.get(), l.ports, now_); };
     auto learner = [this](Labeler&) { world_->learner.Pump(); };
     auto later = [this](Labeler&) { now_ += std::chrono::seconds(3); };
-    return {take,       decide_one(0), exchange, learner,  exchange,      decide_one(1), decide_one(2),
-            exchange,   learner,       later,    exchange, decide_one(3), exchange,      later,
-            exchange,   learner,       exchange, later,    exchange,      learner,       exchange};
+    return {take,     decide_one(0), exchange, learner,  exchange,      decide_one(1), decide_one(2),
+            exchange, learner,       later,    exchange, decide_one(3), exchange,      later,
+            exchange, learner,       exchange, later,    exchange,      learner,       exchange};
   }
 
   // After a restart: the person decides what came back to the queue; the exchange runs until the
@@ -121,7 +101,9 @@ class LabelCrashTest : public ::testing::Test {
       ExchangeLabels(l.desk.get(), l.ports, now_);
       world_->learner.Pump();
       ExchangeLabels(l.desk.get(), l.ports, now_);
-      if (world_->learner.open() == 0 && l.desk->pending() + l.desk->unconfirmed() == 0 && l.desk->Queue().empty()) return;
+      if (world_->learner.open() == 0 && l.desk->pending() + l.desk->unconfirmed() == 0 &&
+          l.desk->Queue().empty())
+        return;
       now_ += std::chrono::seconds(2);
     }
     ADD_FAILURE() << "not done after 50 rounds: learner has " << world_->learner.open() << " open, desk "
@@ -205,9 +187,9 @@ TEST_F(LabelCrashTest, KilledDuringAnyByteOfTheLastWriteNothingIsLostOrAppliedTw
     for (uint64_t cut = last; cut < end; ++cut) {
       Reset();
       Run(k, [&] { std::filesystem::resize_file(journal_, cut); });
-      ExpectEveryLabelAppliedAndConfirmedOnce("killed after step " + std::to_string(k) + ", journal cut at byte " +
-                                              std::to_string(cut) + " of [" + std::to_string(last) + ", " +
-                                              std::to_string(end) + ")");
+      ExpectEveryLabelAppliedAndConfirmedOnce("killed after step " + std::to_string(k) +
+                                              ", journal cut at byte " + std::to_string(cut) + " of [" +
+                                              std::to_string(last) + ", " + std::to_string(end) + ")");
       ++runs;
       if (HasFailure()) return;
     }

@@ -4,6 +4,8 @@
 #pragma once
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <random>
 #include <set>
@@ -15,6 +17,29 @@
 #include "tests/support/test_util.h"
 
 namespace atena::testing {
+
+// Offsets where each record of a console journal starts (varint length, bytes, 8-byte
+// checksum), and the file's end.
+inline std::vector<uint64_t> RecordStarts(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string b((std::istreambuf_iterator<char>(in)), {});
+  std::vector<uint64_t> out;
+  size_t p = 0;
+  while (p < b.size()) {
+    out.push_back(p);
+    uint64_t len = 0;
+    int shift = 0;
+    unsigned char c = 0;
+    do {
+      c = static_cast<unsigned char>(b[p++]);
+      len |= static_cast<uint64_t>(c & 0x7f) << shift;
+      shift += 7;
+    } while ((c & 0x80) != 0 && p < b.size());
+    p += len + 8;
+  }
+  out.push_back(b.size());
+  return out;
+}
 
 // The learner `learner` (incarnation `epoch`) tells `labeler` what became of its Label for
 // (agent, uid).

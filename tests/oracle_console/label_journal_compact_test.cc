@@ -179,23 +179,9 @@ std::set<uint64_t> Uids(const std::vector<LabelMsg>& labels) {
 
 // The longest framed record of a journal.
 uint64_t LongestFrame(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  const std::string b((std::istreambuf_iterator<char>(in)), {});
+  const std::vector<uint64_t> starts = testing::RecordStarts(path);
   uint64_t longest = 0;
-  size_t p = 0;
-  while (p < b.size()) {
-    const size_t start = p;
-    uint64_t len = 0;
-    int shift = 0;
-    unsigned char c = 0;
-    do {
-      c = static_cast<unsigned char>(b[p++]);
-      len |= static_cast<uint64_t>(c & 0x7f) << shift;
-      shift += 7;
-    } while ((c & 0x80) != 0 && p < b.size());
-    p += len + 8;
-    longest = std::max<uint64_t>(longest, p - start);
-  }
+  for (size_t i = 1; i < starts.size(); ++i) longest = std::max(longest, starts[i] - starts[i - 1]);
   return longest;
 }
 
