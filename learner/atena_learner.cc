@@ -65,7 +65,9 @@ const FlagTable kLearnerFlags = atena::config::Concat(
       {"--labeler-min-gold-accuracy", "learner.labeler_min_gold_accuracy",
        "Gold accuracy below which a labeler is filtered"},
       {"--labeler-min-gold-checks", "learner.labeler_min_gold_checks",
-       "Gold checks before a labeler is judged"}},
+       "Gold checks before a labeler is judged"},
+      {"--labeler-gold-hysteresis", "learner.labeler_gold_hysteresis",
+       "A filtered labeler is let back at the threshold plus this"}},
      atena::config::DataFlagRows(),
      atena::config::DdsFlagRows(),
      atena::config::LogFlagRows()});

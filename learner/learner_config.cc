@@ -17,6 +17,7 @@ LearnerOptions ToLearnerOptions(const proto::Learner& l) {
                                                                   : LabelerFilter::kOff;
   o.labeler_min_gold_accuracy = l.labeler_min_gold_accuracy();
   o.labeler_min_gold_checks = l.labeler_min_gold_checks();
+  o.labeler_gold_hysteresis = l.labeler_gold_hysteresis();
   o.snapshot_every = l.snapshot_every();  // journal_dir: the main resolves it against the state dir
   return o;
 }

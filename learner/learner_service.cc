@@ -46,7 +46,8 @@ uint64_t Fingerprint(const model::Policy<float>& base, const adapt::AdaptConfig&
   if (o.gold_rate != 0 || o.labeler_filter != LabelerFilter::kOff)
     k += "|gold " + std::to_string(o.gold_rate) + "|" + std::to_string(o.gold_seed) + "|" +
          std::to_string(static_cast<int>(o.labeler_filter)) + "|" +
-         std::to_string(o.labeler_min_gold_accuracy) + "|" + std::to_string(o.labeler_min_gold_checks);
+         std::to_string(o.labeler_min_gold_accuracy) + "|" + std::to_string(o.labeler_min_gold_checks) + "|" +
+         std::to_string(o.labeler_gold_hysteresis);
   uint64_t h = Checksum64(k.data(), k.size());
   auto add = [&h](const model::ParamSet<float>& ps) {
     for (int i = 0; i < ps.size(); ++i) {
@@ -117,6 +118,8 @@ Status ValidateLearnerOptions(const LearnerOptions& o) {
     return Status::InvalidArgument("gold rate > 0 needs the dataset's ground truth (--world or real data)");
   if (!(o.labeler_min_gold_accuracy >= 0 && o.labeler_min_gold_accuracy <= 1))
     return Status::InvalidArgument("labeler minimum gold accuracy must be in [0, 1]");
+  if (!(o.labeler_gold_hysteresis >= 0 && o.labeler_gold_hysteresis <= 1))
+    return Status::InvalidArgument("labeler gold hysteresis must be in [0, 1]");
   if (o.labeler_min_gold_checks < 1)
     return Status::InvalidArgument("labeler minimum gold checks must be >= 1");
   if (o.labelers_listed < 0) return Status::InvalidArgument("labelers listed must be >= 0");
@@ -496,8 +499,10 @@ double LearnerService::HumanLrScale(const LabelerStats& ls) const {
 void LearnerService::ScoreGold(LabelerStats* ls, const std::string& labeler_id, bool success, bool truth) {
   ++ls->gold_checked;
   if (success == truth) ++ls->gold_correct;
-  const bool below = ls->gold_checked >= options_.labeler_min_gold_checks &&
-                     ls->gold_accuracy() < options_.labeler_min_gold_accuracy;
+  // Filtered below the threshold, let back only above it plus the hysteresis.
+  const double bar =
+      options_.labeler_min_gold_accuracy + (ls->below ? options_.labeler_gold_hysteresis : 0.0);
+  const bool below = ls->gold_checked >= options_.labeler_min_gold_checks && ls->gold_accuracy() < bar;
   if (below == ls->below) return;
   ls->below = below;
   if (replaying_) return;
@@ -508,8 +513,11 @@ void LearnerService::ScoreGold(LabelerStats* ls, const std::string& labeler_id, 
     spdlog::warn("learner: labeler {} gold accuracy {:.3f} after {} checks is below {:.2f}: {}", labeler_id,
                  ls->gold_accuracy(), ls->gold_checked, options_.labeler_min_gold_accuracy, action);
   else
-    spdlog::info("learner: labeler {} gold accuracy {:.3f} after {} checks is back at or above {:.2f}",
-                 labeler_id, ls->gold_accuracy(), ls->gold_checked, options_.labeler_min_gold_accuracy);
+    spdlog::info(
+        "learner: labeler {} gold accuracy {:.3f} after {} checks is back at or above {:.2f} ({:.2f} + "
+        "{:.2f})",
+        labeler_id, ls->gold_accuracy(), ls->gold_checked, bar, options_.labeler_min_gold_accuracy,
+        options_.labeler_gold_hysteresis);
 }
 
 void LearnerService::PublishRequest(const Pending& p) {
@@ -764,41 +772,51 @@ void LearnerService::PublishStatus(bool force) {
 }
 
 void LearnerService::TakeLabels() {
-  std::vector<LabelMsg> batch;
-  std::set<Key> in_batch;
-  while (auto r = ports_.labels->TryTake()) {
-    if (journal_failed_) return;
+  std::vector<LabelMsg> incoming;
+  while (incoming.size() < 64) {  // bounds the latency of the first one
+    auto r = ports_.labels->TryTake();
+    if (!r) break;
     if (!r->ok()) {
       std::lock_guard<std::mutex> lock(stats_mu_);
       ++stats_.labels_rejected;
       continue;
     }
-    if (r->value().disposed) continue;
-    const LabelMsg& l = r->value().value;
-    const Key key{l.agent_id, l.episode_uid};
-    if (in_batch.count(key)) {  // a second console's answer in the same batch
-      CountDuplicate('l');
-      SendLabelAck(l, LabelOutcome::kDuplicate);
-      continue;
-    }
-    if (pending_.count(key) == 0) {
-      auto d = done_.find(key);
-      const bool labelled = d != done_.end() && d->second.human;
-      CountDuplicate(labelled ? 'l' : 'u');
-      spdlog::info("learner: label from {} for {} episode {} {}", l.labeler_id, l.agent_id, l.episode_uid,
-                   labelled ? "is a duplicate (labelled already)" : "matches no pending request");
-      SendLabelAck(l, labelled ? LabelOutcome::kDuplicate : LabelOutcome::kUnknown);
-      continue;
-    }
-    if (!Log(WalKind::kLabel, EncodeLabel(l))) return;
-    in_batch.insert(key);
-    batch.push_back(l);
-    if (batch.size() >= 64) break;
+    if (!r->value().disposed) incoming.push_back(std::move(r->value().value));
   }
-  // Durable before it has any effect (one sync for the batch): the request closes, and the
-  // console's decision is confirmed, only once a restart would apply this label too.
-  if (batch.empty() || !SyncLog()) return;
-  for (const auto& l : batch) ProcessLabel(l);
+  // Rounds: a second answer for an episode waits until the first has been acted on, because the
+  // first may be refused (a filtered labeler) and leave the episode open for it. Each round is
+  // logged for episodes still pending, so a replay meets every label in a state where it applies.
+  while (!incoming.empty()) {
+    std::vector<LabelMsg> batch, next;
+    std::set<Key> in_batch;
+    for (auto& l : incoming) {
+      if (journal_failed_) return;
+      const Key key{l.agent_id, l.episode_uid};
+      if (in_batch.count(key)) {
+        next.push_back(std::move(l));
+        continue;
+      }
+      if (pending_.count(key) == 0) {
+        auto d = done_.find(key);
+        const bool labelled = d != done_.end() && d->second.human;
+        CountDuplicate(labelled ? 'l' : 'u');
+        spdlog::info("learner: label from {} for {} episode {} {}", l.labeler_id, l.agent_id, l.episode_uid,
+                     labelled ? "is a duplicate (labelled already)" : "matches no pending request");
+        SendLabelAck(l, labelled ? LabelOutcome::kDuplicate : LabelOutcome::kUnknown);
+        continue;
+      }
+      if (!Log(WalKind::kLabel, EncodeLabel(l))) return;
+      in_batch.insert(key);
+      batch.push_back(std::move(l));
+    }
+    // Durable before it has any effect (one sync for the round): the request closes, and the
+    // console's decision is confirmed, only once a restart would apply this label too.
+    if (!batch.empty()) {
+      if (!SyncLog()) return;
+      for (const auto& l : batch) ProcessLabel(l);
+    }
+    incoming = std::move(next);
+  }
   PublishChanged();
 }
 

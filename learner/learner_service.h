@@ -92,8 +92,9 @@ struct LearnerOptions {
   GoldTruth gold_truth;
   LabelerFilter labeler_filter = LabelerFilter::kOff;
   double labeler_min_gold_accuracy = 0.7;
-  long labeler_min_gold_checks = 20;  // no judgement before that many gold checks
-  int labelers_listed = 32;           // Status lists the most recently active labelers only
+  long labeler_min_gold_checks = 20;      // no judgement before that many gold checks
+  double labeler_gold_hysteresis = 0.05;  // filtered until accuracy >= threshold + this
+  int labelers_listed = 32;               // Status lists the most recently active labelers only
 };
 Status ValidateLearnerOptions(const LearnerOptions& o);
 

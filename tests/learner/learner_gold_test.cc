@@ -482,6 +482,89 @@ TEST_F(LearnerGoldTest, KillAndRestartKeepTheCountersExact) {
   }
 }
 
+// A filtered labeler's answer and another's for the same episode in one batch: the second is not a
+// duplicate of a refused one; it is applied, and a restart replays the pair the same way.
+TEST_F(LearnerGoldTest, RefusedAndGoodLabelInOneBatch) {
+  testing::TempDir dir;
+  LearnerOptions o = GoldOptions(1);
+  o.labeler_filter = LabelerFilter::kDrop;
+  o.labeler_min_gold_checks = 5;
+  o.journal_dir = dir.file("j");
+  uint64_t after = 0;
+  {
+    Bus bus;
+    auto l = Start(&bus, o, Sampling(0.0));
+    ASSERT_TRUE(l.ok()) << l.message();
+    Feed(l->get(), &bus, 0, 5, Wrong());
+    TakeAll(bus.label_ack_tap);
+    const uint64_t before = Checksum(**l);
+    const auto reqs = Feed(l->get(), &bus, 5, 6, Wrong(), /*answer=*/false);
+    ASSERT_EQ(reqs.size(), 1u);
+    ASSERT_TRUE(bus.console->Write(LabelMsg{reqs[0].agent_id, reqs[0].episode_uid, false, "wrong", 0}).ok());
+    ASSERT_TRUE(bus.console->Write(LabelMsg{reqs[0].agent_id, reqs[0].episode_uid, true, "good", 0}).ok());
+    (*l)->Poll();  // one poll takes both
+    const auto acks = TakeAll(bus.label_ack_tap);
+    ASSERT_EQ(acks.size(), 2u);
+    EXPECT_EQ(acks[0].labeler_id, "wrong");
+    EXPECT_EQ(acks[0].outcome, LabelOutcome::kRejected);
+    EXPECT_EQ(acks[1].labeler_id, "good");
+    EXPECT_EQ(acks[1].outcome, LabelOutcome::kApplied);
+    EXPECT_NE(Checksum(**l), before);
+    EXPECT_EQ((*l)->stats().pending_human, 0);
+    EXPECT_EQ((*l)->stats().duplicate_labels, 0);
+    after = Checksum(**l);
+  }  // killed: the restart rebuilds from the log alone
+  Bus bus;
+  auto l = Start(&bus, o, Sampling(0.0));
+  ASSERT_TRUE(l.ok()) << l.message();
+  EXPECT_EQ(Checksum(**l), after);
+  EXPECT_EQ((*l)->stats().pending_human, 0);
+  EXPECT_EQ((*l)->labelers().at("wrong").dropped, 1);
+  EXPECT_EQ((*l)->labelers().at("good").applied, 1);
+}
+
+// An accuracy wandering around the threshold: without hysteresis the filter switches with the
+// checks; with it, a filtered labeler comes back only at threshold + hysteresis.
+TEST_F(LearnerGoldTest, HysteresisKeepsTheFilterFromFlapping) {
+  // right/wrong per answer: 0.7 after 10, then around it, then clearly above.
+  const std::string pattern =
+      "RRWRRWRRWR"
+      "WRRRWRRRWRRWRRR"
+      "RRRRRRRRRR";
+  auto run = [&](double hysteresis, std::vector<double>* back_at) {
+    Bus bus;
+    LearnerOptions o = GoldOptions(1);
+    o.labeler_filter = LabelerFilter::kWeight;
+    o.labeler_min_gold_checks = 10;
+    o.labeler_gold_hysteresis = hysteresis;
+    auto l = Start(&bus, o, Sampling(0.0));
+    EXPECT_TRUE(l.ok());
+    auto n = std::make_shared<size_t>(0);
+    Labeler p = [&pattern, n](const LabelRequestMsg&, bool t) {
+      return std::pair{pattern[(*n)++ % pattern.size()] == 'R' ? t : !t, std::string("p")};
+    };
+    int switches = 0;
+    bool was = false;
+    for (size_t i = 0; i < pattern.size(); ++i) {
+      Feed(l->get(), &bus, i, i + 1, p);
+      const LabelerStats ls = (*l)->labelers().at("p");
+      if (ls.below != was) {
+        ++switches;
+        if (!ls.below) back_at->push_back(ls.gold_accuracy());
+      }
+      was = ls.below;
+    }
+    EXPECT_EQ(*n, pattern.size());
+    return switches;
+  };
+  std::vector<double> back_plain, back_hyst;
+  const int plain = run(0.0, &back_plain), hyst = run(0.1, &back_hyst);
+  EXPECT_GE(plain, 4) << "the pattern crosses 0.7 several times";
+  EXPECT_LT(hyst, plain);
+  EXPECT_GE(hyst, 2) << "filtered once, let back once";
+  for (double a : back_hyst) EXPECT_GE(a, 0.8 - 1e-9);
+}
+
 class DroppedAcrossAKill : public LearnerGoldTest, public ::testing::WithParamInterface<long> {};
 INSTANTIATE_TEST_SUITE_P(LogOnlyAndSnapshot, DroppedAcrossAKill, ::testing::Values(1000L, 1L));
 
@@ -547,6 +630,7 @@ TEST(LearnerGoldOptions, SchemaDefaultsEqualTheOptions) {
   EXPECT_EQ(l.labeler_filter, el.labeler_filter);
   EXPECT_EQ(l.labeler_min_gold_accuracy, el.labeler_min_gold_accuracy);
   EXPECT_EQ(l.labeler_min_gold_checks, el.labeler_min_gold_checks);
+  EXPECT_EQ(l.labeler_gold_hysteresis, el.labeler_gold_hysteresis);
   proto::Learner w;
   w.set_labeler_filter(proto::Learner::WEIGHT);
   EXPECT_EQ(ToLearnerOptions(w).labeler_filter, LabelerFilter::kWeight);
@@ -564,6 +648,9 @@ TEST(LearnerGoldOptions, RateNeedsTruthAndRange) {
   EXPECT_FALSE(ValidateLearnerOptions(o).ok());
   o.gold_rate = 0.1;
   o.labeler_min_gold_accuracy = -0.1;
+  EXPECT_FALSE(ValidateLearnerOptions(o).ok());
+  o.labeler_min_gold_accuracy = 0.7;
+  o.labeler_gold_hysteresis = -0.01;
   EXPECT_FALSE(ValidateLearnerOptions(o).ok());
 }
 
