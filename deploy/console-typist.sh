@@ -148,9 +148,9 @@ merge_extra() {  # $1 JSON object: merged into $extra
   python3 -c 'import json,sys; e=json.load(open(sys.argv[1])); e.update(json.loads(sys.argv[2])); json.dump(e, open(sys.argv[1], "w"))' "$extra" "$1"
 }
 if [ "$latency" -gt 0 ]; then
-  # The learner publishes a LabelRequest with requested_unix_ms, but neither it nor the console
-  # logs it, so publication is not observable here. A sync agent's next request follows our
-  # label's update: key-to-next-request bounds publication-to-screen from above.
+  # The whole round trip a person feels: a sync agent's next request follows our label's update,
+  # so key-to-next-request adds the learner's update and the agent's episode to the
+  # publication → screen time the console measures itself (request_to_screen_ms_*).
   step "latency: a sync agent, $((latency + 1)) requests answered at once; key to the next request on the screen"
   start_agent lat "$((latency + 1))" sync
   python3 "$repo/deploy/console_typist.py" appear --socket "$sock" --target typist --agent ta-lat \
@@ -196,6 +196,11 @@ done
 tm send-keys -t typist q
 for _ in $(seq 100); do [ -f "$out/console_run.rc" ] && break; sleep 0.1; done
 [ "$(cat "$out/console_run.rc" 2>/dev/null)" = 0 ] || fail console "atena-console did not quit cleanly on q"
+# The console times every request from the learner's publication stamp to the first frame that
+# shows it (labeler summary, written at exit): the whole session's arrivals.
+summary="$out/state/atena-console-typist.labeler.json"
+[ -f "$summary" ] || fail console "no labeler summary at $summary"
+merge_extra "$(python3 -c 'import json,sys; a=json.load(open(sys.argv[1]))["request_to_screen_ms"]; print(json.dumps(dict(request_to_screen_ms_p50=a["p50"], request_to_screen_ms_p99=a["p99"], request_to_screen_ms_max=a["max"], request_to_screen_samples=a["n"])))' "$summary")"
 
 step "truth: atena-eval --per-episode"
 "$bin/atena-eval" --connectivity "$world/connectivity" --episodes "$world/R2R_$split.json" \

@@ -23,6 +23,7 @@
 #include "common/config/convert.h"
 #include "common/config/state_dir.h"
 #include "common/dds/dds_channel.h"
+#include "common/nav/dataset.h"
 #include "common/nav/experiment.h"
 #include "oracle_console/console_app.h"
 #include "oracle_console/keymap.h"
@@ -86,14 +87,22 @@ const atena::proto::Data* MapsOnly(const atena::proto::Data& d) {
   return d.world().empty() && !d.connectivity().empty() && !episodes ? &d : nullptr;
 }
 
+// What a person is shown comes from every scan's map and objects, not just the configured split's:
+// a learner may ask about any scan (another split, a held-out one). Episodes are not read.
 atena::Result<atena::Dataset> LoadMapsAndObjects(const atena::proto::Data& d) {
   atena::Dataset ds;
-  auto graphs = atena::GraphSet::LoadDir(d.connectivity());
-  if (!graphs.ok()) return graphs.status().WithContext("--connectivity");
+  std::string connectivity = d.connectivity(), bbox = d.bbox();
+  if (!d.world().empty()) {
+    const atena::DatasetSpec w = atena::WorldSpec(d.world(), atena::config::ToTask(d.task()), {});
+    connectivity = w.connectivity_dir;
+    bbox = w.bbox;
+  }
+  auto graphs = atena::GraphSet::LoadDir(connectivity);
+  if (!graphs.ok()) return graphs.status().WithContext(d.world().empty() ? "--connectivity" : "--world");
   ds.graphs = std::move(graphs).value();
-  if (!d.bbox().empty()) {
-    auto objects = atena::ObjectIndex::Load(d.bbox());
-    if (!objects.ok()) return objects.status().WithContext("--bbox");
+  if (!bbox.empty()) {
+    auto objects = atena::ObjectIndex::Load(bbox);
+    if (!objects.ok()) return objects.status().WithContext(d.world().empty() ? "--bbox" : "--world");
     ds.objects = std::move(objects).value();
     ds.has_objects = true;
   }
@@ -183,11 +192,11 @@ int main(int argc, char** argv) {
   if (atena::Status st = atena::config::CreateStateDir(r.cfg.state_dir()); !st.ok()) return Fail(st);
   if (atena::Status st = app::SetupLogging("console", r.cfg.log()); !st.ok()) return Fail(st);
 
-  // The map needs the scans' connectivity; the labeler never needs (or sees) the episodes' goals.
+  // The map needs the scans' connectivity; the labeler never needs (or sees) the episodes' goals;
+  // the scripted oracle reads them for the truth.
   std::optional<atena::Dataset> ds;
   if (!r.cfg.data().world().empty() || !r.cfg.data().connectivity().empty()) {
-    auto loaded = !r.scripted && MapsOnly(r.cfg.data()) ? LoadMapsAndObjects(r.cfg.data())
-                                                        : atena::config::LoadData(r.cfg.data());
+    auto loaded = r.scripted ? atena::config::LoadData(r.cfg.data()) : LoadMapsAndObjects(r.cfg.data());
     if (!loaded.ok()) return Fail(loaded.status());
     ds = std::move(loaded).value();
   }

@@ -30,11 +30,26 @@ ConsoleApp::ConsoleApp(const ConsoleAppOptions& options, LabelDesk* desk, const 
       stats_(options.clock ? options.clock() : Clock::now()) {
   sys_.domain = options_.domain;
   if (!desk_->warnings().empty()) view_.message = "journal: " + desk_->warnings().front();
+  ports_.requests->SetNotify([this] { wake_.Poke(); });
+  if (ports_.label_acks != nullptr) ports_.label_acks->SetNotify([this] { wake_.Poke(); });
+  if (learner_status_ != nullptr) learner_status_->SetNotify([this] { wake_.Poke(); });
+}
+
+ConsoleApp::~ConsoleApp() {
+  ports_.requests->SetNotify({});
+  if (ports_.label_acks != nullptr) ports_.label_acks->SetNotify({});
+  if (learner_status_ != nullptr) learner_status_->SetNotify({});
 }
 
 void ConsoleApp::TakeSamples(Clock::time_point now) {
-  while (auto r = ports_.requests->TryTake())
-    if (r->ok() && !r->value().disposed) desk_->OnRequest(r->value().value, now);
+  while (auto r = ports_.requests->TryTake()) {
+    if (!r->ok() || r->value().disposed) continue;
+    const LabelRequestMsg& m = r->value().value;
+    const Key key{m.agent_id, m.episode_uid};
+    const bool shown = desk_->Find(key) != nullptr;
+    desk_->OnRequest(m, now);
+    if (!shown && desk_->Find(key) != nullptr) arrivals_.Arrived(m.requested_unix_ms);
+  }
   if (learner_status_ != nullptr) {
     while (auto s = learner_status_->TryTake()) {
       if (!s->ok() || s->value().disposed || s->value().value.role != kRoleLearner) continue;
@@ -71,7 +86,10 @@ void ConsoleApp::Beat(Clock::time_point now) {
        {"labeled", static_cast<double>(desk_->labeled())},
        {"decisions", static_cast<double>(stats_.decisions())},
        {"undo_rate", stats_.undo_rate()},
-       {"median_decision_s", std::isfinite(stats_.median_decision_s()) ? stats_.median_decision_s() : -1.0}});
+       {"decisions_per_minute", stats_.decisions_per_minute(now)},
+       {"median_decision_s", std::isfinite(stats_.median_decision_s()) ? stats_.median_decision_s() : -1.0},
+       {"request_to_screen_p50_ms", std::isfinite(arrivals_.p50_ms()) ? arrivals_.p50_ms() : -1.0},
+       {"request_to_screen_p99_ms", std::isfinite(arrivals_.p99_ms()) ? arrivals_.p99_ms() : -1.0}});
 }
 
 // The queue changes under the cursor (requests closed elsewhere, decisions taken): keep the
@@ -196,7 +214,11 @@ ConsoleExit ConsoleApp::Run(const std::atomic<bool>* also_stop) {
       sys_.undo_rate = stats_.undo_rate();
     }
     display_->Draw(*desk_, view_, sys_, options_.graphs, SelectedEvidence());
-    const int key = display_->ReadKey(options_.key_timeout_ms);
+    arrivals_.Drawn(
+        std::chrono::duration<double, std::milli>(std::chrono::system_clock::now().time_since_epoch())
+            .count());
+    const int key = display_->ReadKey(options_.key_timeout_ms, wake_.fd());
+    wake_.Drain();
     if (key >= 0 && OnKey(key)) {
       exit = ConsoleExit::kQuit;
       break;
@@ -205,8 +227,9 @@ ConsoleExit ConsoleApp::Run(const std::atomic<bool>* also_stop) {
   spdlog::info("{}: {} labels confirmed this session; at exit {} pending, {} sent but unconfirmed",
                desk_->options().labeler_id, desk_->labeled(), desk_->pending(), desk_->unconfirmed());
   if (!options_.summary_path.empty()) {
-    const Status st = stats_.WriteSummary(options_.summary_path, desk_->options().labeler_id,
-                                          desk_->labeled(), sys_.gold_checked, sys_.gold_accuracy, Now());
+    const Status st =
+        stats_.WriteSummary(options_.summary_path, desk_->options().labeler_id, desk_->labeled(),
+                            sys_.gold_checked, sys_.gold_accuracy, Now(), &arrivals_);
     if (st.ok())
       spdlog::info("{}: labeler summary in {}", desk_->options().labeler_id, options_.summary_path);
     else

@@ -1,7 +1,8 @@
 // The console's event loop (atena-console without --scripted): each turn it takes the
 // LabelRequests and the learners' Status samples, takes the LabelAcks, sends the Labels whose
 // grace has expired and resends the unconfirmed ones (oracle_console/label_link.h), sends
-// its own heartbeat, draws, and waits up to `key_timeout_ms` for a key, which it maps to an action
+// its own heartbeat, draws, and waits up to `key_timeout_ms` for a key or a new sample, whichever
+// comes first; a key it maps to an action
 // through the keymap. The front end is a Display (ncurses in oracle_console/ui, a script in tests),
 // and the time comes from an injectable clock, so that tests drive the whole loop without a
 // terminal, a transport or real waiting.
@@ -18,10 +19,12 @@
 #include "common/service/channel.h"
 #include "common/service/heartbeat.h"
 #include "common/service/messages.h"
+#include "oracle_console/arrival_stats.h"
 #include "oracle_console/display.h"
 #include "oracle_console/label_desk.h"
 #include "oracle_console/labeler_stats.h"
 #include "oracle_console/oracle_service.h"
+#include "oracle_console/wake_fd.h"
 
 namespace atena::console {
 
@@ -45,6 +48,7 @@ class ConsoleApp {
   // null (no heartbeat, no learner shown). The desk's warnings (a damaged journal) are shown.
   ConsoleApp(const ConsoleAppOptions& options, LabelDesk* desk, const OraclePorts& ports,
              Reader<StatusMsg>* learner_status, Display* display);
+  ~ConsoleApp();
   ConsoleApp(const ConsoleApp&) = delete;
   ConsoleApp& operator=(const ConsoleApp&) = delete;
 
@@ -58,6 +62,7 @@ class ConsoleApp {
   const ViewState& view() const { return view_; }
   const SystemView& system() const { return sys_; }
   const LabelerStats& stats() const { return stats_; }
+  const ArrivalStats& arrivals() const { return arrivals_; }
 
  private:
   Clock::time_point Now() const { return options_.clock ? options_.clock() : Clock::now(); }
@@ -78,6 +83,8 @@ class ConsoleApp {
   std::atomic<bool> stop_{false};
   ViewState view_;
   SystemView sys_;
+  WakeFd wake_;  // poked by the readers' callbacks: the key wait ends when a sample arrives
+  ArrivalStats arrivals_;
   std::map<std::string, Clock::time_point> learner_seen_;
   std::optional<Key> evidence_key_;
   Evidence evidence_;

@@ -48,9 +48,9 @@ class Display {
   // null.
   virtual void Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys,
                     const GraphSet* graphs, const Evidence* evidence) = 0;
-  // Next key, or -1 after `timeout_ms` without one. The loop reads no other input, so this wait is
-  // also what paces it.
-  virtual int ReadKey(int timeout_ms) = 0;
+  // Next key, or -1 after `timeout_ms` without one or as soon as `wake_fd` (>= 0) is readable (a
+  // new sample to draw). This wait is what paces the loop.
+  virtual int ReadKey(int timeout_ms, int wake_fd) = 0;
 };
 
 }  // namespace atena::console

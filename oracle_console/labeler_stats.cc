@@ -37,7 +37,8 @@ double LabelerStats::Quantile(double q) const {
 }
 
 Status LabelerStats::WriteSummary(const std::string& path, const std::string& labeler_id, long confirmed,
-                                  long gold_checked, double gold_accuracy, Clock::time_point now) const {
+                                  long gold_checked, double gold_accuracy, Clock::time_point now,
+                                  const ArrivalStats* arrivals) const {
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   nlohmann::json j{
       {"labeler_id", labeler_id},
@@ -52,6 +53,11 @@ Status LabelerStats::WriteSummary(const std::string& path, const std::string& la
       {"p90_decision_s", num(p90_decision_s())},
       {"gold_checked", gold_checked >= 0 ? nlohmann::json(gold_checked) : nlohmann::json(nullptr)},
       {"gold_accuracy", gold_checked > 0 ? num(gold_accuracy) : nlohmann::json(nullptr)}};
+  if (arrivals != nullptr)
+    j["request_to_screen_ms"] = {{"n", arrivals->count()},
+                                 {"p50", num(arrivals->p50_ms())},
+                                 {"p99", num(arrivals->p99_ms())},
+                                 {"max", num(arrivals->max_ms())}};
   return WriteJsonFile(path, j, 2);
 }
 

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "common/core/status.h"
+#include "oracle_console/arrival_stats.h"
 #include "oracle_console/label_desk.h"
 
 namespace atena::console {
@@ -36,9 +37,11 @@ class LabelerStats {
   double decisions_per_minute(Clock::time_point now) const;
 
   // Writes the session's figures as JSON (atomically: a temp file renamed over `path`), with the
-  // learner-reported gold figures when known (gold_checked < 0: none).
+  // learner-reported gold figures when known (gold_checked < 0: none) and, when given, the
+  // requests' publication → screen times.
   Status WriteSummary(const std::string& path, const std::string& labeler_id, long confirmed,
-                      long gold_checked, double gold_accuracy, Clock::time_point now) const;
+                      long gold_checked, double gold_accuracy, Clock::time_point now,
+                      const ArrivalStats* arrivals = nullptr) const;
 
   static constexpr size_t kWindow = 1000;
 

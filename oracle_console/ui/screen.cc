@@ -2,6 +2,8 @@
 
 #include <curses.h>
 #include <langinfo.h>
+#include <poll.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <clocale>
@@ -79,9 +81,15 @@ Screen::Screen() {
 
 Screen::~Screen() { endwin(); }
 
-int Screen::ReadKey(int timeout_ms) {
-  timeout(timeout_ms);
-  const int k = getch();
+int Screen::ReadKey(int timeout_ms, int wake_fd) {
+  // curses may hold typed-ahead keys that poll(2) cannot see: take those first.
+  timeout(0);
+  int k = getch();
+  if (k != ERR) return k;
+  pollfd fds[2] = {{STDIN_FILENO, POLLIN, 0}, {wake_fd, POLLIN, 0}};
+  // EINTR (a resize's SIGWINCH) just ends the wait: the getch below returns KEY_RESIZE then.
+  ::poll(fds, wake_fd >= 0 ? 2 : 1, timeout_ms);
+  k = getch();
   return k == ERR ? -1 : k;
 }
 

@@ -18,7 +18,7 @@ class Screen final : public Display {
   Screen(const Screen&) = delete;
   Screen& operator=(const Screen&) = delete;
   // Next key, or -1 after `timeout_ms` without one (KEY_RESIZE is returned as a key).
-  int ReadKey(int timeout_ms) override;
+  int ReadKey(int timeout_ms, int wake_fd) override;
   void Draw(const LabelDesk& desk, const ViewState& view, const SystemView& sys, const GraphSet* graphs,
             const Evidence* evidence) override;
 

@@ -5,6 +5,7 @@
 #include "oracle_console/console_app.h"
 
 #include <gtest/gtest.h>
+#include <poll.h>
 
 #include <deque>
 #include <thread>
@@ -56,8 +57,9 @@ class ScriptedDisplay final : public Display {
     frames.push_back({view.mode, view.message, desk.Queue().size(), desk.pending(), sys.learners.size(),
                       recent.empty() ? "" : EntryText(*recent[0])});
   }
-  int ReadKey(int timeout_ms) override {
+  int ReadKey(int timeout_ms, int wake_fd) override {
     ++reads;
+    this->wake_fd = wake_fd;
     if (script_.empty()) {
       if (stop_at_end && app != nullptr) app->Stop();
       if (!stop_at_end) std::this_thread::sleep_for(milliseconds(timeout_ms));
@@ -90,6 +92,7 @@ class ScriptedDisplay final : public Display {
 
   ConsoleApp* app = nullptr;
   bool stop_at_end = true;
+  int wake_fd = -1;  // what the loop asked the last wait to watch
   std::vector<Frame> frames;
   std::atomic<int> reads{0};  // read by the thread that calls Stop()
 
@@ -161,6 +164,45 @@ class ConsoleAppTest : public ::testing::Test {
   ScriptedDisplay display_{&now_};
   std::unique_ptr<ConsoleApp> app_;
 };
+
+bool Readable(int fd) {
+  pollfd p{fd, POLLIN, 0};
+  return ::poll(&p, 1, 0) == 1 && (p.revents & POLLIN);
+}
+
+// A request that arrives during the key wait ends it (the wait watches a descriptor the readers'
+// callbacks poke), and its publication → screen time is counted once, at the first frame.
+TEST_F(ConsoleAppTest, ANewRequestEndsTheKeyWaitAndItsArrivalIsTimedOnce) {
+  bool before = true, after_send = false, after_turn = true;
+  long counted_first = -1, counted_republished = -1;
+  double p50 = -1;
+  LabelRequestMsg r = Request("agent-a", 1);
+  display_
+      .Then([] {})  // the first turn's own heartbeat wakes the wait once (the status topic)
+      .Then([&] {
+        before = Readable(display_.wake_fd);
+        r.requested_unix_ms = UnixMs() - 40;  // published 40 ms ago
+        Send(r);
+        after_send = Readable(display_.wake_fd);
+      })
+      .Then([&] {
+        after_turn = Readable(display_.wake_fd);
+        counted_first = app_->arrivals().count();
+        p50 = app_->arrivals().p50_ms();
+        r.requested_unix_ms = UnixMs();
+        Send(r);  // the learner's republication of a request on screen already
+      })
+      .Then([&] { counted_republished = app_->arrivals().count(); });
+  EXPECT_EQ(app_->Run(), ConsoleExit::kStopped);
+  ASSERT_GE(display_.wake_fd, 0);
+  EXPECT_FALSE(before);
+  EXPECT_TRUE(after_send) << "a sample must wake the key wait";
+  EXPECT_FALSE(after_turn) << "drained each turn";
+  EXPECT_EQ(counted_first, 1);
+  EXPECT_GE(p50, 40.0);
+  EXPECT_LT(p50, 5000.0);
+  EXPECT_EQ(counted_republished, 1);
+}
 
 TEST_F(ConsoleAppTest, SuccessIsSentAfterTheGraceAndUntilTheLearnerConfirmsIt) {
   Send(Request("agent-a", 1));

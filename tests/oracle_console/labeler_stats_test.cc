@@ -57,9 +57,14 @@ TEST(LabelerStats, SummaryFileHoldsTheFigures) {
   s.Focus(Key{"a", 1}, t0);
   s.Decided(Key{"a", 1}, t0 + milliseconds(3000));
   const std::string path = dir.path() + "/alice.labeler.json";
-  ASSERT_TRUE(s.WriteSummary(path, "alice", 1, 10, 0.9, t0 + milliseconds(60000)).ok());
+  ArrivalStats arrivals;
+  arrivals.Arrived(100);
+  arrivals.Drawn(112);
+  ASSERT_TRUE(s.WriteSummary(path, "alice", 1, 10, 0.9, t0 + milliseconds(60000), &arrivals).ok());
   auto j = ReadJsonFile(path);
   ASSERT_TRUE(j.ok()) << j.message();
+  EXPECT_EQ((*j)["request_to_screen_ms"]["n"], 1);
+  EXPECT_DOUBLE_EQ((*j)["request_to_screen_ms"]["p50"].get<double>(), 12.0);
   EXPECT_EQ((*j)["labeler_id"], "alice");
   EXPECT_EQ((*j)["decisions"], 1);
   EXPECT_DOUBLE_EQ((*j)["median_decision_s"].get<double>(), 3.0);
@@ -72,6 +77,23 @@ TEST(LabelerStats, SummaryFileHoldsTheFigures) {
   EXPECT_TRUE((*j)["median_decision_s"].is_null());
   EXPECT_TRUE((*j)["gold_checked"].is_null());
   EXPECT_FALSE(s.WriteSummary(dir.path() + "/no/such/dir/x.json", "alice", 1, -1, 0, t0).ok());
+}
+
+TEST(ArrivalStats, EveryArrivalIsTimedAtTheNextFrameOnly) {
+  ArrivalStats a;
+  EXPECT_TRUE(std::isnan(a.p50_ms()));
+  a.Arrived(1000);
+  a.Arrived(1005);
+  a.Drawn(1010.5);
+  a.Drawn(2000);  // nothing new: nothing counted
+  EXPECT_EQ(a.count(), 2);
+  EXPECT_DOUBLE_EQ(a.p50_ms(), 5.5);
+  EXPECT_DOUBLE_EQ(a.max_ms(), 10.5);
+  a.Arrived(3000);
+  a.Drawn(2999);  // a publisher's clock ahead of ours: not a negative wait
+  EXPECT_EQ(a.count(), 3);
+  EXPECT_DOUBLE_EQ(a.p50_ms(), 5.5);
+  EXPECT_GE(a.p99_ms(), 0.0);
 }
 
 }  // namespace
