@@ -43,6 +43,10 @@ Result<dds::NodeOptions> ToNodeOptions(const proto::Dds& d, const std::string& n
   o.participant_profile = config::FlagName(proto::Dds::Profile_descriptor()->FindValueByNumber(d.profile()));
   o.discovery_server = d.discovery_server();
   o.name = name;
+  o.security_dir = d.security_dir();
+  // Each main names its participant "<binary> <id>": the id is the identity unless one is given.
+  o.security_identity =
+      !d.security_identity().empty() ? d.security_identity() : name.substr(name.find_last_of(' ') + 1);
   return o;
 }
 

@@ -27,7 +27,8 @@ int Fail(const std::string& process, const Status& s);
 int PrintConfig(const std::string& process, const proto::Deployment& d,
                 const std::vector<std::string>& sections);
 
-// The node a process runs on (domain: dds.domain, else $ATENA_DOMAIN_ID, else 0).
+// The node a process runs on (domain: dds.domain, else $ATENA_DOMAIN_ID, else 0). `name` is
+// "<binary> <id>"; its last word is the security identity unless dds.security_identity is set.
 Result<dds::NodeOptions> ToNodeOptions(const proto::Dds& d, const std::string& name);
 
 // Logs to `log.file`, else to `default_file` when given, else to stderr.

@@ -32,6 +32,10 @@ const FlagTable& DdsFlagRows() {
       {"--dds-profile", "dds.profile", "Participant profile (loopback: nothing leaves 127.0.0.1)"},
       {"--discovery-server", "dds.discovery_server",
        "IPv4:port of a `fastdds discovery -i 0` server (atena_multihost only)"},
+      {"--security", "dds.security_dir",
+       "DDS-Security directory (deploy/security/make-pki.sh DIR); empty: unsecured"},
+      {"--security-identity", "dds.security_identity",
+       "Identity under the security directory (empty: the process's --id)"},
   };
   return rows;
 }

@@ -1,5 +1,7 @@
 #include "common/dds/node.h"
 
+#include "common/dds/security.h"
+
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastrtps/utils/IPLocator.h>
 
@@ -116,10 +118,21 @@ Result<std::unique_ptr<Node>> Node::Create(const NodeOptions& options) {
     return Status::Error("profile " + options.participant_profile + " is missing from " + file);
   qos.name(options.name);
   if (multihost) ATENA_RETURN_IF_ERROR(AddDiscoveryServer(options.discovery_server, &qos));
+  const bool secured = !options.security_dir.empty();
+  if (secured) {
+    auto files = FindSecurityFiles(options.security_dir, options.security_identity);
+    if (!files.ok()) return files.status();
+    ATENA_RETURN_IF_ERROR(ApplySecurity(*files, &qos));
+  }
 
   std::unique_ptr<Node> n(new Node());
   n->options_ = options;
   n->participant_ = factory->create_participant(options.domain_id, qos);
+  if (n->participant_ == nullptr && secured)
+    return Status::Error("could not create a secured DDS participant as '" + options.security_identity +
+                         "' on domain " + std::to_string(options.domain_id) +
+                         " (a certificate, key or signed document under " + options.security_dir +
+                         " that the CA does not verify? Fast DDS logged why)");
   if (n->participant_ == nullptr)
     return Status::Error("could not create a DDS participant on domain " + std::to_string(options.domain_id));
   n->publisher_ = n->participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);

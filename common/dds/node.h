@@ -36,6 +36,10 @@ struct NodeOptions {
   // used with, atena_multihost.
   std::string discovery_server;
   std::string name = "atena";  // participant name (shows in discovery tools)
+  // DDS-Security directory (deploy/security/make-pki.sh; common/dds/security.h). "" = unsecured.
+  std::string security_dir;
+  // The identity under security_dir this participant authenticates as (the process's id).
+  std::string security_identity;
 };
 
 // Domain id from the flag when given (>= 0), else $ATENA_DOMAIN_ID, else 0. Errors name the
