@@ -4,9 +4,15 @@
 # in atena_b, all with the atena_multihost profile — the README's multi-host setup, verified
 # without a second machine. Needs root (ip netns); removes the namespaces on exit. With packet loss
 # and delay, and measured: deploy/loss-test.sh.
-# Usage: sudo deploy/multihost-netns.sh [episodes, default 30]
+# Usage: sudo deploy/multihost-netns.sh [--security] [episodes, default 30]
+#   --security: every participant secured with the PKI in $ATENA_DATA_DIR/pki (made if missing),
+#   the discovery server included (its own identity "discovery-server", see
+#   deploy/security/server-profile.sh: secured clients take discovery data only from an
+#   authenticated participant).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+secure=0
+if [ "${1:-}" = --security ]; then secure=1; shift; fi
 n="${1:-30}"
 data="${ATENA_DATA_DIR:-data}"
 bin="$PWD/build/bin"
@@ -35,9 +41,17 @@ mh=(--config "$PWD/deploy/config/r2r.textproto" --dds-profile atena_multihost --
   --log-level warn)
 logs="$data/logs"
 mkdir -p "$logs"
+profiles="$PWD/deploy/dds/profiles.xml"
+if [ "$secure" = 1 ]; then
+  ./deploy/security/make-pki.sh "$data/pki" > /dev/null
+  profiles="$data/pki/discovery-server/profiles.xml"
+  ./deploy/security/server-profile.sh "$data/pki" discovery-server deploy/dds/profiles.xml "$profiles"
+  profiles="$(cd "$(dirname "$profiles")" && pwd)/profiles.xml"
+  mh+=(--security "$data/pki")
+fi
 # The server takes the profile's datagram limit too: clients receive no datagram larger than that.
 ip netns exec atena_a fastdds discovery -i 0 -l 10.77.0.1 -p 11811 \
-  -x "atena_discovery_server@$PWD/deploy/dds/profiles.xml" > "$logs/netns_discovery.log" 2>&1 &
+  -x "atena_discovery_server@$profiles" > "$logs/netns_discovery.log" 2>&1 &
 sleep 1
 ip netns exec atena_a "$bin/atena-learner" --fresh --checkpoint "$data/r2r.ckpt" "${mh[@]}" > "$logs/netns_learner.log" 2>&1 &
 ip netns exec atena_a "$bin/atena-oracle" --world "$data/world" "${mh[@]}" > "$logs/netns_oracle.log" 2>&1 &

@@ -7,8 +7,18 @@
 # stopped before it exits. Logs: $ATENA_DATA_DIR/logs. DDS domain: $ATENA_DOMAIN_ID (default 0).
 # The method's settings are deploy/config/r2r.textproto's (every process reads it with --config);
 # the data paths come from $ATENA_DATA_DIR, by flag.
+# Secured by default (DDS-Security: authenticated, access-controlled, encrypted; the PKI is
+# $ATENA_DATA_DIR/pki, made by deploy/security/make-pki.sh when missing); --no-security runs
+# the same processes unsecured.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+security=1
+for arg in "$@"; do
+  case "$arg" in
+    --no-security) security=0 ;;
+    *) echo "quickstart.sh: unknown argument '$arg' (only --no-security)" >&2; exit 2 ;;
+  esac
+done
 ./deploy/install-deps.sh
 ./deploy/build.sh release  # incremental: rebuilds only what changed
 bin=build/bin
@@ -20,6 +30,12 @@ export ATENA_DATA_DIR="$data"
 export ATENA_STATE_DIR="${ATENA_STATE_DIR:-$data/state}"  # default summaries, journals, learner state
 cfg=deploy/config/r2r.textproto
 source deploy/service-lib.sh
+sec=()
+if [ "$security" = 1 ]; then
+  # Idempotent: keeps the CA and identities that exist, signs the documents again.
+  ./deploy/security/make-pki.sh "$data/pki" > /dev/null
+  sec=(--security "$data/pki")
+fi
 if [ ! -f "$world/connectivity/scans.txt" ]; then
   echo "== generating the embedded world in $world"
   "$bin/atena-world" --out "$world" --seed 1
@@ -43,12 +59,12 @@ fi
 # split and mode of $cfg.
 run_service() {
   local method="$1"
-  echo "== $method: atena-learner + atena-oracle + atena-agent over DDS (domain ${ATENA_DOMAIN_ID:-0})"
-  svc_start "learner_$method" "$bin/atena-learner" --config "$cfg" --checkpoint "$ckpt" --method "$method" --fresh \
+  echo "== $method: atena-learner + atena-oracle + atena-agent over DDS (domain ${ATENA_DOMAIN_ID:-0}, $([ "$security" = 1 ] && echo "secured: $data/pki" || echo unsecured))"
+  svc_start "learner_$method" "$bin/atena-learner" --config "$cfg" "${sec[@]}" --checkpoint "$ckpt" --method "$method" --fresh \
     --summary "$data/quickstart_learner_$method.json"
-  svc_start "oracle_$method" "$bin/atena-oracle" --config "$cfg" --world "$world" \
+  svc_start "oracle_$method" "$bin/atena-oracle" --config "$cfg" "${sec[@]}" --world "$world" \
     --summary "$data/quickstart_oracle_$method.json"
-  "$bin/atena-agent" --config "$cfg" --checkpoint "$ckpt" --world "$world" --fresh \
+  "$bin/atena-agent" --config "$cfg" "${sec[@]}" --checkpoint "$ckpt" --world "$world" --fresh \
     --predictions "$data/quickstart_preds_$method.json" --summary "$data/quickstart_agent_$method.json" \
     2>"$ATENA_LOG_DIR/agent_$method.log"
   svc_stop "learner_$method"

@@ -3,7 +3,16 @@
 # AES-GCM-GMAC): one CA, one identity per participant, the signed governance document and one signed
 # permissions document per participant, by role.
 #
-#   deploy/security/make-pki.sh [--force] [--rtps-protection ENCRYPT|SIGN|NONE] DIR [NAME | ROLE:NAME ...]
+#   deploy/security/make-pki.sh [--force] [--rtps-protection NONE|SIGN|ENCRYPT] DIR [NAME | ROLE:NAME ...]
+#
+# Governance: unauthenticated participants refused, join access control on, discovery, liveliness
+# and every topic's metadata (submessages) and data (payloads) encrypted. Whole-message (rtps)
+# protection is NONE by default: Fast DDS 2.9.1 does not leave room for its statistics submessage
+# after encrypting or signing a whole message ("TODO: Control message size if it will be
+# encrypted", RTPSMessageGroup.cpp), and Debian's build asserts on it: agents aborted in
+# deploy/bench-service.sh --security both with 8 async agents and rtps ENCRYPT. What rtps
+# protection would add (the RTPS header's GUID prefix and INFO_* submessages hidden) is not what
+# this deployment protects.
 #
 # Layout (what common/dds/security.cc reads; processes take --security DIR):
 #   DIR/ca/cert.pem, DIR/ca/key.pem   the CA (key 0600). One CA signs identities AND permissions: a
@@ -32,12 +41,12 @@
 set -euo pipefail
 
 usage() {
-  sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//' >&2
+  sed -n '2,39p' "$0" | sed 's/^# \{0,1\}//' >&2
   exit 2
 }
 
 force=0
-rtps=ENCRYPT
+rtps=NONE
 while [ $# -gt 0 ]; do
   case "$1" in
     --force) force=1; shift ;;

@@ -3,14 +3,19 @@
 //   - a participant without certificates matches no endpoint of a secured one: nothing it
 //     publishes arrives, nothing of the service reaches it;
 //   - an agent's certificate cannot publish Weights or Labels, nor borrow another role's
-//     permissions, and the learner's and agent's counters show nothing of it applied;
+//     permissions, and the learner's and agent's counters show nothing of it applied; a client
+//     with that certificate but no access control plugin is never matched;
 //   - on the wire (raw capture on lo), neither an instruction text nor weight values are in clear
 //     when secured, and both are when not (so the check can fail).
 // Every test runs on its own DDS domain (210-219).
 #include <gtest/gtest.h>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -273,6 +278,72 @@ TEST_F(SecurityProcessTest, AgentCertificateCannotPublishWeightsOrLabels) {
   EXPECT_EQ(l["labels_dropped"], 0);
   for (const auto& [id, per] : l["labelers"].items()) EXPECT_EQ(id, "oracle");
   EXPECT_EQ(l["human_answered"], l["human_requested"]);
+}
+
+// A modified client: an agent's valid certificate, but no access control plugin (so nothing local
+// stops it from creating a Weights writer). The secured participants check its permissions on
+// join, find none, and never match it: its Weights reach no agent.
+TEST_F(SecurityProcessTest, AgentCertificateWithoutAccessControlIsNotMatched) {
+  const int domain = 217;
+  Process learner;
+  ASSERT_TRUE(learner.Start("atena-learner", Secured(LearnerArgs("noac")), File("noac_l.log"), Env(domain)));
+  auto agent = dds::Node::Create(Options(domain, "agent-3"));  // loads the profiles too
+  ASSERT_TRUE(agent.ok()) << agent.message();
+  auto wr = dds::DdsReader<WeightsMsg>::Create(agent->get());
+  ASSERT_TRUE(wr.ok()) << wr.message();
+
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantQos qos;
+  ASSERT_EQ(factory->get_participant_qos_from_profile("atena_loopback", qos),
+            eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+  auto& props = qos.properties().properties();
+  const std::string id = Pki() + "/agent-2/";
+  props.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", "file://" + Pki() + "/ca/cert.pem");
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", "file://" + id + "cert.pem");
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", "file://" + id + "key.pem");
+  props.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+  fdds::DomainParticipant* rogue = factory->create_participant(domain, qos);
+  ASSERT_NE(rogue, nullptr);
+  fdds::TypeSupport ts(new wire::WeightsPubSubType());
+  ASSERT_EQ(ts.register_type(rogue), eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+  fdds::Topic* topic = rogue->create_topic("atena/weights", ts.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  fdds::Publisher* pub = rogue->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  ASSERT_NE(topic, nullptr);
+  ASSERT_NE(pub, nullptr);
+  fdds::DataWriter* w = pub->create_datawriter_with_profile(topic, "atena_weights_writer");
+  ASSERT_NE(w, nullptr);  // locally, nothing refuses it
+
+  // The control: the agent matches the learner's Weights writer.
+  ASSERT_TRUE(WaitFor([&] { return (*wr)->matched() > 0; }, 30)) << learner.Output();
+  wire::Weights fake;
+  fake.schema_version(2);
+  fake.model_id(kSharedModelId);
+  fake.learner_id("rogue");
+  fake.epoch(~0ull);
+  fake.parts(1);
+  int rogue_matched = 0, from_rogue = 0, from_learner = 0;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (std::chrono::steady_clock::now() < end) {
+    fake.version(fake.version() + 1);
+    w->write(&fake, eprosima::fastrtps::rtps::InstanceHandle_t());
+    eprosima::fastdds::dds::PublicationMatchedStatus st;
+    w->get_publication_matched_status(st);
+    rogue_matched = std::max(rogue_matched, st.current_count);
+    while (auto r = (*wr)->TryTake())
+      if (r->ok()) ++((*r)->value.learner_id == "rogue" ? from_rogue : from_learner);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(rogue_matched, 0);
+  EXPECT_EQ((*wr)->matched(), 1);  // the learner only
+  EXPECT_EQ(from_rogue, 0);
+  EXPECT_EQ((*wr)->rejected(), 0);  // nothing of it even reached the decoder
+  EXPECT_GT(from_learner, 0);       // its version 0
+  pub->delete_datawriter(w);
+  rogue->delete_publisher(pub);
+  rogue->delete_topic(topic);
+  factory->delete_participant(rogue);
+  ASSERT_EQ(learner.Stop(), 0) << learner.Output();
 }
 
 // The instruction texts of the split the agent navigates, and runs of four weight values of the
