@@ -6,9 +6,10 @@
 # and delay, and measured: deploy/loss-test.sh.
 # Usage: sudo deploy/multihost-netns.sh [--security] [episodes, default 30]
 #   --security: every participant secured with the PKI in $ATENA_DATA_DIR/pki (made if missing),
-#   the discovery server included (its own identity "discovery-server", see
-#   deploy/security/server-profile.sh: secured clients take discovery data only from an
-#   authenticated participant).
+#   and no discovery server: Fast DDS 2.9's server cannot relay secured discovery (a secured
+#   participant's GUID prefix is derived from its certificate, so clients no longer find the
+#   server's fixed prefix, and 2.9.1's server has no secure discovery endpoints; both came in
+#   Fast DDS 2.10). The hosts announce to each other instead (--peers, unicast simple discovery).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secure=0
@@ -41,18 +42,16 @@ mh=(--config "$PWD/deploy/config/r2r.textproto" --dds-profile atena_multihost --
   --log-level warn)
 logs="$data/logs"
 mkdir -p "$logs"
-profiles="$PWD/deploy/dds/profiles.xml"
 if [ "$secure" = 1 ]; then
   ./deploy/security/make-pki.sh "$data/pki" > /dev/null
-  profiles="$data/pki/discovery-server/profiles.xml"
-  ./deploy/security/server-profile.sh "$data/pki" discovery-server deploy/dds/profiles.xml "$profiles"
-  profiles="$(cd "$(dirname "$profiles")" && pwd)/profiles.xml"
-  mh+=(--security "$data/pki")
+  mh=(--config "$PWD/deploy/config/r2r.textproto" --dds-profile atena_multihost --peers 10.77.0.1,10.77.0.2
+    --security "$data/pki" --log-level warn)
+else
+  # The server takes the profile's datagram limit too: clients receive no datagram larger than that.
+  ip netns exec atena_a fastdds discovery -i 0 -l 10.77.0.1 -p 11811 \
+    -x "atena_discovery_server@$PWD/deploy/dds/profiles.xml" > "$logs/netns_discovery.log" 2>&1 &
+  sleep 1
 fi
-# The server takes the profile's datagram limit too: clients receive no datagram larger than that.
-ip netns exec atena_a fastdds discovery -i 0 -l 10.77.0.1 -p 11811 \
-  -x "atena_discovery_server@$profiles" > "$logs/netns_discovery.log" 2>&1 &
-sleep 1
 ip netns exec atena_a "$bin/atena-learner" --fresh --checkpoint "$data/r2r.ckpt" "${mh[@]}" > "$logs/netns_learner.log" 2>&1 &
 ip netns exec atena_a "$bin/atena-oracle" --world "$data/world" "${mh[@]}" > "$logs/netns_oracle.log" 2>&1 &
 ip netns exec atena_b "$bin/atena-agent" --fresh --checkpoint "$data/r2r.ckpt" --world "$data/world" --max-episodes "$n" \

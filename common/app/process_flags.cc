@@ -42,6 +42,7 @@ Result<dds::NodeOptions> ToNodeOptions(const proto::Dds& d, const std::string& n
   o.profiles_file = d.profiles_file();
   o.participant_profile = config::FlagName(proto::Dds::Profile_descriptor()->FindValueByNumber(d.profile()));
   o.discovery_server = d.discovery_server();
+  o.peers.assign(d.peers().begin(), d.peers().end());
   o.name = name;
   o.security_dir = d.security_dir();
   // Each main names its participant "<binary> <id>": the id is the identity unless one is given.

@@ -32,6 +32,7 @@ const FlagTable& DdsFlagRows() {
       {"--dds-profile", "dds.profile", "Participant profile (loopback: nothing leaves 127.0.0.1)"},
       {"--discovery-server", "dds.discovery_server",
        "IPv4:port of a `fastdds discovery -i 0` server (atena_multihost only)"},
+      {"--peers", "dds.peers", "atena_multihost without a discovery server: IPv4 addresses of the hosts"},
       {"--security", "dds.security_dir",
        "DDS-Security directory (deploy/security/make-pki.sh DIR); empty: unsecured"},
       {"--security-identity", "dds.security_identity",

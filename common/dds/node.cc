@@ -79,6 +79,19 @@ Status AddDiscoveryServer(const std::string& hostport, fdds::DomainParticipantQo
   return Status::Ok();
 }
 
+// Port 0: Fast DDS probes the domain's metatraffic ports of the first participants on that host.
+Status AddPeer(const std::string& ip, fdds::DomainParticipantQos* qos) {
+  eprosima::fastrtps::rtps::Locator_t loc;
+  if (!eprosima::fastrtps::rtps::IPLocator::setIPv4(loc, ip) || !eprosima::fastrtps::rtps::IPLocator::isIPv4(ip))
+    return Status::Error("--peers '" + ip + "' is not an IPv4 address");
+  loc.port = 0;
+  // The profile says CLIENT (of a discovery server); with peers, participants find each other.
+  qos->wire_protocol().builtin.discovery_config.discoveryProtocol =
+      eprosima::fastrtps::rtps::DiscoveryProtocol_t::SIMPLE;
+  qos->wire_protocol().builtin.initialPeersList.push_back(loc);
+  return Status::Ok();
+}
+
 }  // namespace
 
 Result<int> ResolveDomain(int flag_value) {
@@ -105,19 +118,29 @@ Result<std::unique_ptr<Node>> Node::Create(const NodeOptions& options) {
   if (options.participant_profile != "atena_loopback" && !multihost)
     return Status::Error("unknown DDS profile '" + options.participant_profile +
                          "' (expected atena_loopback or atena_multihost)");
-  if (multihost && options.discovery_server.empty())
-    return Status::Error("the atena_multihost profile needs --discovery-server host:port");
-  if (!multihost && !options.discovery_server.empty())
-    return Status::Error("--discovery-server is only used with --dds-profile atena_multihost");
+  if (multihost && options.discovery_server.empty() == options.peers.empty())
+    return Status::Error("the atena_multihost profile needs --discovery-server host:port or --peers IP,... (one of them)");
+  if (!multihost && (!options.discovery_server.empty() || !options.peers.empty()))
+    return Status::Error("--discovery-server and --peers are only used with --dds-profile atena_multihost");
+  if (!options.security_dir.empty() && !options.discovery_server.empty())
+    return Status::Error(
+        "--security with --discovery-server: Fast DDS 2.9's discovery server does not relay secured "
+        "discovery (a secured server takes a GUID from its certificate and has no secure discovery "
+        "endpoints; that came in Fast DDS 2.10); give the hosts with --peers instead");
   const std::string file = ResolveProfilesFile(options.profiles_file);
   ATENA_RETURN_IF_ERROR(LoadProfiles(file));
 
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos qos;
-  if (factory->get_participant_qos_from_profile(options.participant_profile, qos) != ReturnCode_t::RETCODE_OK)
-    return Status::Error("profile " + options.participant_profile + " is missing from " + file);
+  // Secured on several hosts, datagrams must hold the authentication handshake (profiles.xml).
+  const std::string profile = multihost && !options.security_dir.empty() ? std::string("atena_multihost_secured")
+                                                                          : options.participant_profile;
+  if (factory->get_participant_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
+    return Status::Error("profile " + profile + " is missing from " + file);
   qos.name(options.name);
-  if (multihost) ATENA_RETURN_IF_ERROR(AddDiscoveryServer(options.discovery_server, &qos));
+  if (multihost && !options.discovery_server.empty())
+    ATENA_RETURN_IF_ERROR(AddDiscoveryServer(options.discovery_server, &qos));
+  for (const std::string& peer : options.peers) ATENA_RETURN_IF_ERROR(AddPeer(peer, &qos));
   const bool secured = !options.security_dir.empty();
   if (secured) {
     auto files = FindSecurityFiles(options.security_dir, options.security_identity);

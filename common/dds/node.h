@@ -32,9 +32,11 @@ struct NodeOptions {
   std::string profiles_file;
   // Participant profile: "atena_loopback" (default, nothing leaves 127.0.0.1) or "atena_multihost".
   std::string participant_profile = "atena_loopback";
-  // "host:port" of a Fast DDS discovery server (`fastdds discovery -i 0`); required by, and only
-  // used with, atena_multihost.
+  // "host:port" of a Fast DDS discovery server (`fastdds discovery -i 0`); atena_multihost needs
+  // it or `peers` (not both). Not with security: Fast DDS 2.9's server relays no secured discovery.
   std::string discovery_server;
+  // atena_multihost without a server: IPv4 addresses announced to (simple discovery, unicast).
+  std::vector<std::string> peers;
   std::string name = "atena";  // participant name (shows in discovery tools)
   // DDS-Security directory (deploy/security/make-pki.sh; common/dds/security.h). "" = unsecured.
   std::string security_dir;

@@ -157,6 +157,19 @@
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
+      <!-- DDS-Security on several hosts (chosen by the node when - -security goes with atena_multihost):
+           the authentication handshake carries the certificate and the signed permissions in one
+           message that cannot be fragmented; at 1400 and 4096 bytes Fast DDS 2.9.1 logged "Cannot
+           serialize ParticipantGenericMessage" and nothing matched, at 8192 the run completed
+           (measured on loopback with - -peers 127.0.0.1). The price: 8 KB datagrams are IP-fragmented
+           (6 fragments on a 1500-byte MTU), which a lossy link punishes (see above). -->
+      <transport_descriptor>
+        <transport_id>atena_udp_any_secured</transport_id>
+        <type>UDPv4</type>
+        <maxMessageSize>8192</maxMessageSize>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+      </transport_descriptor>
     </transport_descriptors>
 
     <participant profile_name="atena_loopback" is_default_profile="true">
@@ -194,6 +207,25 @@
         </builtin>
         <userTransports>
           <transport_id>atena_udp_any</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+
+    <participant profile_name="atena_multihost_secured">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>CLIENT</discoveryProtocol>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>50000000</nanosec></period>
+            </initialAnnouncements>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+        <userTransports>
+          <transport_id>atena_udp_any_secured</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>

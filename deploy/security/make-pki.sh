@@ -31,7 +31,8 @@
 #             subscribe atena/trajectory, atena/label, atena/status
 #   console   (oracle or console) publish atena/label, atena/status;
 #             subscribe atena/label_request, atena/label_ack, atena/status
-#   server    a Fast DDS discovery server: joins the domain, no user topic
+#   server    joins the domain, no user topic: for a Fast DDS >= 2.10 discovery server (2.9's
+#             cannot relay secured discovery; deploy/multihost-netns.sh --security uses --peers)
 # A bare NAME takes its role from its prefix (learner*, agent*, oracle*|console*|labeler*,
 # discovery-server*); anything else needs ROLE:NAME. Without names: the default set below.
 #
@@ -66,7 +67,7 @@ dir="$1"; shift
 command -v openssl >/dev/null || { echo "make-pki.sh: openssl is not installed" >&2; exit 1; }
 
 # Enough for the quickstart, the tests and a bench run of four agents.
-defaults=(learner agent-1 agent-2 agent-3 agent-4 oracle console-1 discovery-server)
+defaults=(learner agent-1 agent-2 agent-3 agent-4 oracle console-1)
 [ $# -gt 0 ] && names=("$@") || names=("${defaults[@]}")
 
 role_of() {  # NAME or ROLE:NAME -> "ROLE NAME"
