@@ -3,7 +3,8 @@
 # AES-GCM-GMAC): one CA, one identity per participant, the signed governance document and one signed
 # permissions document per participant, by role.
 #
-#   deploy/security/make-pki.sh [--force] [--rtps-protection NONE|SIGN|ENCRYPT] DIR [NAME | ROLE:NAME ...]
+#   deploy/security/make-pki.sh [--force] [--rtps-protection NONE|SIGN|ENCRYPT]
+#                               [--metadata-protection ENCRYPT|SIGN|NONE] DIR [NAME | ROLE:NAME ...]
 #
 # Governance: unauthenticated participants refused, join access control on, discovery, liveliness
 # and every topic's metadata (submessages) and data (payloads) encrypted. Whole-message (rtps)
@@ -12,7 +13,8 @@
 # encrypted", RTPSMessageGroup.cpp), and Debian's build asserts on it: agents aborted in
 # deploy/bench-service.sh --security both with 8 async agents and rtps ENCRYPT. What rtps
 # protection would add (the RTPS header's GUID prefix and INFO_* submessages hidden) is not what
-# this deployment protects.
+# this deployment protects. --metadata-protection (submessages; default ENCRYPT) is there to
+# measure what the second encryption of every payload costs; data stays ENCRYPT.
 #
 # Layout (what common/dds/security.cc reads; processes take --security DIR):
 #   DIR/ca/cert.pem, DIR/ca/key.pem   the CA (key 0600). One CA signs identities AND permissions: a
@@ -42,18 +44,22 @@
 set -euo pipefail
 
 usage() {
-  sed -n '2,39p' "$0" | sed 's/^# \{0,1\}//' >&2
+  sed -n '2,42p' "$0" | sed 's/^# \{0,1\}//' >&2
   exit 2
 }
 
 force=0
 rtps=NONE
+metadata=ENCRYPT
 while [ $# -gt 0 ]; do
   case "$1" in
     --force) force=1; shift ;;
     --rtps-protection)
       [ $# -ge 2 ] || usage
       rtps="$2"; shift 2 ;;
+    --metadata-protection)
+      [ $# -ge 2 ] || usage
+      metadata="$2"; shift 2 ;;
     -h|--help) usage ;;
     --) shift; break ;;
     -*) echo "make-pki.sh: unknown option $1" >&2; usage ;;
@@ -61,6 +67,7 @@ while [ $# -gt 0 ]; do
   esac
 done
 case "$rtps" in ENCRYPT|SIGN|NONE) ;; *) echo "make-pki.sh: --rtps-protection must be ENCRYPT, SIGN or NONE" >&2; exit 2 ;; esac
+case "$metadata" in ENCRYPT|SIGN|NONE) ;; *) echo "make-pki.sh: --metadata-protection must be ENCRYPT, SIGN or NONE" >&2; exit 2 ;; esac
 [ $# -ge 1 ] || usage
 dir="$1"; shift
 [ -n "$dir" ] || usage
@@ -135,7 +142,7 @@ cat >"$dir/governance.xml" <<EOF
 <?xml version="1.0" encoding="utf-8"?>
 <!-- ATENA domain rules (deploy/security/make-pki.sh): only participants with an identity from this
      CA and a signed permissions document join; discovery, liveliness and every topic's metadata and
-     data are encrypted; rtps protection (the whole RTPS message): $rtps. -->
+     data are encrypted (metadata: $metadata); rtps protection (the whole RTPS message): $rtps. -->
 <dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
     xsi:noNamespaceSchemaLocation="omg_shared_ca_governance.xsd">
   <domain_access_rules>
@@ -153,7 +160,7 @@ cat >"$dir/governance.xml" <<EOF
           <enable_liveliness_protection>true</enable_liveliness_protection>
           <enable_read_access_control>true</enable_read_access_control>
           <enable_write_access_control>true</enable_write_access_control>
-          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
+          <metadata_protection_kind>$metadata</metadata_protection_kind>
           <data_protection_kind>ENCRYPT</data_protection_kind>
         </topic_rule>
       </topic_access_rules>
