@@ -1,7 +1,5 @@
 #include "common/dds/node.h"
 
-#include "common/dds/security.h"
-
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastrtps/utils/IPLocator.h>
 
@@ -14,6 +12,8 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <filesystem>
 #include <mutex>
+
+#include "common/dds/security.h"
 
 namespace atena::dds {
 
@@ -82,7 +82,8 @@ Status AddDiscoveryServer(const std::string& hostport, fdds::DomainParticipantQo
 // Port 0: Fast DDS probes the domain's metatraffic ports of the first participants on that host.
 Status AddPeer(const std::string& ip, fdds::DomainParticipantQos* qos) {
   eprosima::fastrtps::rtps::Locator_t loc;
-  if (!eprosima::fastrtps::rtps::IPLocator::setIPv4(loc, ip) || !eprosima::fastrtps::rtps::IPLocator::isIPv4(ip))
+  if (!eprosima::fastrtps::rtps::IPLocator::setIPv4(loc, ip) ||
+      !eprosima::fastrtps::rtps::IPLocator::isIPv4(ip))
     return Status::Error("--peers '" + ip + "' is not an IPv4 address");
   loc.port = 0;
   // The profile says CLIENT (of a discovery server); with peers, participants find each other.
@@ -119,7 +120,8 @@ Result<std::unique_ptr<Node>> Node::Create(const NodeOptions& options) {
     return Status::Error("unknown DDS profile '" + options.participant_profile +
                          "' (expected atena_loopback or atena_multihost)");
   if (multihost && options.discovery_server.empty() == options.peers.empty())
-    return Status::Error("the atena_multihost profile needs --discovery-server host:port or --peers IP,... (one of them)");
+    return Status::Error(
+        "the atena_multihost profile needs --discovery-server host:port or --peers IP,... (one of them)");
   if (!multihost && (!options.discovery_server.empty() || !options.peers.empty()))
     return Status::Error("--discovery-server and --peers are only used with --dds-profile atena_multihost");
   if (!options.security_dir.empty() && !options.discovery_server.empty())
@@ -133,8 +135,9 @@ Result<std::unique_ptr<Node>> Node::Create(const NodeOptions& options) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos qos;
   // Secured on several hosts, datagrams must hold the authentication handshake (profiles.xml).
-  const std::string profile = multihost && !options.security_dir.empty() ? std::string("atena_multihost_secured")
-                                                                          : options.participant_profile;
+  const std::string profile = multihost && !options.security_dir.empty()
+                                  ? std::string("atena_multihost_secured")
+                                  : options.participant_profile;
   if (factory->get_participant_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
     return Status::Error("profile " + profile + " is missing from " + file);
   qos.name(options.name);

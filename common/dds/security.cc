@@ -27,7 +27,8 @@ Status CheckReadable(const fs::path& p, const std::string& what, const std::stri
     return Status::NotFound("DDS security: " + what + " " + p.string() + " is missing (" + hint + ")");
   std::ifstream in(p, std::ios::binary);
   char c;
-  if (!in || !in.get(c)) return Status::IoError("DDS security: " + what + " " + p.string() + " cannot be read");
+  if (!in || !in.get(c))
+    return Status::IoError("DDS security: " + what + " " + p.string() + " cannot be read");
   return Status::Ok();
 }
 

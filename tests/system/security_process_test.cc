@@ -62,30 +62,42 @@ class SecurityProcessTest : public ::testing::Test {
     return a;
   }
   static std::vector<std::string> LearnerArgs(const std::string& tag) {
-    return {"--checkpoint", Ckpt(),          "--summary",  File(tag + "_l.json"),
-            "--state",      File(tag + "_l.state"), "--log-level", "warn",
-            "--delta",      "0.9",           "--lr-human", "1e-3",
+    return {"--checkpoint", Ckpt(),
+            "--summary",    File(tag + "_l.json"),
+            "--state",      File(tag + "_l.state"),
+            "--log-level",  "warn",
+            "--delta",      "0.9",
+            "--lr-human",   "1e-3",
             "--lr-self",    "1e-4"};
   }
   static std::vector<std::string> OracleArgs(const std::string& tag) {
     return {"--world", World(), "--summary", File(tag + "_o.json"), "--log-level", "warn"};
   }
   static std::vector<std::string> AgentArgs(const std::string& tag, int episodes) {
-    return {"--checkpoint",  Ckpt(), "--world",   World(), "--id", "agent-1", "--max-episodes",
-            std::to_string(episodes), "--summary", File(tag + "_a.json"), "--predictions",
-            File(tag + "_p.json"), "--seed", "3", "--log-level", "warn", "--wait-learner", "60"};
+    return {"--checkpoint",   Ckpt(),
+            "--world",        World(),
+            "--id",           "agent-1",
+            "--max-episodes", std::to_string(episodes),
+            "--summary",      File(tag + "_a.json"),
+            "--predictions",  File(tag + "_p.json"),
+            "--seed",         "3",
+            "--log-level",    "warn",
+            "--wait-learner", "60"};
   }
   // One sync run of learner + oracle + agent; false (with the logs) when a process failed.
   static ::testing::AssertionResult Run(const std::string& tag, int domain, bool secured, int episodes) {
     Process learner, oracle, agent;
-    if (!learner.Start("atena-learner", Secured(LearnerArgs(tag), secured), File(tag + "_l.log"), Env(domain)) ||
+    if (!learner.Start("atena-learner", Secured(LearnerArgs(tag), secured), File(tag + "_l.log"),
+                       Env(domain)) ||
         !oracle.Start("atena-oracle", Secured(OracleArgs(tag), secured), File(tag + "_o.log"), Env(domain)) ||
-        !agent.Start("atena-agent", Secured(AgentArgs(tag, episodes), secured), File(tag + "_a.log"), Env(domain)))
+        !agent.Start("atena-agent", Secured(AgentArgs(tag, episodes), secured), File(tag + "_a.log"),
+                     Env(domain)))
       return ::testing::AssertionFailure() << "could not start the processes";
     const int a = agent.Wait(300), l = learner.Stop(), o = oracle.Stop();
     if (a != 0 || l != 0 || o != 0)
-      return ::testing::AssertionFailure() << "agent " << a << ": " << agent.Output() << "\nlearner " << l << ": "
-                                           << learner.Output() << "\noracle " << o << ": " << oracle.Output();
+      return ::testing::AssertionFailure()
+             << "agent " << a << ": " << agent.Output() << "\nlearner " << l << ": " << learner.Output()
+             << "\noracle " << o << ": " << oracle.Output();
     return ::testing::AssertionSuccess();
   }
   static nlohmann::json Json(const std::string& path) {
@@ -138,7 +150,8 @@ TEST_F(SecurityProcessTest, SecuredSyncRunReproducesThePlainOne) {
   auto ps = LoadLearnerState(File("plain_l.state")), ss = LoadLearnerState(File("secure_l.state"));
   ASSERT_TRUE(ps.ok()) << ps.message();
   ASSERT_TRUE(ss.ok()) << ss.message();
-  const auto pv = ps->policy.policy->params().FlattenValues(), sv = ss->policy.policy->params().FlattenValues();
+  const auto pv = ps->policy.policy->params().FlattenValues(),
+             sv = ss->policy.policy->params().FlattenValues();
   ASSERT_EQ(pv.size(), sv.size());
   EXPECT_TRUE(pv == sv);
   auto base = LoadCheckpoint(Ckpt());
@@ -151,14 +164,16 @@ struct DiscoveryCounter : fdds::DomainParticipantListener {
   std::atomic<int> discovered{0};
   void on_participant_discovery(fdds::DomainParticipant*,
                                 eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
-    if (info.status == eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) ++discovered;
+    if (info.status == eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT)
+      ++discovered;
   }
 };
 
 TEST_F(SecurityProcessTest, ParticipantWithoutCertificatesMatchesNothing) {
   const int domain = 212;
   Process learner;
-  ASSERT_TRUE(learner.Start("atena-learner", Secured(LearnerArgs("nocert")), File("nocert_l.log"), Env(domain)));
+  ASSERT_TRUE(
+      learner.Start("atena-learner", Secured(LearnerArgs("nocert")), File("nocert_l.log"), Env(domain)));
   auto plain = dds::Node::Create(Options(domain, ""));
   ASSERT_TRUE(plain.ok()) << plain.message();
   DiscoveryCounter heard;
@@ -167,7 +182,8 @@ TEST_F(SecurityProcessTest, ParticipantWithoutCertificatesMatchesNothing) {
   auto lw = dds::DdsWriter<LabelMsg>::Create(plain->get());
   auto sr = dds::DdsReader<StatusMsg>::Create(plain->get());
   auto wr = dds::DdsReader<WeightsMsg>::Create(plain->get());
-  for (const Status& s : {tw.status(), lw.status(), sr.status(), wr.status()}) ASSERT_TRUE(s.ok()) << s.message();
+  for (const Status& s : {tw.status(), lw.status(), sr.status(), wr.status()})
+    ASSERT_TRUE(s.ok()) << s.message();
 
   // The control: an authenticated participant hears the learner's status within seconds.
   auto secure = dds::Node::Create(Options(domain, "agent-2"));
@@ -198,11 +214,12 @@ TEST_F(SecurityProcessTest, ParticipantWithoutCertificatesMatchesNothing) {
   EXPECT_EQ((*lw)->matched(), 0);
   EXPECT_EQ((*sr)->matched(), 0);
   EXPECT_EQ((*wr)->matched(), 0);
-  EXPECT_EQ(status_samples, 0);  // the learner publishes status every second
+  EXPECT_EQ(status_samples, 0);   // the learner publishes status every second
   EXPECT_EQ(weights_samples, 0);  // and its version 0 at start
   // SPDP (participant announcements) is in clear by the DDS-Security standard: the plain
   // participant may hear that secured ones exist, but no endpoint of theirs.
-  std::printf("plain participant heard of %d participants (SPDP is never protected)\n", heard.discovered.load());
+  std::printf("plain participant heard of %d participants (SPDP is never protected)\n",
+              heard.discovered.load());
   (*plain)->participant()->set_listener(nullptr);
   ASSERT_EQ(learner.Stop(), 0) << learner.Output();
   const auto l = Json(File("nocert_l.json"));
@@ -257,7 +274,8 @@ TEST_F(SecurityProcessTest, AgentCertificateCannotPublishWeightsOrLabels) {
 
   // While a secured run goes on, the rogue tries again, and the counters show none of it.
   Process learner, oracle, agent;
-  ASSERT_TRUE(learner.Start("atena-learner", Secured(LearnerArgs("rogue")), File("rogue_l.log"), Env(domain)));
+  ASSERT_TRUE(
+      learner.Start("atena-learner", Secured(LearnerArgs("rogue")), File("rogue_l.log"), Env(domain)));
   ASSERT_TRUE(oracle.Start("atena-oracle", Secured(OracleArgs("rogue")), File("rogue_o.log"), Env(domain)));
   ASSERT_TRUE(agent.Start("atena-agent", Secured(AgentArgs("rogue", 10)), File("rogue_a.log"), Env(domain)));
   {
@@ -366,7 +384,8 @@ Secrets SecretsOf(const std::string& world, const std::string& ckpt) {
   const Eigen::Index step = std::max<Eigen::Index>(v.size() / 64, 4);
   for (Eigen::Index i = 0; i + 4 <= v.size(); i += step) {
     const float r[4] = {v[i], v[i + 1], v[i + 2], v[i + 3]};
-    if (r[0] == 0 || r[1] == 0 || r[2] == 0 || r[3] == 0 || r[0] == r[1] || r[1] == r[2] || r[2] == r[3]) continue;
+    if (r[0] == 0 || r[1] == 0 || r[2] == 0 || r[3] == 0 || r[0] == r[1] || r[1] == r[2] || r[2] == r[3])
+      continue;
     s.weight_runs.emplace_back(reinterpret_cast<const char*>(r), sizeof(r));
   }
   return s;
@@ -399,10 +418,11 @@ TEST_F(SecurityProcessTest, NothingInClearOnTheWire) {
     (secured ? secure : plain) = Search(cap.bytes(), secrets);
     (secured ? secure_datagrams : plain_datagrams) = cap.datagrams();
   }
-  std::printf("plain: %ld datagrams, %d instructions and %d of %zu weight runs in clear; secured: %ld datagrams, "
-              "%d and %d\n",
-              plain_datagrams, plain.instructions, plain.weight_runs, secrets.weight_runs.size(), secure_datagrams,
-              secure.instructions, secure.weight_runs);
+  std::printf(
+      "plain: %ld datagrams, %d instructions and %d of %zu weight runs in clear; secured: %ld datagrams, "
+      "%d and %d\n",
+      plain_datagrams, plain.instructions, plain.weight_runs, secrets.weight_runs.size(), secure_datagrams,
+      secure.instructions, secure.weight_runs);
   // The check sees them when they are there...
   EXPECT_GT(plain.instructions, 0);
   EXPECT_GT(plain.weight_runs, static_cast<int>(secrets.weight_runs.size()) / 2);
