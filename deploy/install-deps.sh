@@ -11,6 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev
   tmux iproute2
+  openssl  # deploy/security/make-pki.sh: the DDS-Security CA, identities and signed documents
   iptables libnetfilter-queue-dev  # deploy/loss-test.sh: netem-nfq, the userspace loss/delay stand-in
   gnuplot-nox  # atena-bench --plots: PNG charts (its png/pngcairo terminals)
 )
