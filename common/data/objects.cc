@@ -40,7 +40,10 @@ Status ObjectIndex::AddViewpoint(const std::string& scan, const std::string& vp,
   if (rec.is_object() && rec.size() == 1 && rec.contains(vp)) objs = &rec[vp];
   if (!objs->is_object()) return Status::Corruption(source + ": viewpoint " + vp + ": expected an object");
   auto& list = at_[Key(scan, vp)];
-  for (const auto& [key, o] : objs->items()) {
+  // Not a structured binding: the lambda below captures the key, which clang before 16 refuses.
+  for (const auto& item : objs->items()) {
+    const std::string& key = item.key();
+    const nlohmann::json& o = item.value();
     auto bad = [&](const std::string& what) {
       return Status::Corruption(source + ": viewpoint " + vp + ", object " + key + ": " + what);
     };

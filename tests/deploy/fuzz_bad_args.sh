@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# ctest Deploy.FuzzBadArgs: bad invocations of deploy/fuzz.sh stop before any build with exit 2 and
+# a message naming what is wrong. Usage: fuzz_bad_args.sh SCRIPT
+set -uo pipefail
+script="$1"
+bad=0
+check() {
+  want="$1"
+  shift
+  msg="$("$script" "$@" 2>&1)"
+  rc=$?
+  if [ $rc != 2 ] || [[ "$msg" != *"$want"* ]]; then
+    echo "FAIL: fuzz.sh $* exited $rc (want 2), said: $msg (want it to name '$want')"
+    bad=1
+  else
+    echo "ok: fuzz.sh $* -> $(echo "$msg" | head -1)"
+  fi
+}
+check "not 'abc'" abc
+check "not '-5'" -5
+check "at least 1, not '0'" 0
+check "not '1.5'" 1.5
+check "no harness 'bogus'" 10 bogus
+check "no harness '../x'" 10 wire ../x
+exit $bad
