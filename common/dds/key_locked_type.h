@@ -4,10 +4,18 @@
 // write() (on the role's thread) and a reader's history (on Fast DDS's receive thread) run
 // getKey() on the same buffers at once — seen by ThreadSanitizer in every process that both
 // writes and reads Status (learner, console), and able to give a sample another instance's
-// handle. KeyLocked serialises getKey(); everything else is the generated code as it is.
+// handle. KeyLocked serialises getKey().
+//
+// It also keeps a malformed payload from killing the process: the generated deserialize catches
+// only fastcdr's NotEnoughMemoryException, so a bool byte other than 0/1 or a bad encapsulation
+// header (BadParamException, found by tests/fuzz/wire_fuzz.cc), or a sequence length too large to
+// allocate (std::bad_alloc, std::length_error), escaped through Fast DDS's take, or its key
+// computation on the receive thread, and terminated every reader of the topic. Such a sample is
+// now refused like a short one (deserialize returns false).
 #pragma once
 
 #include <fastdds/dds/topic/TopicDataType.hpp>
+#include <exception>
 #include <mutex>
 
 namespace atena::dds {
@@ -19,6 +27,14 @@ class KeyLocked final : public Generated {
               bool force_md5 = false) override {
     std::lock_guard<std::mutex> lock(key_mu_);
     return Generated::getKey(data, handle, force_md5);
+  }
+
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    try {
+      return Generated::deserialize(payload, data);
+    } catch (const std::exception&) {  // fastcdr's exceptions derive from std::exception
+      return false;
+    }
   }
 
  private:

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <thread>
 
 #include "common/service/records.h"
@@ -272,6 +273,37 @@ TEST(DdsChannel, StartHeadingTravelsToTheConsoleAndMustBeFinite) {
   EXPECT_DOUBLE_EQ(back->start_heading, 4.5);
   w.start_heading(std::numeric_limits<double>::infinity());
   EXPECT_FALSE(dds::FromWire(w).ok());
+}
+
+// A payload fastcdr refuses with an exception (not only a short one) is refused by the type
+// support, as Fast DDS expects of deserialize: the generated code let BadParamException escape,
+// which terminated the reading process (tests/fuzz/crashes/wire/).
+TEST(DdsChannel, AMalformedPayloadIsRefusedInsteadOfThrown) {
+  dds::WireOf<LabelMsg>::PubSub type;
+  auto serialized = [&](bool success) {
+    wire::Label w;
+    dds::ToWire(LabelMsg{"agent-a", 7, success, "console-a", 1}, &w);
+    auto p = std::make_unique<eprosima::fastrtps::rtps::SerializedPayload_t>(type.getSerializedSizeProvider(&w)());
+    EXPECT_TRUE(type.serialize(&w, p.get()));
+    return p;
+  };
+  auto yes = serialized(true), no = serialized(false);
+  ASSERT_EQ(yes->length, no->length);
+  uint32_t bool_at = 0;
+  while (bool_at < yes->length && yes->data[bool_at] == no->data[bool_at]) ++bool_at;
+  ASSERT_LT(bool_at, yes->length) << "the success flag changes no byte";
+  wire::Label out;
+  yes->data[bool_at] = 2;  // a CDR bool is 0 or 1
+  bool ok = true;
+  EXPECT_NO_THROW(ok = type.deserialize(yes.get(), &out));
+  EXPECT_FALSE(ok);
+  no->data[0] = 0x7f;  // the encapsulation header's first byte must be 0
+  ok = true;
+  EXPECT_NO_THROW(ok = type.deserialize(no.get(), &out));
+  EXPECT_FALSE(ok);
+  auto good = serialized(true);
+  EXPECT_TRUE(type.deserialize(good.get(), &out));
+  EXPECT_TRUE(out.success());
 }
 
 }  // namespace
