@@ -61,7 +61,7 @@ rm -rf "$build/seeds"
 export TMPDIR="${TMPDIR:-/dev/shm}"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 found=0
-printf '%-16s %12s %9s %8s %8s %7s %s\n' harness execs exec/s cov ft corpus findings
+printf '%-16s %12s %7s %9s %8s %8s %7s %s\n' harness execs seconds exec/s cov ft corpus findings
 for h in "${selected[@]}"; do
   bin="$build/bin/${h}_fuzz"
   work="$build/work/$h"
@@ -83,7 +83,10 @@ for h in "${selected[@]}"; do
   # The last status line: "#EXECS: cov: C ft: F corp: N exec/s R ..." (fork mode).
   last=$(grep -E '^#[0-9]+:? .*cov: ' "$log" | tail -1)
   execs=$(echo "$last" | sed -E 's/^#([0-9]+).*/\1/')
-  rate=$(echo "$last" | grep -oE 'exec/s:? [0-9]+' | grep -oE '[0-9]+$')
+  # exec/s over the whole run (the status line's own is the last job's).
+  secs=$(echo "$last" | grep -oE 'time: [0-9]+' | grep -oE '[0-9]+$')
+  rate=""
+  [ -n "$execs" ] && [ -n "$secs" ] && [ "$secs" -gt 0 ] && rate=$((execs / secs))
   cov=$(echo "$last" | grep -oE 'cov: [0-9]+' | grep -oE '[0-9]+$')
   ft=$(echo "$last" | grep -oE 'ft: [0-9]+' | grep -oE '[0-9]+$')
   # Minimise: a fresh merge of everything into an empty directory replaces the corpus.
@@ -104,7 +107,7 @@ for h in "${selected[@]}"; do
     findings+=("$(basename "$f")")
   done
   [ ${#findings[@]} -gt 0 ] && found=1
-  printf '%-16s %12s %9s %8s %8s %7s %s\n' "$h" "${execs:-?}" "${rate:-?}" "${cov:-?}" "${ft:-?}" \
+  printf '%-16s %12s %7s %9s %8s %8s %7s %s\n' "$h" "${execs:-?}" "${secs:-?}" "${rate:-?}" "${cov:-?}" "${ft:-?}" \
     "$(ls "$corpus" | wc -l)" "${findings[*]:-none}"
   [ ${#findings[@]} -gt 0 ] && echo "  log: $log; reproducers in tests/fuzz/crashes/$h/"
 done
