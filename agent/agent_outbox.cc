@@ -91,7 +91,11 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
   if (fs::exists(run_path)) {
     // A finished run (every episode done and acknowledged) is history, not something to resume.
     auto old = ReadJsonFile(run_path);
-    const bool finished = old.ok() && old->value("finished", false);
+    // Checked by type: json::value() throws on a run.json that is not an object (a number, a
+    // string: found by tests/fuzz/records_fuzz.cc) or whose "finished" is not a bool, and an
+    // exception here ended the agent instead of reporting the file.
+    const bool finished = old.ok() && old->is_object() && old->contains("finished") &&
+                          (*old)["finished"].is_boolean() && (*old)["finished"].get<bool>();
     if (finished) start = OutboxStart::kFresh;
     if (start == OutboxStart::kRefuseExisting)
       return Status::AlreadyExists("agent state of '" + agent_id + "' exists in " + dir +

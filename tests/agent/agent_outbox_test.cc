@@ -128,6 +128,21 @@ TEST(AgentOutbox, AFinishedRunIsHistoryAndFreshMovesAnUnfinishedOneAside) {
   EXPECT_EQ((*o)->unacked(), 0u);
 }
 
+// A run.json that is valid JSON but not a run's (a number, a string, a "finished" that is not a
+// bool) is reported as a damaged file, not thrown out of Open (found by tests/fuzz/records_fuzz.cc).
+TEST(AgentOutbox, ARunFileOfTheWrongShapeIsCorruptionNotAnException) {
+  for (const std::string text : {"7", "\"run\"", "[]", "{\"finished\": \"yes\"}"}) {
+    testing::TempDir dir;
+    const std::string d = dir.file("agent-1");
+    dir.write("agent-1/run.json", text);
+    Result<std::unique_ptr<AgentOutbox>> o = Status::Internal("not opened");
+    EXPECT_NO_THROW(o = AgentOutbox::Open(d, "agent-1", 1, 1, OutboxStart::kResume)) << text;
+    ASSERT_FALSE(o.ok()) << text;
+    EXPECT_EQ(o.code(), StatusCode::kCorruption) << text << ": " << o.message();
+    EXPECT_NE(o.message().find("run.json"), std::string::npos) << o.message();
+  }
+}
+
 // A latch the writer thread's before-sync hook waits on.
 struct Gate {
   std::mutex mu;
