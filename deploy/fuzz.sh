@@ -84,7 +84,7 @@ for h in "${selected[@]}"; do
   last=$(grep -E '^#[0-9]+:? .*cov: ' "$log" | tail -1)
   execs=$(echo "$last" | sed -E 's/^#([0-9]+).*/\1/')
   # exec/s over the whole run (the status line's own is the last job's).
-  secs=$(echo "$last" | grep -oE 'time: [0-9]+' | grep -oE '[0-9]+$')
+  secs=$(echo "$last" | sed -nE 's/.* time: ([0-9]+)s.*/\1/p')
   rate=""
   [ -n "$execs" ] && [ -n "$secs" ] && [ "$secs" -gt 0 ] && rate=$((execs / secs))
   cov=$(echo "$last" | grep -oE 'cov: [0-9]+' | grep -oE '[0-9]+$')

@@ -37,6 +37,11 @@ foreach(h ${ATENA_FUZZ_HARNESSES})
     add_test(NAME Fuzz.${h} COMMAND ${h}_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${h}
       ${CMAKE_CURRENT_SOURCE_DIR}/crashes/${h})
     set_tests_properties(Fuzz.${h} PROPERTIES TIMEOUT 120)
+    # The loaders' scratch files (and the journals' fsyncs) in memory: 22 s on disk for the
+    # records corpus, 2 s in /dev/shm.
+    if(EXISTS /dev/shm)
+      set_tests_properties(Fuzz.${h} PROPERTIES ENVIRONMENT TMPDIR=/dev/shm)
+    endif()
     set(target ${h}_fuzz_replay)
   endif()
   target_include_directories(${target} PRIVATE ${ATENA_INCLUDE_ROOTS}/tests)
