@@ -40,6 +40,10 @@ Result<nlohmann::json> ReadJsonFile(const std::string& path) {
       (void)again;
     } catch (const nlohmann::json::parse_error& e) {
       return Status::Corruption(path + ": malformed JSON at byte " + std::to_string(e.byte));
+    } catch (const nlohmann::json::exception& e) {
+      // A number too large for a double ("1e400") is out_of_range, not a parse_error: it escaped
+      // and ended the process reading the file (found by tests/fuzz/json_loaders_fuzz.cc).
+      return Status::Corruption(path + ": malformed JSON (" + e.what() + ")");
     }
     return Status::Corruption(path + ": malformed JSON");
   }

@@ -35,6 +35,12 @@ TEST(Status, FileErrorsSayWhatKindOfFailure) {
   auto bad = ReadJsonFile(dir.file("bad.json"));
   EXPECT_EQ(bad.code(), StatusCode::kCorruption);
   EXPECT_NE(bad.message().find("bad.json"), std::string::npos) << bad.message();
+  // A number no double holds is damage too, reported rather than thrown (tests/fuzz/crashes/json_loaders/).
+  dir.write("huge.json", "[1, 1e400]");
+  Result<nlohmann::json> huge = Status::Internal("not read");
+  EXPECT_NO_THROW(huge = ReadJsonFile(dir.file("huge.json")));
+  EXPECT_EQ(huge.code(), StatusCode::kCorruption);
+  EXPECT_NE(huge.message().find("huge.json"), std::string::npos) << huge.message();
   EXPECT_EQ(WriteFileAtomically(dir.file("no/such/dir/f"), "x").code(), StatusCode::kNotFound);
   ASSERT_TRUE(WriteFileAtomically(dir.file("f"), "bytes").ok());
   EXPECT_EQ(*ReadTextFile(dir.file("f")), "bytes");
