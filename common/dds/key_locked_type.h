@@ -14,8 +14,8 @@
 // now refused like a short one (deserialize returns false).
 #pragma once
 
-#include <fastdds/dds/topic/TopicDataType.hpp>
 #include <exception>
+#include <fastdds/dds/topic/TopicDataType.hpp>
 #include <mutex>
 
 namespace atena::dds {

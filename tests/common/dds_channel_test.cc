@@ -283,7 +283,8 @@ TEST(DdsChannel, AMalformedPayloadIsRefusedInsteadOfThrown) {
   auto serialized = [&](bool success) {
     wire::Label w;
     dds::ToWire(LabelMsg{"agent-a", 7, success, "console-a", 1}, &w);
-    auto p = std::make_unique<eprosima::fastrtps::rtps::SerializedPayload_t>(type.getSerializedSizeProvider(&w)());
+    auto p =
+        std::make_unique<eprosima::fastrtps::rtps::SerializedPayload_t>(type.getSerializedSizeProvider(&w)());
     EXPECT_TRUE(type.serialize(&w, p.get()));
     return p;
   };

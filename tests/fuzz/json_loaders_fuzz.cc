@@ -6,9 +6,8 @@
 // evaluation: scan name, its connectivity file, episodes, predictions[, BBoxes.json].
 // Invariants checked: loaded episodes and predictions written back by the project's writers load
 // again to as many entries.
-#include <nlohmann/json.hpp>
-
 #include <cctype>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -103,12 +102,24 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const fs::path& dir = scratch.Fresh();
   const std::string rest(reinterpret_cast<const char*>(data) + 1, size - 1);
   switch (data[0] % 8) {
-    case 0: Connectivity(dir, rest); break;
-    case 1: Episodes(dir, rest, atena::Task::kR2R); break;
-    case 2: Episodes(dir, rest, atena::Task::kReverie); break;
-    case 3: Objects(dir, rest, false); break;
-    case 4: Objects(dir, rest, true); break;
-    case 5: Predictions(dir, rest); break;
+    case 0:
+      Connectivity(dir, rest);
+      break;
+    case 1:
+      Episodes(dir, rest, atena::Task::kR2R);
+      break;
+    case 2:
+      Episodes(dir, rest, atena::Task::kReverie);
+      break;
+    case 3:
+      Objects(dir, rest, false);
+      break;
+    case 4:
+      Objects(dir, rest, true);
+      break;
+    case 5:
+      Predictions(dir, rest);
+      break;
     case 6:
     case 7: {
       const auto parts = atena::fuzz::SplitParts(data + 1, size - 1, 5);

@@ -45,7 +45,9 @@ void Check(bool ok, const std::string& what) {
     ++failures;
   }
 }
-void Check(const Status& st, const std::string& what) { Check(st.ok(), what + ": " + (st.ok() ? "" : st.message())); }
+void Check(const Status& st, const std::string& what) {
+  Check(st.ok(), what + ": " + (st.ok() ? "" : st.message()));
+}
 
 fs::path out_root;
 void Seed(const std::string& harness, const std::string& name, const std::string& bytes) {
@@ -164,7 +166,8 @@ void WireSeeds(const Model& model) {
   a.learner_epoch = 1765000000000;
   Seed("wire", "ack", std::string(1, '\3') + Serialized(a));
 
-  LabelAckMsg la{"console-1", "agent-1", EpisodeUid(3, 0), LabelOutcome::kDuplicate, "learner-1", 1765000000000};
+  LabelAckMsg la{"console-1", "agent-1",    EpisodeUid(3, 0), LabelOutcome::kDuplicate,
+                 "learner-1", 1765000000000};
   Seed("wire", "label_ack", std::string(1, '\4') + Serialized(la));
 
   StatusMsg s;
@@ -231,8 +234,10 @@ void RecordsSeeds(const Model& model, const fs::path& scratch) {
     if (!j.ok()) return;
     (void)(*j)->Append(WalKind::kStart, EncodeStart(kFingerprint, 1765000000000));
     (void)(*j)->Append(WalKind::kTrajectory, EncodeTrajectory(model.Episode(3, 0, Task::kR2R)));
-    (void)(*j)->Append(WalKind::kLabel, EncodeLabel(LabelMsg{"agent-1", EpisodeUid(3, 0), true, "console-1", 1}));
-    (void)(*j)->Append(WalKind::kTimeout, EncodeLabel(LabelMsg{"agent-1", EpisodeUid(3, 1), false, "timeout", 2}));
+    (void)(*j)->Append(WalKind::kLabel,
+                       EncodeLabel(LabelMsg{"agent-1", EpisodeUid(3, 0), true, "console-1", 1}));
+    (void)(*j)->Append(WalKind::kTimeout,
+                       EncodeLabel(LabelMsg{"agent-1", EpisodeUid(3, 1), false, "timeout", 2}));
     (void)(*j)->Append(WalKind::kDuplicate, "t");
     Check((*j)->Sync(), "learner journal sync");
   }
@@ -275,7 +280,8 @@ void RecordsSeeds(const Model& model, const fs::path& scratch) {
   aframed.push_back(preds);
   Seed("records", "agent_framed", fuzz::JoinParts(aframed));
   Seed("records", "agent_run_json",
-       fuzz::JoinParts({std::string(1, '\x0d'), Slurp(adir + "/outbox.log"), Slurp(adir + "/run.json"), preds}));
+       fuzz::JoinParts(
+           {std::string(1, '\x0d'), Slurp(adir + "/outbox.log"), Slurp(adir + "/run.json"), preds}));
 }
 
 void ConsoleJournalSeeds(const fs::path& scratch) {
@@ -306,7 +312,8 @@ void ConsoleJournalSeeds(const fs::path& scratch) {
     Check((*desk)->Decide({"agent-1", EpisodeUid(3, 2)}, true, now), "decide 2");
     Check((*desk)->Undo(now).status(), "undo 2");
     Check((*desk)->Decide({"agent-1", EpisodeUid(3, 3)}, true, now), "decide 3");
-    for (const LabelMsg& l : (*desk)->Due(now)) Check((*desk)->MarkSent({l.agent_id, l.episode_uid}, now), "sent");
+    for (const LabelMsg& l : (*desk)->Due(now))
+      Check((*desk)->MarkSent({l.agent_id, l.episode_uid}, now), "sent");
     (*desk)->OnAck(LabelAckMsg{"console-1", "agent-1", EpisodeUid(3, 0), LabelOutcome::kApplied, "learner-1",
                                1765000000000},
                    now);
@@ -436,7 +443,8 @@ void JsonSeeds(const fs::path& scratch) {
   Seed("json_loaders", "predictions", std::string(1, '\5') + preds.dump());
   const std::string full = conn.dump();
   Seed("json_loaders", "evaluate_r2r",
-       std::string(1, '\6') + fuzz::JoinParts({scan, full, nlohmann::json::array({r2r[0]}).dump(), preds.dump()}));
+       std::string(1, '\6') +
+           fuzz::JoinParts({scan, full, nlohmann::json::array({r2r[0]}).dump(), preds.dump()}));
 }
 
 void ConfigSeeds(const fs::path& source) {

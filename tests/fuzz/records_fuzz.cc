@@ -108,8 +108,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     parts.pop_back();
   }
   if (agent) {
-    std::string run = std::string("{\"agent_id\":\"") + kAgent + "\",\"run_id\":3,\"stream_fingerprint\":" +
-                      std::to_string(kStreamFingerprint) + ",\"episodes\":100}";
+    std::string run = std::string("{\"agent_id\":\"") + kAgent +
+                      "\",\"run_id\":3,\"stream_fingerprint\":" + std::to_string(kStreamFingerprint) +
+                      ",\"episodes\":100}";
     if (extra && !parts.empty()) {
       run = std::move(parts.back());
       parts.pop_back();

@@ -54,12 +54,24 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   ++data;
   --size;
   switch (kind % 6) {
-    case 0: Exercise<atena::TrajectoryMsg>(data, size); break;
-    case 1: Exercise<atena::LabelRequestMsg>(data, size); break;
-    case 2: Exercise<atena::LabelMsg>(data, size); break;
-    case 3: Exercise<atena::AckMsg>(data, size); break;
-    case 4: Exercise<atena::LabelAckMsg>(data, size); break;
-    case 5: Exercise<atena::StatusMsg>(data, size); break;
+    case 0:
+      Exercise<atena::TrajectoryMsg>(data, size);
+      break;
+    case 1:
+      Exercise<atena::LabelRequestMsg>(data, size);
+      break;
+    case 2:
+      Exercise<atena::LabelMsg>(data, size);
+      break;
+    case 3:
+      Exercise<atena::AckMsg>(data, size);
+      break;
+    case 4:
+      Exercise<atena::LabelAckMsg>(data, size);
+      break;
+    case 5:
+      Exercise<atena::StatusMsg>(data, size);
+      break;
   }
   return 0;
 }
