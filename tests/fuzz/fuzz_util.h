@@ -83,21 +83,12 @@ inline void WriteBytes(const std::filesystem::path& p, std::string_view bytes) {
 }  // namespace atena::fuzz
 
 #include "common/model/policy.h"
+#include "tests/support/small_policy.h"
 
 namespace atena::fuzz {
 
-// The model the harnesses validate trajectories against: tests/support/small_policy.h's, which
-// the seed generator's trajectories are made with.
-inline model::PolicyConfig FuzzPolicyConfig() {
-  model::PolicyConfig cfg;
-  cfg.dim = 8;
-  cfg.num_heads = 2;
-  cfg.ffn_dim = 12;
-  cfg.vocab_size = 16;
-  cfg.max_tokens = 10;
-  cfg.candidate_dim = 6;
-  cfg.seed = 5;
-  return cfg;
-}
+// The model the harnesses validate trajectories against: the one the seed generator's
+// trajectories are made with.
+inline model::PolicyConfig FuzzPolicyConfig() { return testing::SmallPolicyConfig(); }
 
 }  // namespace atena::fuzz

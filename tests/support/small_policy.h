@@ -11,18 +11,24 @@
 
 namespace atena::testing {
 
-struct SmallPolicy {
+// The small model's shape, also what the fuzz harnesses validate trajectories against.
+inline model::PolicyConfig SmallPolicyConfig() {
   model::PolicyConfig cfg;
+  cfg.dim = 8;
+  cfg.num_heads = 2;
+  cfg.ffn_dim = 12;
+  cfg.vocab_size = 16;
+  cfg.max_tokens = 10;
+  cfg.candidate_dim = 6;
+  cfg.seed = 5;
+  return cfg;
+}
+
+struct SmallPolicy {
+  model::PolicyConfig cfg = SmallPolicyConfig();
   std::unique_ptr<model::Policy<float>> policy;
   Trajectory traj;
   SmallPolicy() {
-    cfg.dim = 8;
-    cfg.num_heads = 2;
-    cfg.ffn_dim = 12;
-    cfg.vocab_size = 16;
-    cfg.max_tokens = 10;
-    cfg.candidate_dim = 6;
-    cfg.seed = 5;
     policy = std::make_unique<model::Policy<float>>(cfg);
     model::Rng rng(9);
     traj.instr_id = "1_0";
