@@ -197,14 +197,23 @@ bool AgentService::HaveWeights(uint64_t epoch, uint64_t version) const {
 }
 
 void AgentService::DrainWeights() {
-  std::optional<WeightsMsg> newest;
   auto newer = [](const WeightsMsg& a, const WeightsMsg& b) {
     return a.epoch != b.epoch ? a.epoch > b.epoch : a.weights.version > b.weights.version;
   };
-  // Weights of another model are kept (newest per model): the ack that moves this agent to that
-  // model (one model per agent) may be read after them.
+  // The newest few sets of this agent's model, newest first: one that does not fit the model (a
+  // broken or hostile peer's) must not hide a good one that arrived with it.
+  constexpr size_t kCandidates = 4;
+  std::vector<WeightsMsg> mine;
+  auto offer = [&](WeightsMsg&& w) {
+    auto at = std::find_if(mine.begin(), mine.end(), [&](const WeightsMsg& m) { return newer(w, m); });
+    if (at == mine.end() && mine.size() >= kCandidates) return;
+    mine.insert(at, std::move(w));
+    if (mine.size() > kCandidates) mine.pop_back();
+  };
+  // Weights of another model are kept (newest per model, a few models): the ack that moves this
+  // agent to that model (one model per agent) may be read after them.
   if (auto it = other_weights_.find(options_.model_id); it != other_weights_.end()) {
-    newest = std::move(it->second);
+    offer(std::move(it->second));
     other_weights_.erase(it);
   }
   while (auto r = ports_.weights->TryTake()) {
@@ -215,36 +224,47 @@ void AgentService::DrainWeights() {
     Received<WeightsMsg>& w = r->value();
     if (w.disposed) continue;
     if (w.value.model_id != options_.model_id) {
-      auto& kept = other_weights_[w.value.model_id];
-      if (kept.model_id.empty() || newer(w.value, kept)) kept = std::move(w.value);
+      auto kept = other_weights_.find(w.value.model_id);
+      if (kept == other_weights_.end()) {
+        constexpr size_t kOtherModels = 4;
+        if (other_weights_.size() >= kOtherModels) other_weights_.erase(other_weights_.begin());
+        other_weights_.emplace(w.value.model_id, std::move(w.value));
+      } else if (newer(w.value, kept->second)) {
+        kept->second = std::move(w.value);
+      }
       continue;
     }
-    if (!newest || newer(w.value, *newest)) newest = std::move(w.value);
+    offer(std::move(w.value));
   }
-  if (!newest) return;
-  OnEpoch(newest->epoch);
-  const bool later = newest->epoch > weights_epoch_ ||
-                     (newest->epoch == weights_epoch_ && newest->weights.version > core_->version());
-  if (!later) {
-    ++stats_.weights_stale;
+  for (WeightsMsg& newest : mine) {
+    const bool later = newest.epoch > weights_epoch_ ||
+                       (newest.epoch == weights_epoch_ && newest.weights.version > core_->version());
+    if (!later) {
+      ++stats_.weights_stale;
+      return;  // the rest are older still
+    }
+    const uint64_t prev = core_->version();
+    Status st = core_->ApplyWeights(newest.weights);
+    if (!st.ok()) {
+      ++stats_.weights_rejected;
+      weights_rejects_.Add(Reject::kShape);
+      if (RejectLogDue(weights_rejects_.Get(Reject::kShape)))
+        spdlog::warn("{}: rejected weights v{} of model {}: {}", options_.agent_id, newest.weights.version,
+                     newest.model_id, st.message());
+      continue;
+    }
+    // Only weights that fit count as news of a learner epoch.
+    OnEpoch(newest.epoch);
+    if (newest.epoch == weights_epoch_ && newest.weights.version > prev + 1 && stats_.weights_applied > 0)
+      stats_.versions_skipped += static_cast<long>(newest.weights.version - prev - 1);
+    if (newest.epoch != weights_epoch_ && weights_epoch_ != 0)
+      spdlog::info("{}: following learner {} (epoch {}) at v{}", options_.agent_id, newest.learner_id,
+                   newest.epoch, newest.weights.version);
+    weights_epoch_ = newest.epoch;
+    ++stats_.weights_applied;
+    stats_.version = core_->version();
     return;
   }
-  if (newest->epoch == weights_epoch_ && newest->weights.version > core_->version() + 1 &&
-      stats_.weights_applied > 0)
-    stats_.versions_skipped += static_cast<long>(newest->weights.version - core_->version() - 1);
-  Status st = core_->ApplyWeights(newest->weights);
-  if (!st.ok()) {
-    ++stats_.weights_rejected;
-    spdlog::warn("{}: rejected weights v{} of model {}: {}", options_.agent_id, newest->weights.version,
-                 newest->model_id, st.message());
-    return;
-  }
-  if (newest->epoch != weights_epoch_ && weights_epoch_ != 0)
-    spdlog::info("{}: following learner {} (epoch {}) at v{}", options_.agent_id, newest->learner_id,
-                 newest->epoch, newest->weights.version);
-  weights_epoch_ = newest->epoch;
-  ++stats_.weights_applied;
-  stats_.version = core_->version();
 }
 
 void AgentService::DrainAcks() {
@@ -252,10 +272,19 @@ void AgentService::DrainAcks() {
     if (!r->ok() || r->value().disposed) continue;
     const AckMsg& a = r->value().value;
     if (a.agent_id != options_.agent_id) continue;
-    last_ack_ns_ = Clock::now().time_since_epoch().count();
-    OnEpoch(a.learner_epoch);
     // Another run of this agent id (an older one, or a process refused at start): not ours.
     if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id()) continue;
+    // An episode this run never published: a broken or hostile peer's. It must not move the
+    // learner epoch (that resends everything) nor fill the sync wait's table.
+    if ((a.episode_uid & 0xffffffffu) >= next_index_ && !outbox_->IsUnacked(a.episode_uid)) {
+      ack_rejects_.Add(Reject::kUnknownId);
+      if (RejectLogDue(ack_rejects_.Get(Reject::kUnknownId)))
+        spdlog::warn("{}: ack for episode {} that this run never sent ({} so far)", options_.agent_id,
+                     a.episode_uid, ack_rejects_.Get(Reject::kUnknownId));
+      continue;
+    }
+    last_ack_ns_ = Clock::now().time_since_epoch().count();
+    OnEpoch(a.learner_epoch);
     {
       // How long the learner takes to answer (first answer after the first send only): a learner
       // that is merely behind must not be taken for one that lost our acks.
@@ -286,15 +315,33 @@ void AgentService::DrainAcks() {
   if (!options_.sync) finals_.clear();
 }
 
+namespace {
+StatusCounters Concat(StatusCounters a, const StatusCounters& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+}  // namespace
+
+StatusCounters AgentService::rejected_counters() const {
+  StatusCounters c;
+  ports_.weights->AppendRejected(&c);
+  ports_.acks->AppendRejected(&c);
+  weights_rejects_.AppendTo(RejectPrefix("atena/weights"), &c);
+  ack_rejects_.AppendTo(RejectPrefix("atena/ack"), &c);
+  return c;
+}
+
 void AgentService::PublishStatus(const std::string& health, bool force) {
+  if (!force && !heartbeat_.Due(Clock::now())) return;
   heartbeat_.Beat(Clock::now(), health, options_.sync ? "sync" : "async",
                   {options_.model_id, core_->version()},
-                  {{"episodes", static_cast<double>(stats_.episodes)},
+                  Concat({{"episodes", static_cast<double>(stats_.episodes)},
                    {"weights_applied", static_cast<double>(stats_.weights_applied)},
                    {"weights_rejected", static_cast<double>(stats_.weights_rejected)},
                    {"sync_timeouts", static_cast<double>(stats_.sync_timeouts)},
                    {"unacknowledged", static_cast<double>(outbox_->unacked())},
                    {"resent", static_cast<double>(stats_.resent)}},
+                  rejected_counters()),
                   force);
 }
 
@@ -362,6 +409,7 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
   stats_.initial_version = core_->version();
   const int first = static_cast<int>(outbox_->predictions().size());
   stats_.resumed_at = first;
+  next_index_ = static_cast<uint64_t>(first);  // a resumed run published those before
   if (first > n)
     return Status::FailedPrecondition("the outbox holds " + std::to_string(first) +
                                       " finished episodes, the stream " + std::to_string(n));
@@ -451,6 +499,7 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
       return st.WithContext("recording episode " + ep.instr_id);
     stats_.handoff_ms.push_back(MsBetween(t_pub, Clock::now()));
     ++stats_.episodes;
+    next_index_ = static_cast<uint64_t>(i) + 1;
 
     if (options_.sync) {
       const uint64_t before = core_->version();

@@ -30,6 +30,7 @@
 #include "common/service/channel.h"
 #include "common/service/heartbeat.h"
 #include "common/service/messages.h"
+#include "common/service/reject.h"
 #include "common/service/wakeup.h"
 
 namespace atena {
@@ -126,6 +127,9 @@ class AgentService {
   // model (durable on the wire, so a late agent starts from the learner's current version).
   void AwaitInitialWeights(double timeout_s, const std::atomic<bool>& stop);
   const AgentStats& stats() const { return stats_; }
+  // Refused samples by topic and reason (rejected/<topic>/<reason>): the readers' and the
+  // agent's own (weights that do not fit the model, acks for episodes it never sent).
+  StatusCounters rejected_counters() const;
   const std::string& model_id() const { return options_.model_id; }
 
  private:
@@ -158,7 +162,9 @@ class AgentService {
   uint64_t weights_epoch_ = 0;  // learner epoch of the weights applied
   uint64_t epoch_seen_ = 0;     // newest learner epoch seen (weights or acks)
   Heartbeat heartbeat_;
-  std::map<std::string, WeightsMsg> other_weights_;
+  std::map<std::string, WeightsMsg> other_weights_;  // a few other models' newest weights
+  uint64_t next_index_ = 0;  // episodes of this run published so far (indices below it are known)
+  RejectCounts weights_rejects_, ack_rejects_;  // the agent's own refusals (the readers count theirs)
   // The sender thread: writes queued trajectories (durable ones, read from the outbox).
   std::mutex mu_;
   std::condition_variable cv_;

@@ -178,6 +178,8 @@ int main(int argc, char** argv) {
   out["weights_applied"] = s.weights_applied;
   out["weights_rejected"] = s.weights_rejected;
   out["weights_stale"] = s.weights_stale;
+  out["rejected_by_reason"] = nlohmann::json::object();
+  for (const auto& [name, n] : agent.rejected_counters()) out["rejected_by_reason"][name] = n;
   out["versions_skipped"] = s.versions_skipped;
   out["acks"] = s.acks;
   out["sync_timeouts"] = s.sync_timeouts;

@@ -251,7 +251,13 @@ int main(int argc, char** argv) {
                      {"gold_answered", s.gold_answered},
                      {"gold_timeouts", s.gold_timeouts},
                      {"gold_unknown", s.gold_unknown},
-                     {"labels_dropped", s.labels_dropped}};
+                     {"labels_dropped", s.labels_dropped},
+                     {"unanswered", s.unanswered}};
+  {
+    nlohmann::json by_reason = nlohmann::json::object();
+    for (const auto& [name, n] : (*learner)->rejected_counters()) by_reason[name] = n;
+    out["rejected_by_reason"] = by_reason;
+  }
   {
     nlohmann::json per = nlohmann::json::object();
     for (const auto& [id, ls] : (*learner)->labelers())

@@ -306,6 +306,7 @@ void LearnerService::Acknowledge(const TrajectoryMsg& t, const std::string& mode
                                  uint64_t weights_version, bool updated, AckRoute route, bool pending,
                                  bool duplicate) {
   if (replaying_) return;
+  MayAnswer(&answered_agents_, t.agent_id, true);
   AckMsg ack;
   ack.agent_id = t.agent_id;
   ack.episode_uid = t.episode_uid;
@@ -368,11 +369,54 @@ void LearnerService::AnswerRejected(const TrajectoryMsg& t) {
   }
   // An episode the learner already has keeps its answer: a garbled resend must not override it.
   if (AckIfKnown(t)) return;
+  if (!MayAnswer(&answered_agents_, t.agent_id, false)) return;
   const std::string model_id = ModelIdFor(t.agent_id);
   auto m = models_.find(model_id);
   // Not journaled, not remembered: a refused sample changes nothing, and the same bytes sent
   // again get the same answer.
   Acknowledge(t, model_id, m == models_.end() ? 0 : m->second.core->version(), false, AckRoute::kNone);
+}
+
+void LearnerService::RefuseTrajectory(const TrajectoryMsg& t, Reject why, const std::string& message) {
+  trajectory_rejects_.Add(why);
+  const long n = trajectory_rejects_.Get(why);
+  if (RejectLogDue(n))
+    spdlog::warn("learner: rejected trajectory from {} ({}, {} so far): {}", t.agent_id, RejectName(why), n, message);
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    ++stats_.rejected;
+  }
+  if (!MayAnswer(&answered_agents_, t.agent_id, false)) return;
+  const std::string model_id = ModelIdFor(t.agent_id);
+  auto m = models_.find(model_id);
+  Acknowledge(t, model_id, m == models_.end() ? 0 : m->second.core->version(), false, AckRoute::kNone);
+}
+
+bool LearnerService::MayAnswer(std::set<std::string>* answered, const std::string& id, bool verified) {
+  constexpr size_t kMaxUnverifiedAnswered = 32;
+  if (replaying_ || answered->count(id)) return true;
+  if (verified || answered->size() < kMaxUnverifiedAnswered) {
+    answered->insert(id);
+    return true;
+  }
+  if (!unanswered_logged_) {
+    unanswered_logged_ = true;
+    spdlog::warn("learner: {} ids answered already; refusals from new ids (now '{}') go unanswered", answered->size(),
+                 id);
+  }
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  ++stats_.unanswered;
+  return false;
+}
+
+StatusCounters LearnerService::rejected_counters() const {
+  StatusCounters c;
+  ports_.trajectories->AppendRejected(&c);
+  ports_.labels->AppendRejected(&c);
+  if (ports_.peers) ports_.peers->AppendRejected(&c);
+  trajectory_rejects_.AppendTo(RejectPrefix("atena/trajectory"), &c);
+  label_rejects_.AppendTo(RejectPrefix("atena/label"), &c);
+  return c;
 }
 
 void LearnerService::CountDuplicate(char what) {
@@ -411,7 +455,7 @@ void LearnerService::ProcessTrajectory(TrajectoryMsg&& t) {
   Status valid = ValidateTrajectoryFor(t.traj, base_->config());
   auto mr = valid.ok() ? ModelFor(t.agent_id) : Result<Model*>(valid);
   if (!mr.ok()) valid = mr.status();
-  if (!valid.ok()) {
+  if (!valid.ok()) {  // only in a journal written before trajectories were checked first
     if (!replaying_) spdlog::warn("learner: rejected trajectory from {}: {}", t.agent_id, valid.message());
     {
       std::lock_guard<std::mutex> lock(stats_mu_);
@@ -547,8 +591,9 @@ void LearnerService::PublishRequest(const Pending& p) {
   ++stats_.publish_errors;
 }
 
-void LearnerService::SendLabelAck(const LabelMsg& l, LabelOutcome outcome) {
+void LearnerService::SendLabelAck(const LabelMsg& l, LabelOutcome outcome, bool verified) {
   if (replaying_ || ports_.label_acks == nullptr) return;
+  if (!MayAnswer(&answered_labelers_, l.labeler_id, verified)) return;
   LabelAckMsg a;
   a.labeler_id = l.labeler_id;
   a.agent_id = l.agent_id;
@@ -730,6 +775,11 @@ StatusCounters WithLabelers(StatusCounters c, const std::map<std::string, Labele
   }
   return c;
 }
+
+StatusCounters Concat(StatusCounters a, const StatusCounters& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
 }  // namespace
 
 void LearnerService::PublishStatus(bool force) {
@@ -745,7 +795,7 @@ void LearnerService::PublishStatus(bool force) {
       std::string(adapt::MethodName(adapt_.method)) + (options_.model_per_agent ? ", model per agent" : "") +
           (journal_failed_ ? ", journal failed" : ""),
       model,
-      WithLabelers(
+      Concat(WithLabelers(
           {{"received", static_cast<double>(st.received)},
            {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
            {"self_labeled", static_cast<double>(st.self_labeled)},
@@ -766,8 +816,10 @@ void LearnerService::PublishStatus(bool force) {
            {"models", static_cast<double>(models_.size())},
            {"gold_episodes", static_cast<double>(st.gold_episodes)},
            {"gold_requested", static_cast<double>(st.gold_requested)},
-           {"labels_dropped", static_cast<double>(st.labels_dropped)}},
+           {"labels_dropped", static_cast<double>(st.labels_dropped)},
+           {"unanswered", static_cast<double>(st.unanswered)}},
           labelers, options_.labelers_listed, options_.labeler_filter != LabelerFilter::kOff),
+          rejected_counters()),
       true);
 }
 
@@ -800,9 +852,11 @@ void LearnerService::TakeLabels() {
         auto d = done_.find(key);
         const bool labelled = d != done_.end() && d->second.human;
         CountDuplicate(labelled ? 'l' : 'u');
-        spdlog::info("learner: label from {} for {} episode {} {}", l.labeler_id, l.agent_id, l.episode_uid,
-                     labelled ? "is a duplicate (labelled already)" : "matches no pending request");
-        SendLabelAck(l, labelled ? LabelOutcome::kDuplicate : LabelOutcome::kUnknown);
+        if (!labelled) label_rejects_.Add(Reject::kUnknownId);
+        if (labelled || RejectLogDue(label_rejects_.Get(Reject::kUnknownId)))
+          spdlog::info("learner: label from {} for {} episode {} {}", l.labeler_id, l.agent_id, l.episode_uid,
+                       labelled ? "is a duplicate (labelled already)" : "matches no pending request");
+        SendLabelAck(l, labelled ? LabelOutcome::kDuplicate : LabelOutcome::kUnknown, labelled);
         continue;
       }
       if (!Log(WalKind::kLabel, EncodeLabel(l))) return;
@@ -836,6 +890,11 @@ void LearnerService::TakeTrajectories() {
       continue;
     }
     if (AckIfKnown(t)) continue;
+    Reject why = Reject::kShape;
+    if (Status v = ValidateTrajectoryFor(t.traj, base_->config(), &why); !v.ok()) {
+      RefuseTrajectory(t, why, v.message());
+      continue;
+    }
     if (!in_batch.insert(Key{t.agent_id, t.episode_uid}).second) {
       CountDuplicate('t');  // its ack follows the first copy's
       continue;

@@ -30,6 +30,7 @@
 #include "common/nav/roles.h"
 #include "common/service/channel.h"
 #include "common/service/heartbeat.h"
+#include "common/service/reject.h"
 #include "common/service/messages.h"
 #include "common/service/wakeup.h"
 #include "learner/learner_journal.h"
@@ -116,6 +117,7 @@ struct LearnerStats {
   long gold_answered = 0;   // of them answered (scored only)
   long gold_timeouts = 0;   // self-routed gold requests nobody answered (nothing scored)
   long labels_dropped = 0;  // refused by the drop filter
+  long unanswered = 0;      // refusals left unanswered: their sender was one id too many (MayAnswer)
   uint64_t epoch = 0;
   long pending_human = 0;              // gauge
   double weights_bytes = 0;            // payload of the last Weights message (tensor values only)
@@ -172,6 +174,9 @@ class LearnerService {
   const LearnerCore* model(const std::string& model_id) const;
   // Every labeler seen so far, by id.
   std::map<std::string, LabelerStats> labelers() const;
+  // Refused samples by topic and reason (rejected/<topic>/<reason>): the readers' and the
+  // learner's own (shape, unknown episode).
+  StatusCounters rejected_counters() const;
 
  private:
   struct Model {
@@ -257,7 +262,15 @@ class LearnerService {
   void ProcessTrajectory(TrajectoryMsg&& t);
   void ProcessLabel(const LabelMsg& l);
   void ProcessTimeout(const Key& key);
-  void SendLabelAck(const LabelMsg& l, LabelOutcome outcome);
+  void SendLabelAck(const LabelMsg& l, LabelOutcome outcome, bool verified = true);
+  // A trajectory the model cannot take: answered (as not applied) but neither journaled nor
+  // remembered, so that a peer's garbage costs no disk and the same bytes get the same answer.
+  void RefuseTrajectory(const TrajectoryMsg& t, Reject why, const std::string& message);
+  // Whether an answer may go to `id`. The ack writers hold one instance per id answered, for the
+  // writer's life, and refuse new ids beyond their limit (deploy/dds/profiles.xml): so ids the
+  // learner has no business with (refused trajectories, labels for no episode) get answers only
+  // until kMaxUnverifiedAnswered ids have been answered, and ids with real business always.
+  bool MayAnswer(std::set<std::string>* answered, const std::string& id, bool verified);
   void PublishRequest(const Pending& p);
 
   std::unique_ptr<model::Policy<float>> base_;
@@ -282,6 +295,9 @@ class LearnerService {
   std::map<std::string, LabelerStats> labelers_;  // guarded by stats_mu_
   uint64_t labeler_clock_ = 0;
   bool gold_unknown_logged_ = false;
+  RejectCounts trajectory_rejects_, label_rejects_;         // the learner's own refusals
+  std::set<std::string> answered_agents_, answered_labelers_;  // ids the ack writers hold
+  bool unanswered_logged_ = false;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   Heartbeat heartbeat_;
   const std::atomic<bool>* stop_ = nullptr;  // Run's, so that a retried write gives up on stop

@@ -3,6 +3,7 @@
 // label-flip rate; runs until SIGINT/SIGTERM.
 #include <CLI/CLI.hpp>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "common/app/exit_codes.h"
 #include "common/app/heap.h"
@@ -89,6 +90,8 @@ int main(int argc, char** argv) {
       "%s: %ld requests, %ld answered (%ld flipped, %ld confirmed by the learner), %ld withdrawn, "
       "%ld unanswerable\n",
       oo.labeler_id.c_str(), s.requests, s.answered, s.flipped, s.confirmed, s.withdrawn, s.unknown);
+  nlohmann::json by_reason = nlohmann::json::object();
+  for (const auto& [name, n] : s.rejected_by_reason) by_reason[name] = n;
   st = atena::WriteJsonFile(summary_out,
                             {{"requests", s.requests},
                              {"answered", s.answered},
@@ -99,7 +102,8 @@ int main(int argc, char** argv) {
                              {"flipped", s.flipped},
                              {"withdrawn", s.withdrawn},
                              {"unknown", s.unknown},
-                             {"rejected", s.rejected + (*rr)->rejected() + (*ar)->rejected()}},
+                             {"rejected", (*rr)->rejected() + (*ar)->rejected()},
+                             {"rejected_by_reason", by_reason}},
                             2);
   if (!st.ok()) return Fail(st);
   return atena::app::kExitOk;

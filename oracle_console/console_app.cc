@@ -78,9 +78,11 @@ void ConsoleApp::SendDue(Clock::time_point now) {
 
 void ConsoleApp::Beat(Clock::time_point now) {
   if (!heartbeat_.Due(now)) return;
-  heartbeat_.Beat(
-      now, "ok", "", {},
-      {{"queue", static_cast<double>(desk_->Queue().size())},
+  StatusCounters rejected;
+  ports_.requests->AppendRejected(&rejected);
+  if (ports_.label_acks != nullptr) ports_.label_acks->AppendRejected(&rejected);
+  if (learner_status_ != nullptr) learner_status_->AppendRejected(&rejected);
+  StatusCounters c{{"queue", static_cast<double>(desk_->Queue().size())},
        {"pending", static_cast<double>(desk_->pending())},
        {"unconfirmed", static_cast<double>(desk_->unconfirmed())},
        {"labeled", static_cast<double>(desk_->labeled())},
@@ -89,7 +91,9 @@ void ConsoleApp::Beat(Clock::time_point now) {
        {"decisions_per_minute", stats_.decisions_per_minute(now)},
        {"median_decision_s", std::isfinite(stats_.median_decision_s()) ? stats_.median_decision_s() : -1.0},
        {"request_to_screen_p50_ms", std::isfinite(arrivals_.p50_ms()) ? arrivals_.p50_ms() : -1.0},
-       {"request_to_screen_p99_ms", std::isfinite(arrivals_.p99_ms()) ? arrivals_.p99_ms() : -1.0}});
+       {"request_to_screen_p99_ms", std::isfinite(arrivals_.p99_ms()) ? arrivals_.p99_ms() : -1.0}};
+  c.insert(c.end(), rejected.begin(), rejected.end());
+  heartbeat_.Beat(now, "ok", "", {}, std::move(c));
 }
 
 // The queue changes under the cursor (requests closed elsewhere, decisions taken): keep the

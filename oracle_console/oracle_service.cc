@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/service/reject.h"
 #include "oracle_console/label_link.h"
 
 namespace atena {
@@ -58,7 +59,9 @@ void OracleService::Schedule(const console::QueuedRequest& q, Clock::time_point 
   auto answer = ok ? oracle_->Answer(t) : Result<OracleAnswer>(Status::Error("unknown scan or viewpoint"));
   if (!answer.ok()) {
     ++stats_.unknown;
-    spdlog::warn("oracle: cannot answer {} (agent {}): {}", r.instr_id, r.agent_id, answer.message());
+    if (RejectLogDue(stats_.unknown))
+      spdlog::warn("oracle: cannot answer {} (agent {}; {} so far): {}", r.instr_id, r.agent_id, stats_.unknown,
+                   answer.message());
     (void)desk_->Skip(key);
     planned_[key] = {false, Clock::time_point::max()};  // never
     return;
@@ -69,16 +72,24 @@ void OracleService::Schedule(const console::QueuedRequest& q, Clock::time_point 
                                               std::chrono::duration<double>(answer->latency_s))};
 }
 
+std::vector<std::pair<std::string, double>> OracleService::rejected_counters() const {
+  std::vector<std::pair<std::string, double>> c;
+  ports_.requests->AppendRejected(&c);
+  if (ports_.label_acks) ports_.label_acks->AppendRejected(&c);
+  AddRejectCounter(&c, RejectPrefix("atena/label_request") + RejectName(Reject::kUnknownId), stats_.unknown);
+  return c;
+}
+
 void OracleService::PublishStatus(bool force) {
   const auto now = Clock::now();
   if (!force && !heartbeat_.Due(now)) return;  // Queue() below builds a list
-  heartbeat_.Beat(now, "ok", "scripted", {},
-                  {{"requests", static_cast<double>(stats_.requests)},
+  StatusCounters c{{"requests", static_cast<double>(stats_.requests)},
                    {"answered", static_cast<double>(stats_.answered)},
                    {"confirmed", static_cast<double>(stats_.confirmed)},
                    {"unconfirmed", static_cast<double>(desk_->unconfirmed())},
-                   {"queue", static_cast<double>(desk_->Queue().size())}},
-                  true);
+                   {"queue", static_cast<double>(desk_->Queue().size())}};
+  for (auto& r : rejected_counters()) c.push_back(std::move(r));
+  heartbeat_.Beat(now, "ok", "scripted", {}, std::move(c), true);
 }
 
 void OracleService::Poll() {
@@ -132,7 +143,9 @@ Result<OracleStats> RunScriptedOracle(const Dataset& ds, const std::string& spli
   spdlog::info("{}: answering {} requests (flip rate {}, mean latency {} s)", options.labeler_id, split,
                oc.flip_rate, oc.latency_mean_s);
   (*service)->Run(stop);
-  return (*service)->stats();
+  OracleStats st = (*service)->stats();
+  st.rejected_by_reason = (*service)->rejected_counters();
+  return st;
 }
 
 void OracleService::Run(const std::atomic<bool>& stop) {

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "common/nav/dataset.h"
 #include "common/nav/oracle.h"
@@ -42,10 +43,15 @@ struct OracleStats {
   long unknown = 0;    // requests the ground truth cannot answer (unknown scan, viewpoint, episode)
   long rejected = 0;   // samples that failed to decode
   long flipped = 0;
+  // Refused samples by topic and reason (rejected/<topic>/<reason>), at the end of the run.
+  std::vector<std::pair<std::string, double>> rejected_by_reason;
 };
 
 class OracleService {
  public:
+  // Refused samples by topic and reason: the readers' and the oracle's own (requests for an
+  // episode, scan or viewpoint its ground truth does not have: rejected/label_request/unknown_id).
+  std::vector<std::pair<std::string, double>> rejected_counters() const;
   // Pointers must outlive the service. Errors: bad options, unreadable journal.
   static Result<std::unique_ptr<OracleService>> Create(const ScriptedOracle* oracle, const GraphSet* graphs,
                                                        const OraclePorts& ports,

@@ -1,6 +1,9 @@
 #include "common/dds/convert.h"
 
 #include <cmath>
+#include <utility>
+
+#include "common/core/utf8.h"
 
 namespace atena::dds {
 
@@ -11,7 +14,12 @@ constexpr size_t kMaxSteps = 1024;
 constexpr size_t kMaxCandidates = 256;
 constexpr size_t kMaxDim = 1 << 14;
 constexpr size_t kMaxTokens = 4096;
-constexpr size_t kMaxTensors = 4096;
+constexpr size_t kMaxObjects = 4096;
+constexpr size_t kMaxCounters = 1024;
+// Ids, names and short texts; an instruction; a Status detail.
+constexpr size_t kMaxId = 256;
+constexpr size_t kMaxText = 16 << 10;
+constexpr size_t kMaxDetail = 4 << 10;
 
 bool AllFinite(const std::vector<float>& v) {
   float acc = 0;
@@ -19,10 +27,48 @@ bool AllFinite(const std::vector<float>& v) {
   return std::isfinite(acc);
 }
 
-Status CheckSchema(uint32_t v, const char* type) {
+// Names the first problem of a sample and, for the reader's counters, its kind.
+class Refusal {
+ public:
+  Refusal(Reject* why, std::string who) : why_(why), who_(std::move(who)) {}
+  Status operator()(Reject r, const std::string& what) const {
+    if (why_ != nullptr) *why_ = r;
+    return Status::Error(who_ + ": " + what);
+  }
+  // Empty when `s` is a well-formed string of at most `max` bytes (and not empty if `required`).
+  Status Text(const std::string& s, const char* field, size_t max, bool required = false) const {
+    if (required && s.empty()) return (*this)(Reject::kMissingField, std::string("empty ") + field);
+    if (s.size() > max)
+      return (*this)(Reject::kTooLarge,
+                     std::string(field) + " of " + std::to_string(s.size()) + " bytes (max " + std::to_string(max) + ")");
+    if (!IsValidUtf8(s)) return (*this)(Reject::kBadUtf8, std::string(field) + " is not UTF-8");
+    return Status::Ok();
+  }
+  Status Texts(const std::vector<std::string>& v, const char* field, size_t max_count) const {
+    if (v.size() > max_count)
+      return (*this)(Reject::kTooLarge, std::to_string(v.size()) + " " + field + " (max " + std::to_string(max_count) + ")");
+    for (const auto& s : v) ATENA_RETURN_IF_ERROR(Text(s, field, kMaxId));
+    return Status::Ok();
+  }
+
+ private:
+  Reject* why_;
+  std::string who_;
+};
+
+Status CheckSchema(uint32_t v, const char* type, Reject* why) {
   if (v == kWireSchemaVersion) return Status::Ok();
+  if (why != nullptr) *why = Reject::kSchemaVersion;
   return Status::Error(std::string(type) + ": unknown schema version " + std::to_string(v) +
                        " (this build speaks " + std::to_string(kWireSchemaVersion) + ")");
+}
+
+// The id in a message's name, printable whatever its bytes are (the log line must stay valid).
+std::string Printable(const std::string& s) {
+  if (s.size() <= 64 && IsValidUtf8(s)) return s;
+  std::string out;
+  for (char c : s.substr(0, 64)) out += (static_cast<unsigned char>(c) < 0x80 && c >= 0x20) ? c : '?';
+  return out + (s.size() > 64 ? "…" : "");
 }
 
 }  // namespace
@@ -67,21 +113,27 @@ void ToWire(const TrajectoryMsg& m, wire::Trajectory* out) {
   out->sent_ns(m.sent_ns);
 }
 
-Result<TrajectoryMsg> FromWire(const wire::Trajectory& w) {
-  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "Trajectory"));
-  const std::string who = "Trajectory from '" + w.agent_id() + "' episode " + std::to_string(w.episode_uid());
-  auto bad = [&](const std::string& what) { return Status::Error(who + ": " + what); };
-  if (w.agent_id().empty()) return bad("empty agent_id");
-  if (w.instr_id().empty()) return bad("empty instr_id");
+Result<TrajectoryMsg> FromWire(const wire::Trajectory& w, Reject* why) {
+  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "Trajectory", why));
+  const Refusal bad(why, "Trajectory from '" + Printable(w.agent_id()) + "' episode " + std::to_string(w.episode_uid()));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.agent_id(), "agent_id", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.instr_id(), "instr_id", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.model_id(), "model_id", kMaxId));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.scan(), "scan", kMaxId));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.instruction(), "instruction", kMaxText));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.dataset(), "dataset", kMaxId));
   const Result<Task> dataset = ParseTask(w.dataset());
-  if (!dataset.ok()) return bad("dataset: " + dataset.message());
-  if (w.steps().empty()) return bad("no steps");
-  if (w.steps().size() > kMaxSteps) return bad(std::to_string(w.steps().size()) + " steps (max 1024)");
-  if (w.tokens().empty() || w.tokens().size() > kMaxTokens) return bad("bad token count");
+  if (!dataset.ok()) return bad(Reject::kBadValue, "dataset: " + dataset.message());
+  if (w.steps().empty()) return bad(Reject::kMissingField, "no steps");
+  if (w.steps().size() > kMaxSteps)
+    return bad(Reject::kTooLarge, std::to_string(w.steps().size()) + " steps (max 1024)");
+  if (w.tokens().empty()) return bad(Reject::kMissingField, "no tokens");
+  if (w.tokens().size() > kMaxTokens) return bad(Reject::kTooLarge, std::to_string(w.tokens().size()) + " tokens");
   for (int32_t tok : w.tokens())
-    if (tok < 0) return bad("negative token id");
-  if (w.path().empty()) return bad("empty path");
-  if (!std::isfinite(w.start_heading())) return bad("non-finite start heading");
+    if (tok < 0) return bad(Reject::kBadValue, "negative token id");
+  if (w.path().empty()) return bad(Reject::kMissingField, "empty path");
+  ATENA_RETURN_IF_ERROR(bad.Texts(w.path(), "path viewpoints", kMaxSteps + 1));
+  if (!std::isfinite(w.start_heading())) return bad(Reject::kNonFinite, "non-finite start heading");
   TrajectoryMsg m;
   m.agent_id = w.agent_id();
   m.model_id = w.model_id();
@@ -105,19 +157,24 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w) {
     const wire::Step& ws = w.steps()[i];
     const std::string step = "step " + std::to_string(i) + ": ";
     const size_t k = ws.num_candidates(), f = ws.feature_dim();
-    if (k == 0 || k > kMaxCandidates) return bad(step + "candidate count " + std::to_string(k));
-    if (f == 0 || f > kMaxDim) return bad(step + "feature dim " + std::to_string(f));
-    if (ws.features().size() != k * f) return bad(step + "features are not K×F");
+    if (k == 0) return bad(Reject::kMissingField, step + "no candidates");
+    if (k > kMaxCandidates) return bad(Reject::kTooLarge, step + "candidate count " + std::to_string(k));
+    if (f == 0) return bad(Reject::kMissingField, step + "feature dim 0");
+    if (f > kMaxDim) return bad(Reject::kTooLarge, step + "feature dim " + std::to_string(f));
+    if (ws.features().size() != k * f) return bad(Reject::kSizeMismatch, step + "features are not K×F");
     if (ws.probs().size() != k)
-      return bad(step + "π has " + std::to_string(ws.probs().size()) + " entries, not K");
+      return bad(Reject::kSizeMismatch, step + "π has " + std::to_string(ws.probs().size()) + " entries, not K");
     if (!ws.candidate_ids().empty() && ws.candidate_ids().size() != k)
-      return bad(step + "candidate ids are not K");
-    if (ws.action() < 0 || static_cast<size_t>(ws.action()) >= k) return bad(step + "action out of range");
-    if (ws.state().size() != state_dim || state_dim == 0 || state_dim > kMaxDim)
-      return bad(step + "state size");
+      return bad(Reject::kSizeMismatch, step + "candidate ids are not K");
+    ATENA_RETURN_IF_ERROR(bad.Texts(ws.candidate_ids(), "candidate ids", kMaxCandidates));
+    if (ws.action() < 0 || static_cast<size_t>(ws.action()) >= k)
+      return bad(Reject::kBadValue, step + "action out of range");
+    if (state_dim == 0) return bad(Reject::kMissingField, step + "empty state");
+    if (state_dim > kMaxDim) return bad(Reject::kTooLarge, step + "state size " + std::to_string(state_dim));
+    if (ws.state().size() != state_dim) return bad(Reject::kSizeMismatch, step + "state size differs from step 0");
     if (!AllFinite(ws.features()) || !AllFinite(ws.probs()) || !AllFinite(ws.state()) ||
         !std::isfinite(ws.entropy()))
-      return bad(step + "non-finite values");
+      return bad(Reject::kNonFinite, step + "non-finite values");
     StepRecord& s = t.steps[i];
     s.features = Eigen::Map<const RowMatrixXf>(ws.features().data(), static_cast<Eigen::Index>(k),
                                                static_cast<Eigen::Index>(f));
@@ -129,10 +186,11 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w) {
     m.candidate_ids[i] = ws.candidate_ids();
   }
   const size_t od = w.object_dim(), no = w.obj_ids().size();
-  if (w.objects().size() != no * od) return bad("objects are not N×object_dim");
-  if (!w.ground_probs().empty() && w.ground_probs().size() != no) return bad("grounding π is not N");
-  if (od > kMaxDim || !AllFinite(w.objects()) || !AllFinite(w.ground_probs()))
-    return bad("bad object features");
+  if (no > kMaxObjects || od > kMaxDim) return bad(Reject::kTooLarge, "object features");
+  if (w.objects().size() != no * od) return bad(Reject::kSizeMismatch, "objects are not N×object_dim");
+  if (!w.ground_probs().empty() && w.ground_probs().size() != no)
+    return bad(Reject::kSizeMismatch, "grounding π is not N");
+  if (!AllFinite(w.objects()) || !AllFinite(w.ground_probs())) return bad(Reject::kNonFinite, "object features");
   t.obj_ids.assign(w.obj_ids().begin(), w.obj_ids().end());
   t.objects = Eigen::Map<const RowMatrixXf>(w.objects().data(), static_cast<Eigen::Index>(no),
                                             static_cast<Eigen::Index>(od));
@@ -165,12 +223,13 @@ void ToWire(const LabelRequestMsg& m, wire::LabelRequest* out) {
   out->requested_unix_ms(m.requested_unix_ms);
 }
 
-Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w) {
-  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "LabelRequest"));
-  const std::string who =
-      "LabelRequest for '" + w.agent_id() + "' episode " + std::to_string(w.episode_uid());
-  if (w.agent_id().empty()) return Status::Error(who + ": empty agent_id");
-  if (w.learner_id().empty()) return Status::Error(who + ": empty learner_id");
+Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w, Reject* why) {
+  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "LabelRequest", why));
+  const Refusal bad(why, "LabelRequest for '" + Printable(w.agent_id()) + "' episode " +
+                             std::to_string(w.episode_uid()));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.agent_id(), "agent_id", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.learner_id(), "learner_id", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.closed_by(), "closed_by", kMaxId));
   LabelRequestMsg m;
   KeyFromWire(w, &m);
   m.agent_id = w.agent_id();
@@ -179,15 +238,17 @@ Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w) {
   m.closed_by = w.closed_by();
   m.learner_epoch = w.learner_epoch();
   if (!m.open) return m;  // a closing notice carries only the key and the episode
-  if (w.instr_id().empty()) return Status::Error(who + ": empty instr_id");
-  if (w.path().empty()) return Status::Error(who + ": empty path");
-  if (w.path().size() > kMaxSteps + 1 || w.step_confidence().size() > kMaxSteps)
-    return Status::Error(who + ": too many steps");
-  if (!AllFinite(w.step_confidence()) || !std::isfinite(w.mean_entropy()) ||
-      !std::isfinite(w.start_heading()))
-    return Status::Error(who + ": non-finite values");
+  ATENA_RETURN_IF_ERROR(bad.Text(w.instr_id(), "instr_id", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.scan(), "scan", kMaxId));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.instruction(), "instruction", kMaxText));
+  if (w.path().empty()) return bad(Reject::kMissingField, "empty path");
+  ATENA_RETURN_IF_ERROR(bad.Texts(w.path(), "path viewpoints", kMaxSteps + 1));
+  if (w.step_confidence().size() > kMaxSteps) return bad(Reject::kTooLarge, "too many steps");
+  if (!AllFinite(w.step_confidence()) || !std::isfinite(w.mean_entropy()) || !std::isfinite(w.start_heading()))
+    return bad(Reject::kNonFinite, "non-finite values");
+  ATENA_RETURN_IF_ERROR(bad.Text(w.dataset(), "dataset", kMaxId));
   const Result<Task> dataset = ParseTask(w.dataset());
-  if (!dataset.ok()) return Status::Error(who + ": dataset: " + dataset.message());
+  if (!dataset.ok()) return bad(Reject::kBadValue, "dataset: " + dataset.message());
   m.dataset = *dataset;
   m.instr_id = w.instr_id();
   m.scan = w.scan();
@@ -211,11 +272,11 @@ void ToWire(const LabelMsg& m, wire::Label* out) {
   out->decided_unix_ms(m.decided_unix_ms);
 }
 
-Result<LabelMsg> FromWire(const wire::Label& w) {
-  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "Label"));
-  if (w.agent_id().empty() || w.labeler_id().empty())
-    return Status::Error("Label for episode " + std::to_string(w.episode_uid()) +
-                         ": empty agent_id or labeler_id");
+Result<LabelMsg> FromWire(const wire::Label& w, Reject* why) {
+  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "Label", why));
+  const Refusal bad(why, "Label from '" + Printable(w.labeler_id()) + "' for episode " + std::to_string(w.episode_uid()));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.labeler_id(), "labeler_id", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.agent_id(), "agent_id", kMaxId, true));
   LabelMsg m;
   KeyFromWire(w, &m);
   m.agent_id = w.agent_id();
@@ -239,9 +300,13 @@ void ToWire(const AckMsg& m, wire::EpisodeAck* out) {
   out->learner_epoch(m.learner_epoch);
 }
 
-Result<AckMsg> FromWire(const wire::EpisodeAck& w) {
-  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "EpisodeAck"));
-  if (w.route() > 2) return Status::Error("EpisodeAck: unknown route " + std::to_string(w.route()));
+Result<AckMsg> FromWire(const wire::EpisodeAck& w, Reject* why) {
+  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "EpisodeAck", why));
+  const Refusal bad(why, "EpisodeAck for '" + Printable(w.agent_id()) + "' episode " + std::to_string(w.episode_uid()));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.agent_id(), "agent_id", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.model_id(), "model_id", kMaxId));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.learner_id(), "learner_id", kMaxId));
+  if (w.route() > 2) return bad(Reject::kBadValue, "unknown route " + std::to_string(w.route()));
   AckMsg m;
   KeyFromWire(w, &m);
   m.episode_uid = w.episode_uid();
@@ -266,12 +331,13 @@ void ToWire(const LabelAckMsg& m, wire::LabelAck* out) {
   out->learner_epoch(m.learner_epoch);
 }
 
-Result<LabelAckMsg> FromWire(const wire::LabelAck& w) {
-  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "LabelAck"));
-  if (w.labeler_id().empty() || w.agent_id().empty())
-    return Status::Error("LabelAck for episode " + std::to_string(w.episode_uid()) +
-                         ": empty labeler_id or agent_id");
-  if (w.outcome() > 3) return Status::Error("LabelAck: unknown outcome " + std::to_string(w.outcome()));
+Result<LabelAckMsg> FromWire(const wire::LabelAck& w, Reject* why) {
+  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "LabelAck", why));
+  const Refusal bad(why, "LabelAck for '" + Printable(w.labeler_id()) + "' episode " + std::to_string(w.episode_uid()));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.labeler_id(), "labeler_id", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.agent_id(), "agent_id", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.learner_id(), "learner_id", kMaxId));
+  if (w.outcome() > 3) return bad(Reject::kBadValue, "unknown outcome " + std::to_string(w.outcome()));
   LabelAckMsg m;
   KeyFromWire(w, &m);
   m.agent_id = w.agent_id();
@@ -299,9 +365,20 @@ void ToWire(const StatusMsg& m, wire::Status* out) {
   out->unix_ms(m.unix_ms);
 }
 
-Result<StatusMsg> FromWire(const wire::Status& w) {
-  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "Status"));
-  if (w.id().empty()) return Status::Error("Status: empty id");
+Result<StatusMsg> FromWire(const wire::Status& w, Reject* why) {
+  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "Status", why));
+  const Refusal bad(why, "Status of '" + Printable(w.id()) + "'");
+  ATENA_RETURN_IF_ERROR(bad.Text(w.id(), "id", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.role(), "role", kMaxId));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.health(), "health", kMaxId));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.model_id(), "model_id", kMaxId));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.detail(), "detail", kMaxDetail));
+  if (w.counters().size() > kMaxCounters)
+    return bad(Reject::kTooLarge, std::to_string(w.counters().size()) + " counters (max 1024)");
+  for (const auto& c : w.counters()) {
+    ATENA_RETURN_IF_ERROR(bad.Text(c.name(), "counter name", kMaxId));
+    if (!std::isfinite(c.value())) return bad(Reject::kNonFinite, "counter " + Printable(c.name()));
+  }
   StatusMsg m;
   KeyFromWire(w, &m);
   m.instance = w.instance();
@@ -316,7 +393,10 @@ Result<StatusMsg> FromWire(const wire::Status& w) {
 }
 
 std::optional<TrajectoryMsg> RejectedIdentity(const wire::Trajectory& w) {
-  if (!CheckSchema(w.schema_version(), "Trajectory").ok() || w.agent_id().empty()) return std::nullopt;
+  if (!CheckSchema(w.schema_version(), "Trajectory", nullptr).ok() || w.agent_id().empty() ||
+      w.agent_id().size() > kMaxId || !IsValidUtf8(w.agent_id()) || w.model_id().size() > kMaxId ||
+      !IsValidUtf8(w.model_id()) || w.instr_id().size() > kMaxId || !IsValidUtf8(w.instr_id()))
+    return std::nullopt;
   TrajectoryMsg m;
   m.agent_id = w.agent_id();
   m.model_id = w.model_id();

@@ -1,5 +1,6 @@
 // Domain messages (common/service/messages.h) ↔ wire types (idl/atena.idl). FromWire checks what
-// the bytes alone can prove — schema version, sizes that must agree, finite values, checksum —
+// the bytes alone can prove — schema version, sizes that must agree and stay below their caps, finite
+// values, well-formed UTF-8 in every string, checksum —
 // and names the first problem; checks that need the receiver's model (dimensions, vocabulary)
 // are the role's (learner/validate.h).
 #pragma once
@@ -9,20 +10,23 @@
 #include "common/core/status.h"
 #include "common/dds/key_locked_type.h"
 #include "common/service/messages.h"
+#include "common/service/reject.h"
 #include "idl/atena.h"
 #include "idl/atenaPubSubTypes.h"
 
 namespace atena::dds {
 
-// Per message type: its wire type, type support (the generated one, with getKey serialised: see
-// key_locked_type.h), topic and QoS profile base name (the XML holds <profile>_writer and
-// <profile>_reader).
+// Per message type: its wire type, type support (the generated one, with getKey serialised and a
+// size limit on what it decodes: see key_locked_type.h), topic and QoS profile base name (the XML
+// holds <profile>_writer and <profile>_reader). The limits are far above what the roles send (a
+// Trajectory of the deployed policy is ~100 KB, a Weights part ~230 KB, a Status ~10 KB) and
+// bound what a peer can make a reader decode.
 template <typename T>
 struct WireOf;
 template <>
 struct WireOf<TrajectoryMsg> {
   using Type = wire::Trajectory;
-  using PubSub = KeyLocked<wire::TrajectoryPubSubType>;
+  using PubSub = KeyLocked<wire::TrajectoryPubSubType, (16 << 20)>;
   static constexpr const char* kTopic = "atena/trajectory";
   static constexpr const char* kProfile = "atena_trajectory";
   static constexpr bool kDeliverRejected = true;
@@ -30,7 +34,7 @@ struct WireOf<TrajectoryMsg> {
 template <>
 struct WireOf<LabelRequestMsg> {
   using Type = wire::LabelRequest;
-  using PubSub = KeyLocked<wire::LabelRequestPubSubType>;
+  using PubSub = KeyLocked<wire::LabelRequestPubSubType, (1 << 20)>;
   static constexpr const char* kTopic = "atena/label_request";
   static constexpr const char* kProfile = "atena_label_request";
   static constexpr bool kDeliverRejected = false;
@@ -38,7 +42,7 @@ struct WireOf<LabelRequestMsg> {
 template <>
 struct WireOf<LabelMsg> {
   using Type = wire::Label;
-  using PubSub = KeyLocked<wire::LabelPubSubType>;
+  using PubSub = KeyLocked<wire::LabelPubSubType, (64 << 10)>;
   static constexpr const char* kTopic = "atena/label";
   static constexpr const char* kProfile = "atena_label";
   static constexpr bool kDeliverRejected = false;
@@ -46,7 +50,7 @@ struct WireOf<LabelMsg> {
 template <>
 struct WireOf<WeightsMsg> {
   using Type = wire::Weights;
-  using PubSub = KeyLocked<wire::WeightsPubSubType>;
+  using PubSub = KeyLocked<wire::WeightsPubSubType, (16 << 20)>;
   static constexpr const char* kTopic = "atena/weights";
   static constexpr const char* kProfile = "atena_weights";
   static constexpr bool kDeliverRejected = false;
@@ -54,7 +58,7 @@ struct WireOf<WeightsMsg> {
 template <>
 struct WireOf<AckMsg> {
   using Type = wire::EpisodeAck;
-  using PubSub = KeyLocked<wire::EpisodeAckPubSubType>;
+  using PubSub = KeyLocked<wire::EpisodeAckPubSubType, (64 << 10)>;
   static constexpr const char* kTopic = "atena/ack";
   static constexpr const char* kProfile = "atena_ack";
   static constexpr bool kDeliverRejected = false;
@@ -62,7 +66,7 @@ struct WireOf<AckMsg> {
 template <>
 struct WireOf<LabelAckMsg> {
   using Type = wire::LabelAck;
-  using PubSub = KeyLocked<wire::LabelAckPubSubType>;
+  using PubSub = KeyLocked<wire::LabelAckPubSubType, (64 << 10)>;
   static constexpr const char* kTopic = "atena/label_ack";
   static constexpr const char* kProfile = "atena_label_ack";
   static constexpr bool kDeliverRejected = false;
@@ -70,7 +74,7 @@ struct WireOf<LabelAckMsg> {
 template <>
 struct WireOf<StatusMsg> {
   using Type = wire::Status;
-  using PubSub = KeyLocked<wire::StatusPubSubType>;
+  using PubSub = KeyLocked<wire::StatusPubSubType, (1 << 20)>;
   static constexpr const char* kTopic = "atena/status";
   static constexpr const char* kProfile = "atena_status";
   static constexpr bool kDeliverRejected = false;
@@ -84,12 +88,13 @@ void ToWire(const AckMsg& m, wire::EpisodeAck* out);
 void ToWire(const StatusMsg& m, wire::Status* out);
 void ToWire(const LabelAckMsg& m, wire::LabelAck* out);
 
-Result<TrajectoryMsg> FromWire(const wire::Trajectory& w);
-Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w);
-Result<LabelMsg> FromWire(const wire::Label& w);
-Result<AckMsg> FromWire(const wire::EpisodeAck& w);
-Result<StatusMsg> FromWire(const wire::Status& w);
-Result<LabelAckMsg> FromWire(const wire::LabelAck& w);
+// An error names the sample and its first problem; `why`, when given, is set to its kind.
+Result<TrajectoryMsg> FromWire(const wire::Trajectory& w, Reject* why = nullptr);
+Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w, Reject* why = nullptr);
+Result<LabelMsg> FromWire(const wire::Label& w, Reject* why = nullptr);
+Result<AckMsg> FromWire(const wire::EpisodeAck& w, Reject* why = nullptr);
+Result<StatusMsg> FromWire(const wire::Status& w, Reject* why = nullptr);
+Result<LabelAckMsg> FromWire(const wire::LabelAck& w, Reject* why = nullptr);
 
 // A sample that failed FromWire, for a topic with kDeliverRejected: its identity when it has a
 // current schema and a sender to answer (else nothing: an error is all the reader can say).

@@ -3,8 +3,10 @@
 //
 // Readers: the listener only wakes the worker; taking, decoding and validation (FromWire) run in
 // TryTake, on the worker's thread. The samples wait in the DDS reader's own history (KEEP_ALL where
-// nothing may be lost), so there is no second queue to bound. Rejected samples are
-// logged (spdlog) with their reason and counted (rejected()).
+// nothing may be lost), so there is no second queue to bound. Rejected samples are counted by
+// reason (AppendRejected: rejected/<topic>/<reason>) and logged with their first problem — the
+// first ten of each reason, then every power of ten, so that a peer sending garbage by the
+// thousand cannot fill the disk with warnings.
 #pragma once
 
 #include <spdlog/spdlog.h>
@@ -21,17 +23,22 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "common/dds/convert.h"
 #include "common/dds/node.h"
 #include "common/dds/weights_parts.h"
 #include "common/service/channel.h"
+#include "common/service/reject.h"
 
 namespace atena::dds {
 
@@ -119,6 +126,7 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
     if (!topic.ok()) return topic.status();
     std::unique_ptr<DdsReader> r(new DdsReader());
     r->subscriber_ = node->subscriber();
+    r->type_ = node->participant()->find_type((*topic)->get_type_name());
     const std::string profile = std::string(WireOf<T>::kProfile) + "_reader";
     r->reader_ = node->subscriber()->create_datareader_with_profile(
         *topic, profile, r.get(), eprosima::fastdds::dds::StatusMask::all());
@@ -147,27 +155,33 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
         keys_.erase(it);
         return Result<Received<T>>(std::move(gone));
       }
+      Reject why = Reject::kBadValue;
       if constexpr (std::is_same_v<T, WeightsMsg>) {
-        auto whole = assembler_.Add(wire_);
+        auto whole = assembler_.Add(wire_, &why);
         if (!whole) continue;  // more parts to come, or a part of a superseded set
-        return Deliver(std::move(*whole), info);
+        return Deliver(std::move(*whole), info, why);
       } else {
-        return Deliver(FromWire(wire_), info);
+        Result<T> m = FromWire(wire_, &why);  // before the call: `why` is read after it is set
+        return Deliver(std::move(m), info, why);
       }
     }
   }
 
-  std::optional<Result<Received<T>>> Deliver(Result<T> m, const eprosima::fastdds::dds::SampleInfo& info) {
+  std::optional<Result<Received<T>>> Deliver(Result<T> m, const eprosima::fastdds::dds::SampleInfo& info,
+                                             Reject why) {
     if (!m.ok()) {
-      ++rejected_;
-      spdlog::warn("rejected a sample on {}: {}", WireOf<T>::kTopic, m.message());
+      rejects_.Add(why);
+      const long n = rejects_.Get(why);
+      if (RejectLogDue(n))
+        spdlog::warn("rejected a sample on {} ({}, {} so far{}): {}", WireOf<T>::kTopic, RejectName(why), n,
+                     n >= 10 ? "; further ones are counted, logged at every power of ten" : "", m.message());
+      std::optional<Result<Received<T>>> out;
       if constexpr (WireOf<T>::kDeliverRejected) {
-        if (auto id = RejectedIdentity(wire_)) {
-          Received<T> r{std::move(*id), false, m.message()};
-          return Result<Received<T>>(std::move(r));
-        }
+        if (auto id = RejectedIdentity(wire_)) out = Result<Received<T>>(Received<T>{std::move(*id), false, m.message()});
       }
-      return Result<Received<T>>(m.status());
+      if (!out) out = Result<Received<T>>(m.status());
+      wire_ = W();  // a refused sample may be huge: do not keep its buffers' capacity
+      return out;
     }
     KeyFromWire(wire_, &keys_[info.instance_handle]);  // for a later dispose notice
     return Result<Received<T>>(Received<T>{std::move(m).value(), false, {}});
@@ -179,7 +193,27 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
   }
 
   int matched() const override { return matched_.load(); }
-  long rejected() const { return rejected_.load(); }
+  // Every sample refused: by this reader's checks, or by the type support before the reader saw
+  // it (too large, undecodable: Fast DDS drops those from the history silently).
+  // (A sample the history had no room for is not counted here: its writer sends it again.)
+  long rejected() const {
+    return rejects_.Total() - rejects_.Get(Reject::kResourceLimit) + TypeRefused(true) + TypeRefused(false);
+  }
+  long rejected(Reject r) const {
+    return rejects_.Get(r) + (r == Reject::kTooLarge ? TypeRefused(true) : 0) +
+           (r == Reject::kUndecodable ? TypeRefused(false) : 0);
+  }
+  // ("rejected/<topic>/<reason>", count) for every reason seen, e.g. rejected/trajectory/non_finite.
+  void AppendRejected(std::vector<std::pair<std::string, double>>* out) const override {
+    const std::string prefix = RejectPrefix(WireOf<T>::kTopic);
+    for (size_t i = 0; i < kRejectReasons; ++i)
+      AddRejectCounter(out, prefix + RejectName(static_cast<Reject>(i)), rejected(static_cast<Reject>(i)));
+  }
+  // Bytes of Weights parts waiting for the rest of their set (0 on other topics).
+  size_t assembling_bytes() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return assembler_.held_bytes();
+  }
 
   void Close() override {
     std::lock_guard<std::mutex> lock(mu_);
@@ -200,9 +234,23 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
     matched_.store(info.current_count);
   }
 
+  // The history refused a sample for want of room (instances, samples per instance): a reliable
+  // writer sends it again later, so nothing is lost, but a peer that opens instances by the
+  // dozen shows up here (rejected/<topic>/resource_limit).
+  void on_sample_rejected(eprosima::fastdds::dds::DataReader*,
+                          const eprosima::fastrtps::SampleRejectedStatus& status) override {
+    rejects_.Add(Reject::kResourceLimit, static_cast<long>(status.total_count_change));
+  }
+
  private:
   DdsReader() = default;
-  std::mutex mu_;
+  long TypeRefused(bool too_large) const {
+    const auto* t = dynamic_cast<const typename WireOf<T>::PubSub*>(type_.get());
+    if (t == nullptr) return 0;
+    return too_large ? t->too_large() : t->undecodable();
+  }
+  mutable std::mutex mu_;
+  eprosima::fastdds::dds::TypeSupport type_;  // the registered one: its refusal counters
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
   W wire_;  // reused: sequences keep their capacity
@@ -211,7 +259,7 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
   WeightsAssembler assembler_;                                    // Weights only: parts → sets
   std::function<void()> notify_;
   std::atomic<int> matched_{0};
-  std::atomic<long> rejected_{0};
+  RejectCounts rejects_;
 };
 
 }  // namespace atena::dds

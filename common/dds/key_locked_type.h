@@ -12,17 +12,25 @@
 // allocate (std::bad_alloc, std::length_error), escaped through Fast DDS's take, or its key
 // computation on the receive thread, and terminated every reader of the topic. Such a sample is
 // now refused like a short one (deserialize returns false).
+//
+// And it refuses, before decoding, a serialized sample above the type's size limit (a 50 MB
+// sequence from a hostile peer would otherwise be decoded into a second 50 MB copy), counting
+// both kinds of refusal for the process's rejected/<topic>/... counters.
 #pragma once
 
+#include <atomic>
+#include <cstddef>
 #include <exception>
 #include <fastdds/dds/topic/TopicDataType.hpp>
 #include <mutex>
 
 namespace atena::dds {
 
-template <typename Generated>
+template <typename Generated, size_t kMaxBytes = ~size_t{0}>
 class KeyLocked final : public Generated {
  public:
+  static constexpr size_t kMaxSerializedBytes = kMaxBytes;
+
   bool getKey(void* data, eprosima::fastrtps::rtps::InstanceHandle_t* handle,
               bool force_md5 = false) override {
     std::lock_guard<std::mutex> lock(key_mu_);
@@ -30,15 +38,25 @@ class KeyLocked final : public Generated {
   }
 
   bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
-    try {
-      return Generated::deserialize(payload, data);
-    } catch (const std::exception&) {  // fastcdr's exceptions derive from std::exception
+    if (payload->length > kMaxBytes) {
+      too_large_.fetch_add(1, std::memory_order_relaxed);
       return false;
     }
+    try {
+      if (Generated::deserialize(payload, data)) return true;
+    } catch (const std::exception&) {  // fastcdr's exceptions derive from std::exception
+    }
+    undecodable_.fetch_add(1, std::memory_order_relaxed);
+    return false;
   }
+
+  // Samples refused here (Fast DDS drops them from the reader's history without a word).
+  long too_large() const { return too_large_.load(std::memory_order_relaxed); }
+  long undecodable() const { return undecodable_.load(std::memory_order_relaxed); }
 
  private:
   std::mutex key_mu_;
+  std::atomic<long> too_large_{0}, undecodable_{0};
 };
 
 }  // namespace atena::dds

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <utility>
+
+#include "common/core/utf8.h"
 
 namespace atena::dds {
 
@@ -16,31 +19,50 @@ bool AllFinite(const std::vector<float>& v) {
 }
 
 std::string Who(const wire::Weights& w) {
-  return "Weights '" + w.model_id() + "' v" + std::to_string(w.version()) + " part " +
-         std::to_string(w.part()) + "/" + std::to_string(w.parts());
+  const std::string id = w.model_id().size() <= 64 && IsValidUtf8(w.model_id()) ? w.model_id() : "?";
+  return "Weights '" + id + "' v" + std::to_string(w.version()) + " part " + std::to_string(w.part()) + "/" +
+         std::to_string(w.parts());
 }
 
-Status CheckPart(const wire::Weights& w) {
+Status Refuse(Reject* why, Reject r, std::string message) {
+  if (why != nullptr) *why = r;
+  return Status::Error(std::move(message));
+}
+
+bool GoodId(const std::string& s) { return s.size() <= 256 && IsValidUtf8(s); }
+
+Status CheckPart(const wire::Weights& w, Reject* why) {
   if (w.schema_version() != kWireSchemaVersion)
-    return Status::Error("Weights has wire schema " + std::to_string(w.schema_version()) +
-                         " (this build speaks " + std::to_string(kWireSchemaVersion) + ")");
+    return Refuse(why, Reject::kSchemaVersion,
+                  "Weights has wire schema " + std::to_string(w.schema_version()) + " (this build speaks " +
+                      std::to_string(kWireSchemaVersion) + ")");
   const std::string who = Who(w);
-  if (w.model_id().empty()) return Status::Error(who + ": empty model_id");
-  if (w.parts() == 0 || w.parts() > kMaxWeightsParts) return Status::Error(who + ": bad part count");
-  if (w.part() >= w.parts()) return Status::Error(who + ": part index out of range");
-  if (w.tensors().size() > kMaxTensorsPerSet) return Status::Error(who + ": too many tensors");
+  if (w.model_id().empty()) return Refuse(why, Reject::kMissingField, who + ": empty model_id");
+  if (!GoodId(w.model_id()) || !GoodId(w.learner_id()))
+    return Refuse(why, IsValidUtf8(w.model_id()) && IsValidUtf8(w.learner_id()) ? Reject::kTooLarge : Reject::kBadUtf8,
+                  who + ": model_id or learner_id is not a short UTF-8 string");
+  if (w.parts() == 0 || w.parts() > kMaxWeightsParts) return Refuse(why, Reject::kBadValue, who + ": bad part count");
+  if (w.part() >= w.parts()) return Refuse(why, Reject::kBadValue, who + ": part index out of range");
+  if (w.tensors().size() > kMaxTensorsPerSet) return Refuse(why, Reject::kTooLarge, who + ": too many tensors");
   for (const auto& t : w.tensors()) {
+    if (!GoodId(t.name())) return Refuse(why, Reject::kBadUtf8, who + ": a tensor name is not a short UTF-8 string");
     if (static_cast<uint64_t>(t.rows()) * t.cols() != t.values().size())
-      return Status::Error(who + ": tensor " + t.name() + " is not rows×cols");
+      return Refuse(why, Reject::kSizeMismatch, who + ": tensor " + t.name() + " is not rows×cols");
     if (static_cast<uint64_t>(t.row_offset()) + t.rows() > t.total_rows())
-      return Status::Error(who + ": tensor " + t.name() + " slice lies outside its rows");
-    if (!AllFinite(t.values())) return Status::Error(who + ": tensor " + t.name() + " is not finite");
+      return Refuse(why, Reject::kSizeMismatch, who + ": tensor " + t.name() + " slice lies outside its rows");
+    if (!AllFinite(t.values())) return Refuse(why, Reject::kNonFinite, who + ": tensor " + t.name() + " is not finite");
   }
   return Status::Ok();
 }
 
+size_t PartBytes(const wire::Weights& w) {
+  size_t n = sizeof(wire::Weights);
+  for (const auto& t : w.tensors()) n += sizeof(wire::Tensor) + t.name().size() + sizeof(float) * t.values().size();
+  return n;
+}
+
 // The parts of one set, in order, as whole tensors (slices must follow each other row by row).
-Result<WeightsMsg> Join(const std::vector<std::optional<wire::Weights>>& parts) {
+Result<WeightsMsg> Join(const std::vector<std::optional<wire::Weights>>& parts, Reject* why) {
   const wire::Weights& first = *parts.front();
   const std::string who = "Weights '" + first.model_id() + "' v" + std::to_string(first.version());
   // Pass 1: the layout, without allocating.
@@ -57,21 +79,21 @@ Result<WeightsMsg> Join(const std::vector<std::optional<wire::Weights>>& parts) 
                              t.row_offset() == layout.back().filled;
       if (continues) {
         if (t.cols() != layout.back().cols || t.total_rows() != layout.back().total_rows)
-          return Status::Error(who + ": slices of tensor " + t.name() + " disagree on its shape");
+          return Refuse(why, Reject::kSizeMismatch, who + ": slices of tensor " + t.name() + " disagree on its shape");
         layout.back().filled += t.rows();
         target.push_back(layout.size() - 1);
         continue;
       }
       if (!layout.empty() && layout.back().filled != layout.back().total_rows)
-        return Status::Error(who + ": tensor " + layout.back().name + " is missing rows");
+        return Refuse(why, Reject::kSizeMismatch, who + ": tensor " + layout.back().name + " is missing rows");
       if (t.row_offset() != 0)
-        return Status::Error(who + ": tensor " + t.name() + " does not start at row 0");
-      if (layout.size() >= kMaxTensorsPerSet) return Status::Error(who + ": too many tensors");
+        return Refuse(why, Reject::kSizeMismatch, who + ": tensor " + t.name() + " does not start at row 0");
+      if (layout.size() >= kMaxTensorsPerSet) return Refuse(why, Reject::kTooLarge, who + ": too many tensors");
       layout.push_back({t.name(), t.cols(), t.total_rows(), t.rows()});
       target.push_back(layout.size() - 1);
     }
   if (!layout.empty() && layout.back().filled != layout.back().total_rows)
-    return Status::Error(who + ": tensor " + layout.back().name + " is missing rows");
+    return Refuse(why, Reject::kSizeMismatch, who + ": tensor " + layout.back().name + " is missing rows");
   // Pass 2: copy (pass 1 checked that the slices cover every row of every tensor once).
   WeightsMsg m;
   m.model_id = first.model_id();
@@ -91,7 +113,7 @@ Result<WeightsMsg> Join(const std::vector<std::optional<wire::Weights>>& parts) 
         std::memcpy(dst.data() + static_cast<size_t>(t.row_offset()) * t.cols(), t.values().data(),
                     sizeof(float) * t.values().size());
     }
-  if (WeightsChecksum(m.weights) != m.checksum) return Status::Error(who + ": checksum mismatch");
+  if (WeightsChecksum(m.weights) != m.checksum) return Refuse(why, Reject::kChecksum, who + ": checksum mismatch");
   return m;
 }
 }  // namespace
@@ -166,27 +188,82 @@ void WeightsPartToWire(const WeightsMsg& m, const WeightsPlan& plan, uint32_t pa
   }
 }
 
-std::optional<Result<WeightsMsg>> WeightsAssembler::Add(const wire::Weights& part) {
-  if (Status st = CheckPart(part); !st.ok()) return Result<WeightsMsg>(st);
-  Set& s = sets_[part.model_id()];
+std::optional<Result<WeightsMsg>> WeightsAssembler::Add(const wire::Weights& part, Reject* why) {
+  if (Status st = CheckPart(part, why); !st.ok()) return Result<WeightsMsg>(st);
+  const size_t bytes = PartBytes(part);
+  if (bytes > kMaxSetBytes)
+    return Result<WeightsMsg>(Refuse(why, Reject::kTooLarge, Who(part) + ": a part above the set limit"));
+  auto it = sets_.find(part.model_id());
+  if (it == sets_.end()) {
+    MakeRoom();
+    it = sets_.emplace(part.model_id(), Set{}).first;
+  }
+  Set& s = it->second;
+  s.touched = ++clock_;
   const auto key = std::make_pair(part.epoch(), part.version());
   const auto cur = std::make_pair(s.epoch, s.version);
   if (!s.parts.empty() && key < cur) return std::nullopt;  // stale: a newer set is under way
   if (s.parts.empty() || key != cur || s.checksum != part.checksum() || s.parts.size() != part.parts()) {
-    s = Set{};
+    Drop(&s);
     s.epoch = part.epoch();
     s.version = part.version();
     s.checksum = part.checksum();
     s.parts.resize(part.parts());
   }
   auto& slot = s.parts[part.part()];
-  if (!slot) ++s.have;
+  if (slot) {
+    s.bytes -= PartBytes(*slot);
+    held_ -= PartBytes(*slot);
+  } else {
+    ++s.have;
+  }
+  if (s.bytes + bytes > kMaxSetBytes) {
+    Drop(&s);
+    return Result<WeightsMsg>(Refuse(why, Reject::kTooLarge, Who(part) + ": the set grows above its limit"));
+  }
   slot = part;  // a republished set: the same bytes again
+  s.bytes += bytes;
+  held_ += bytes;
+  while (held_ > kMaxHeldBytes && Evict(&s)) {
+  }
   if (s.have < s.parts.size()) return std::nullopt;
-  Result<WeightsMsg> whole = Join(s.parts);
-  s.parts.clear();  // handed out (or refused): a republish starts a new set
-  s.have = 0;
+  Result<WeightsMsg> whole = Join(s.parts, why);
+  if (whole.ok()) s.delivered = true;
+  Drop(&s);  // handed out (or refused): a republish starts a new set
   return whole;
+}
+
+void WeightsAssembler::Drop(Set* s) {
+  held_ -= s->bytes;
+  s->bytes = 0;
+  s->parts.clear();
+  s->have = 0;
+}
+
+void WeightsAssembler::MakeRoom() {
+  while (sets_.size() >= kMaxModels) {
+    // A model that never completed a valid set goes first: parts a peer sends under ever new ids
+    // cannot push out a model that agents follow. Then the least recently touched.
+    auto victim = sets_.begin();
+    for (auto it = sets_.begin(); it != sets_.end(); ++it)
+      if (std::make_pair(it->second.delivered, it->second.touched) <
+          std::make_pair(victim->second.delivered, victim->second.touched))
+        victim = it;
+    Drop(&victim->second);
+    sets_.erase(victim);
+  }
+}
+
+bool WeightsAssembler::Evict(const Set* keep) {
+  Set* victim = nullptr;
+  for (auto& [id, s] : sets_)
+    if (&s != keep && s.bytes > 0 &&
+        (victim == nullptr ||
+         std::make_pair(s.delivered, s.touched) < std::make_pair(victim->delivered, victim->touched)))
+      victim = &s;
+  if (victim == nullptr) return false;
+  Drop(victim);
+  return true;
 }
 
 }  // namespace atena::dds

@@ -17,6 +17,7 @@
 
 #include "common/core/status.h"
 #include "common/service/messages.h"
+#include "common/service/reject.h"
 #include "idl/atena.h"
 
 namespace atena::dds {
@@ -50,20 +51,38 @@ void WeightsPartToWire(const WeightsMsg& m, const WeightsPlan& plan, uint32_t pa
 
 // Collects parts per model and hands out each (epoch, version) once all its parts are in. Parts
 // of a newer (epoch, version) replace an unfinished older set (the writer's history keeps only
-// the latest parts); parts of an older one are ignored. Memory: one set per model.
+// the latest parts); parts of an older one are ignored.
+// Memory is bounded whatever peers send: one set per model, at most kMaxModels models (a model
+// that never completed a valid set is forgotten first), at most kMaxSetBytes per set and
+// kMaxHeldBytes over all unfinished sets (the least recently touched other set is dropped).
 class WeightsAssembler {
  public:
+  static constexpr size_t kMaxModels = 16;
+  static constexpr size_t kMaxSetBytes = size_t{128} << 20;
+  static constexpr size_t kMaxHeldBytes = size_t{256} << 20;
+
   // Nothing while the set is incomplete or the part is stale; the whole message when this part
-  // completes its set; an error naming what is wrong with a malformed part or set.
-  std::optional<Result<WeightsMsg>> Add(const wire::Weights& part);
+  // completes its set; an error naming what is wrong with a malformed part or set (and `why`,
+  // when given, set to its kind).
+  std::optional<Result<WeightsMsg>> Add(const wire::Weights& part, Reject* why = nullptr);
+  // Bytes of parts held for unfinished sets.
+  size_t held_bytes() const { return held_; }
+  size_t models() const { return sets_.size(); }
 
  private:
   struct Set {
     uint64_t epoch = 0, version = 0, checksum = 0;
     std::vector<std::optional<wire::Weights>> parts;
-    size_t have = 0;
+    size_t have = 0, bytes = 0;
+    uint64_t touched = 0;
+    bool delivered = false;  // has completed a valid set
   };
+  void Drop(Set* s);
+  void MakeRoom();
+  bool Evict(const Set* keep);
   std::map<std::string, Set> sets_;  // by model id
+  size_t held_ = 0;
+  uint64_t clock_ = 0;
 };
 
 }  // namespace atena::dds

@@ -19,6 +19,8 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "common/core/status.h"
 
@@ -55,6 +57,9 @@ class Reader {
   virtual void SetNotify(std::function<void()> notify) = 0;
   // Writers currently matched.
   virtual int matched() const = 0;
+  // ("rejected/<topic>/<reason>", count) for the samples this reader refused, by reason
+  // (common/service/reject.h); nothing for a reader that cannot refuse (in-process).
+  virtual void AppendRejected(std::vector<std::pair<std::string, double>>* out) const { (void)out; }
 };
 
 }  // namespace atena
