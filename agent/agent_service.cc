@@ -272,14 +272,14 @@ void AgentService::DrainAcks() {
     if (!r->ok() || r->value().disposed) continue;
     const AckMsg& a = r->value().value;
     if (a.agent_id != options_.agent_id) continue;
-    // Another run of this agent id (an older one, or a process refused at start): not ours.
-    if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id()) continue;
-    // An episode this run never published: a broken or hostile peer's. It must not move the
+    // Another run of this agent id (an older one, or a process refused at start), or an episode
+    // this run never published (a broken or hostile peer's): not ours. It must not move the
     // learner epoch (that resends everything) nor fill the sync wait's table.
-    if ((a.episode_uid & 0xffffffffu) >= next_index_ && !outbox_->IsUnacked(a.episode_uid)) {
+    if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id() ||
+        ((a.episode_uid & 0xffffffffu) >= next_index_ && !outbox_->IsUnacked(a.episode_uid))) {
       ack_rejects_.Add(Reject::kUnknownId);
       if (RejectLogDue(ack_rejects_.Get(Reject::kUnknownId)))
-        spdlog::warn("{}: ack for episode {} that this run never sent ({} so far)", options_.agent_id,
+        spdlog::warn("{}: ack for episode {:#x}, which this run never sent ({} so far)", options_.agent_id,
                      a.episode_uid, ack_rejects_.Get(Reject::kUnknownId));
       continue;
     }

@@ -384,6 +384,7 @@ void LearnerService::RefuseTrajectory(const TrajectoryMsg& t, Reject why, const 
     spdlog::warn("learner: rejected trajectory from {} ({}, {} so far): {}", t.agent_id, RejectName(why), n, message);
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
+    ++stats_.received;  // decoded, then refused
     ++stats_.rejected;
   }
   if (!MayAnswer(&answered_agents_, t.agent_id, false)) return;

@@ -1,6 +1,7 @@
 #include "common/data/objects.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -60,9 +61,10 @@ Status ObjectIndex::AddViewpoint(const std::string& scan, const std::string& vp,
     ov.name = o["name"].get<std::string>();
     if (!o.contains("visible_pos") || !o["visible_pos"].is_array()) return bad("missing array 'visible_pos'");
     for (const auto& v : o["visible_pos"]) {
-      if (!v.is_number_integer() || v.get<int>() < 0 || v.get<int>() >= 36)
+      // As int64: a larger integer converted to int first could wrap into 0-35.
+      if (!v.is_number_integer() || v.get<int64_t>() < 0 || v.get<int64_t>() >= 36)
         return bad("visible_pos entry " + v.dump() + " is not a view index 0-35");
-      ov.visible_pos.push_back(v.get<int>());
+      ov.visible_pos.push_back(static_cast<int>(v.get<int64_t>()));
     }
     if (o.contains("bbox2d")) {
       if (!o["bbox2d"].is_array()) return bad("'bbox2d' is not an array");
@@ -71,7 +73,11 @@ Status ObjectIndex::AddViewpoint(const std::string& scan, const std::string& vp,
         std::array<int, 4> box{};
         for (int k = 0; k < 4; ++k) {
           if (!b[k].is_number()) return bad("bbox2d entry has a non-number");
-          box[k] = static_cast<int>(b[k].get<double>());
+          // Checked before the conversion: a double outside int's range is undefined behaviour
+          // (found by tests/fuzz/json_loaders_fuzz.cc: 7.8e75).
+          const double x = b[k].get<double>();
+          if (!(std::abs(x) <= 1e9)) return bad("bbox2d value " + b[k].dump() + " is not a pixel coordinate");
+          box[k] = static_cast<int>(x);
         }
         ov.bbox2d.push_back(box);
       }

@@ -141,7 +141,10 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
     if (reader_ == nullptr) return std::nullopt;
     eprosima::fastdds::dds::SampleInfo info;
     for (;;) {
-      const auto rc = reader_->take_next_sample(&wire_, &info);
+      const auto rc = [&] {
+        TakeScope counting;  // refusals by the type support are counted for this take only
+        return reader_->take_next_sample(&wire_, &info);
+      }();
       if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
         if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_NO_DATA)
           spdlog::warn("take on {} failed (code {})", WireOf<T>::kTopic, rc());

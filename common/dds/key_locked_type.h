@@ -26,6 +26,19 @@
 
 namespace atena::dds {
 
+// Set while a reader takes samples: Fast DDS also decodes a keyed sample on its receive thread to
+// compute its key, so a refusal counted there as well would be counted twice.
+struct TakeScope {
+  TakeScope() { ++depth(); }
+  ~TakeScope() { --depth(); }
+  TakeScope(const TakeScope&) = delete;
+  TakeScope& operator=(const TakeScope&) = delete;
+  static int& depth() {
+    static thread_local int d = 0;
+    return d;
+  }
+};
+
 template <typename Generated, size_t kMaxBytes = ~size_t{0}>
 class KeyLocked final : public Generated {
  public:
@@ -38,19 +51,21 @@ class KeyLocked final : public Generated {
   }
 
   bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    const bool counted = TakeScope::depth() > 0;
     if (payload->length > kMaxBytes) {
-      too_large_.fetch_add(1, std::memory_order_relaxed);
+      if (counted) too_large_.fetch_add(1, std::memory_order_relaxed);
       return false;
     }
     try {
       if (Generated::deserialize(payload, data)) return true;
     } catch (const std::exception&) {  // fastcdr's exceptions derive from std::exception
     }
-    undecodable_.fetch_add(1, std::memory_order_relaxed);
+    if (counted) undecodable_.fetch_add(1, std::memory_order_relaxed);
     return false;
   }
 
-  // Samples refused here (Fast DDS drops them from the reader's history without a word).
+  // Samples refused here while a reader took them (Fast DDS drops them from the reader's
+  // history without a word).
   long too_large() const { return too_large_.load(std::memory_order_relaxed); }
   long undecodable() const { return undecodable_.load(std::memory_order_relaxed); }
 

@@ -2,6 +2,7 @@
 // process reads it (ConfigFlags::Resolve without flags): parse, defaults, relative paths, the
 // range check, and then the conversions into the option structs and their own checks.
 // Invariant checked: whatever parses prints (ConfigText) as text that parses to the same message.
+#include <google/protobuf/util/field_comparator.h>
 #include <google/protobuf/util/message_differencer.h>
 
 #include <string>
@@ -29,7 +30,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   atena::proto::Deployment again;
   st = config::ParseConfigText(config::ConfigText(d), "printed", &again, nullptr);
   if (!st.ok()) Fail("ConfigText prints what ParseConfigText refuses: " + st.message());
-  if (!google::protobuf::util::MessageDifferencer::Equals(d, again)) Fail("ConfigText does not round-trip");
+  // NaN is a value the text format prints and reads back (ValidateRanges refuses it below), and
+  // is never equal to itself: compare it as equal (a 10-minute run found `gold_rate: nan`).
+  google::protobuf::util::DefaultFieldComparator nan_equal;
+  nan_equal.set_treat_nan_as_equal(true);
+  google::protobuf::util::MessageDifferencer diff;
+  diff.set_field_comparator(&nan_equal);
+  if (!diff.Compare(d, again)) Fail("ConfigText does not round-trip");
 
   config::FillDefaults(&d);
   config::ResolveRelativePaths(&d, "/fuzz/config");

@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -66,8 +67,10 @@ class Process {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
     for (;;) {
       int status = 0;
-      const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+      struct rusage ru {};
+      const pid_t r = ::wait4(pid_, &status, WNOHANG, &ru);
       if (r == pid_) {
+        max_rss_kib_ = ru.ru_maxrss;
         exited_ = true;
         code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
         return code_;
@@ -89,6 +92,11 @@ class Process {
     return Wait(seconds);
   }
 
+  pid_t pid() const { return pid_; }
+  // The peak resident set of the process in MiB: while it runs from /proc, once reaped from its
+  // rusage (-1 when unknown).
+  double PeakRssMiB() const;
+
   std::string Output() const {
     std::ifstream in(log_);
     std::stringstream ss;
@@ -98,9 +106,24 @@ class Process {
 
  private:
   pid_t pid_ = -1;
+  long max_rss_kib_ = -1;
   bool exited_ = false;
   int code_ = -1;
   std::string log_;
 };
+
+// VmHWM (peak resident set) of a running process in MiB, or -1.
+inline double PeakRssMiB(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  return -1;
+}
+
+inline double Process::PeakRssMiB() const {
+  if (exited_) return max_rss_kib_ < 0 ? -1 : static_cast<double>(max_rss_kib_) / 1024.0;
+  return testing::PeakRssMiB(pid_);
+}
 
 }  // namespace atena::testing
