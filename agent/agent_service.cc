@@ -336,12 +336,12 @@ void AgentService::PublishStatus(const std::string& health, bool force) {
   heartbeat_.Beat(Clock::now(), health, options_.sync ? "sync" : "async",
                   {options_.model_id, core_->version()},
                   Concat({{"episodes", static_cast<double>(stats_.episodes)},
-                   {"weights_applied", static_cast<double>(stats_.weights_applied)},
-                   {"weights_rejected", static_cast<double>(stats_.weights_rejected)},
-                   {"sync_timeouts", static_cast<double>(stats_.sync_timeouts)},
-                   {"unacknowledged", static_cast<double>(outbox_->unacked())},
-                   {"resent", static_cast<double>(stats_.resent)}},
-                  rejected_counters()),
+                          {"weights_applied", static_cast<double>(stats_.weights_applied)},
+                          {"weights_rejected", static_cast<double>(stats_.weights_rejected)},
+                          {"sync_timeouts", static_cast<double>(stats_.sync_timeouts)},
+                          {"unacknowledged", static_cast<double>(outbox_->unacked())},
+                          {"resent", static_cast<double>(stats_.resent)}},
+                         rejected_counters()),
                   force);
 }
 

@@ -381,7 +381,8 @@ void LearnerService::RefuseTrajectory(const TrajectoryMsg& t, Reject why, const 
   trajectory_rejects_.Add(why);
   const long n = trajectory_rejects_.Get(why);
   if (RejectLogDue(n))
-    spdlog::warn("learner: rejected trajectory from {} ({}, {} so far): {}", t.agent_id, RejectName(why), n, message);
+    spdlog::warn("learner: rejected trajectory from {} ({}, {} so far): {}", t.agent_id, RejectName(why), n,
+                 message);
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
     ++stats_.received;  // decoded, then refused
@@ -402,8 +403,8 @@ bool LearnerService::MayAnswer(std::set<std::string>* answered, const std::strin
   }
   if (!unanswered_logged_) {
     unanswered_logged_ = true;
-    spdlog::warn("learner: {} ids answered already; refusals from new ids (now '{}') go unanswered", answered->size(),
-                 id);
+    spdlog::warn("learner: {} ids answered already; refusals from new ids (now '{}') go unanswered",
+                 answered->size(), id);
   }
   std::lock_guard<std::mutex> lock(stats_mu_);
   ++stats_.unanswered;
@@ -796,31 +797,32 @@ void LearnerService::PublishStatus(bool force) {
       std::string(adapt::MethodName(adapt_.method)) + (options_.model_per_agent ? ", model per agent" : "") +
           (journal_failed_ ? ", journal failed" : ""),
       model,
-      Concat(WithLabelers(
-          {{"received", static_cast<double>(st.received)},
-           {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
-           {"self_labeled", static_cast<double>(st.self_labeled)},
-           {"human_requested", static_cast<double>(st.human_requested)},
-           {"human_answered", static_cast<double>(st.human_answered)},
-           {"pending_human", static_cast<double>(pending_.size())},
-           {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
-           {"updates", static_cast<double>(st.updates)},
-           {"duplicate_trajectories", static_cast<double>(st.duplicate_trajectories)},
-           {"duplicate_labels", static_cast<double>(st.duplicate_labels)},
-           {"epoch", static_cast<double>(st.epoch)},
-           {"human_share", st.human_share()},
-           {"human_budget", sampling_.kind == adapt::Sampling::kBudget ? sampling_.human_budget : -1.0},
-           {"route_threshold",
-            model.id.empty() || models_.empty() ? -1.0 : models_.begin()->second.core->sampler().threshold()},
-           {"rollbacks", static_cast<double>(st.rollbacks)},
-           {"self_gated", static_cast<double>(st.self_gated)},
-           {"models", static_cast<double>(models_.size())},
-           {"gold_episodes", static_cast<double>(st.gold_episodes)},
-           {"gold_requested", static_cast<double>(st.gold_requested)},
-           {"labels_dropped", static_cast<double>(st.labels_dropped)},
-           {"unanswered", static_cast<double>(st.unanswered)}},
-          labelers, options_.labelers_listed, options_.labeler_filter != LabelerFilter::kOff),
-          rejected_counters()),
+      Concat(WithLabelers({{"received", static_cast<double>(st.received)},
+                           {"rejected", static_cast<double>(st.rejected + st.decode_rejected)},
+                           {"self_labeled", static_cast<double>(st.self_labeled)},
+                           {"human_requested", static_cast<double>(st.human_requested)},
+                           {"human_answered", static_cast<double>(st.human_answered)},
+                           {"pending_human", static_cast<double>(pending_.size())},
+                           {"timeouts", static_cast<double>(st.timeouts_self + st.timeouts_skipped)},
+                           {"updates", static_cast<double>(st.updates)},
+                           {"duplicate_trajectories", static_cast<double>(st.duplicate_trajectories)},
+                           {"duplicate_labels", static_cast<double>(st.duplicate_labels)},
+                           {"epoch", static_cast<double>(st.epoch)},
+                           {"human_share", st.human_share()},
+                           {"human_budget",
+                            sampling_.kind == adapt::Sampling::kBudget ? sampling_.human_budget : -1.0},
+                           {"route_threshold", model.id.empty() || models_.empty()
+                                                   ? -1.0
+                                                   : models_.begin()->second.core->sampler().threshold()},
+                           {"rollbacks", static_cast<double>(st.rollbacks)},
+                           {"self_gated", static_cast<double>(st.self_gated)},
+                           {"models", static_cast<double>(models_.size())},
+                           {"gold_episodes", static_cast<double>(st.gold_episodes)},
+                           {"gold_requested", static_cast<double>(st.gold_requested)},
+                           {"labels_dropped", static_cast<double>(st.labels_dropped)},
+                           {"unanswered", static_cast<double>(st.unanswered)}},
+                          labelers, options_.labelers_listed, options_.labeler_filter != LabelerFilter::kOff),
+             rejected_counters()),
       true);
 }
 

@@ -30,8 +30,8 @@
 #include "common/nav/roles.h"
 #include "common/service/channel.h"
 #include "common/service/heartbeat.h"
-#include "common/service/reject.h"
 #include "common/service/messages.h"
+#include "common/service/reject.h"
 #include "common/service/wakeup.h"
 #include "learner/learner_journal.h"
 #include "learner/learner_state.h"
@@ -295,7 +295,7 @@ class LearnerService {
   std::map<std::string, LabelerStats> labelers_;  // guarded by stats_mu_
   uint64_t labeler_clock_ = 0;
   bool gold_unknown_logged_ = false;
-  RejectCounts trajectory_rejects_, label_rejects_;         // the learner's own refusals
+  RejectCounts trajectory_rejects_, label_rejects_;            // the learner's own refusals
   std::set<std::string> answered_agents_, answered_labelers_;  // ids the ack writers hold
   bool unanswered_logged_ = false;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();

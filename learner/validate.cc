@@ -23,13 +23,15 @@ Status ValidateTrajectoryFor(const Trajectory& t, const model::PolicyConfig& cfg
     const StepRecord& s = t.steps[i];
     const std::string step = "step " + std::to_string(i) + ": ";
     if (s.features.cols() != cfg.candidate_dim)
-      return fail(Reject::kShape, step + "feature width " + std::to_string(s.features.cols()) + ", model expects " +
-                                      std::to_string(cfg.candidate_dim));
+      return fail(Reject::kShape, step + "feature width " + std::to_string(s.features.cols()) +
+                                      ", model expects " + std::to_string(cfg.candidate_dim));
     if (s.state.size() != cfg.dim)
-      return fail(Reject::kShape, step + "state width " + std::to_string(s.state.size()) + ", model expects " +
-                                      std::to_string(cfg.dim));
-    if (s.probs.size() != s.features.rows()) return fail(Reject::kSizeMismatch, step + "π is not over the candidates");
-    if (s.action < 0 || s.action >= s.features.rows()) return fail(Reject::kBadValue, step + "action out of range");
+      return fail(Reject::kShape, step + "state width " + std::to_string(s.state.size()) +
+                                      ", model expects " + std::to_string(cfg.dim));
+    if (s.probs.size() != s.features.rows())
+      return fail(Reject::kSizeMismatch, step + "π is not over the candidates");
+    if (s.action < 0 || s.action >= s.features.rows())
+      return fail(Reject::kBadValue, step + "action out of range");
     if ((s.probs.array() < 0).any() || std::abs(s.probs.sum() - 1.0f) > 1e-3f)
       return fail(Reject::kBadValue, step + "π is not a probability distribution");
   }

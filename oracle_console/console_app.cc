@@ -82,16 +82,17 @@ void ConsoleApp::Beat(Clock::time_point now) {
   ports_.requests->AppendRejected(&rejected);
   if (ports_.label_acks != nullptr) ports_.label_acks->AppendRejected(&rejected);
   if (learner_status_ != nullptr) learner_status_->AppendRejected(&rejected);
-  StatusCounters c{{"queue", static_cast<double>(desk_->Queue().size())},
-       {"pending", static_cast<double>(desk_->pending())},
-       {"unconfirmed", static_cast<double>(desk_->unconfirmed())},
-       {"labeled", static_cast<double>(desk_->labeled())},
-       {"decisions", static_cast<double>(stats_.decisions())},
-       {"undo_rate", stats_.undo_rate()},
-       {"decisions_per_minute", stats_.decisions_per_minute(now)},
-       {"median_decision_s", std::isfinite(stats_.median_decision_s()) ? stats_.median_decision_s() : -1.0},
-       {"request_to_screen_p50_ms", std::isfinite(arrivals_.p50_ms()) ? arrivals_.p50_ms() : -1.0},
-       {"request_to_screen_p99_ms", std::isfinite(arrivals_.p99_ms()) ? arrivals_.p99_ms() : -1.0}};
+  StatusCounters c{
+      {"queue", static_cast<double>(desk_->Queue().size())},
+      {"pending", static_cast<double>(desk_->pending())},
+      {"unconfirmed", static_cast<double>(desk_->unconfirmed())},
+      {"labeled", static_cast<double>(desk_->labeled())},
+      {"decisions", static_cast<double>(stats_.decisions())},
+      {"undo_rate", stats_.undo_rate()},
+      {"decisions_per_minute", stats_.decisions_per_minute(now)},
+      {"median_decision_s", std::isfinite(stats_.median_decision_s()) ? stats_.median_decision_s() : -1.0},
+      {"request_to_screen_p50_ms", std::isfinite(arrivals_.p50_ms()) ? arrivals_.p50_ms() : -1.0},
+      {"request_to_screen_p99_ms", std::isfinite(arrivals_.p99_ms()) ? arrivals_.p99_ms() : -1.0}};
   c.insert(c.end(), rejected.begin(), rejected.end());
   heartbeat_.Beat(now, "ok", "", {}, std::move(c));
 }

@@ -60,8 +60,8 @@ void OracleService::Schedule(const console::QueuedRequest& q, Clock::time_point 
   if (!answer.ok()) {
     ++stats_.unknown;
     if (RejectLogDue(stats_.unknown))
-      spdlog::warn("oracle: cannot answer {} (agent {}; {} so far): {}", r.instr_id, r.agent_id, stats_.unknown,
-                   answer.message());
+      spdlog::warn("oracle: cannot answer {} (agent {}; {} so far): {}", r.instr_id, r.agent_id,
+                   stats_.unknown, answer.message());
     (void)desk_->Skip(key);
     planned_[key] = {false, Clock::time_point::max()};  // never
     return;

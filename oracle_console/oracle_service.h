@@ -34,14 +34,14 @@ struct OracleServiceOptions {
 };
 
 struct OracleStats {
-  long requests = 0;   // requests scheduled for an answer
-  long answered = 0;   // answers sent (first writes)
-  long confirmed = 0;  // answers the learner confirmed (any outcome)
+  long requests = 0;                        // requests scheduled for an answer
+  long answered = 0;                        // answers sent (first writes)
+  long confirmed = 0;                       // answers the learner confirmed (any outcome)
   long ack_duplicate = 0, ack_unknown = 0;  // of those: already labelled / not waiting for a label
-  long resent = 0;     // writes of unconfirmed answers again
-  long withdrawn = 0;  // requests closed before their answer was due
-  long unknown = 0;    // requests the ground truth cannot answer (unknown scan, viewpoint, episode)
-  long rejected = 0;   // samples that failed to decode
+  long resent = 0;                          // writes of unconfirmed answers again
+  long withdrawn = 0;                       // requests closed before their answer was due
+  long unknown = 0;   // requests the ground truth cannot answer (unknown scan, viewpoint, episode)
+  long rejected = 0;  // samples that failed to decode
   long flipped = 0;
   // Refused samples by topic and reason (rejected/<topic>/<reason>), at the end of the run.
   std::vector<std::pair<std::string, double>> rejected_by_reason;

@@ -39,14 +39,15 @@ class Refusal {
   Status Text(const std::string& s, const char* field, size_t max, bool required = false) const {
     if (required && s.empty()) return (*this)(Reject::kMissingField, std::string("empty ") + field);
     if (s.size() > max)
-      return (*this)(Reject::kTooLarge,
-                     std::string(field) + " of " + std::to_string(s.size()) + " bytes (max " + std::to_string(max) + ")");
+      return (*this)(Reject::kTooLarge, std::string(field) + " of " + std::to_string(s.size()) +
+                                            " bytes (max " + std::to_string(max) + ")");
     if (!IsValidUtf8(s)) return (*this)(Reject::kBadUtf8, std::string(field) + " is not UTF-8");
     return Status::Ok();
   }
   Status Texts(const std::vector<std::string>& v, const char* field, size_t max_count) const {
     if (v.size() > max_count)
-      return (*this)(Reject::kTooLarge, std::to_string(v.size()) + " " + field + " (max " + std::to_string(max_count) + ")");
+      return (*this)(Reject::kTooLarge,
+                     std::to_string(v.size()) + " " + field + " (max " + std::to_string(max_count) + ")");
     for (const auto& s : v) ATENA_RETURN_IF_ERROR(Text(s, field, kMaxId));
     return Status::Ok();
   }
@@ -115,7 +116,8 @@ void ToWire(const TrajectoryMsg& m, wire::Trajectory* out) {
 
 Result<TrajectoryMsg> FromWire(const wire::Trajectory& w, Reject* why) {
   ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "Trajectory", why));
-  const Refusal bad(why, "Trajectory from '" + Printable(w.agent_id()) + "' episode " + std::to_string(w.episode_uid()));
+  const Refusal bad(
+      why, "Trajectory from '" + Printable(w.agent_id()) + "' episode " + std::to_string(w.episode_uid()));
   ATENA_RETURN_IF_ERROR(bad.Text(w.agent_id(), "agent_id", kMaxId, true));
   ATENA_RETURN_IF_ERROR(bad.Text(w.instr_id(), "instr_id", kMaxId, true));
   ATENA_RETURN_IF_ERROR(bad.Text(w.model_id(), "model_id", kMaxId));
@@ -128,7 +130,8 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w, Reject* why) {
   if (w.steps().size() > kMaxSteps)
     return bad(Reject::kTooLarge, std::to_string(w.steps().size()) + " steps (max 1024)");
   if (w.tokens().empty()) return bad(Reject::kMissingField, "no tokens");
-  if (w.tokens().size() > kMaxTokens) return bad(Reject::kTooLarge, std::to_string(w.tokens().size()) + " tokens");
+  if (w.tokens().size() > kMaxTokens)
+    return bad(Reject::kTooLarge, std::to_string(w.tokens().size()) + " tokens");
   for (int32_t tok : w.tokens())
     if (tok < 0) return bad(Reject::kBadValue, "negative token id");
   if (w.path().empty()) return bad(Reject::kMissingField, "empty path");
@@ -163,7 +166,8 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w, Reject* why) {
     if (f > kMaxDim) return bad(Reject::kTooLarge, step + "feature dim " + std::to_string(f));
     if (ws.features().size() != k * f) return bad(Reject::kSizeMismatch, step + "features are not K×F");
     if (ws.probs().size() != k)
-      return bad(Reject::kSizeMismatch, step + "π has " + std::to_string(ws.probs().size()) + " entries, not K");
+      return bad(Reject::kSizeMismatch,
+                 step + "π has " + std::to_string(ws.probs().size()) + " entries, not K");
     if (!ws.candidate_ids().empty() && ws.candidate_ids().size() != k)
       return bad(Reject::kSizeMismatch, step + "candidate ids are not K");
     ATENA_RETURN_IF_ERROR(bad.Texts(ws.candidate_ids(), "candidate ids", kMaxCandidates));
@@ -171,7 +175,8 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w, Reject* why) {
       return bad(Reject::kBadValue, step + "action out of range");
     if (state_dim == 0) return bad(Reject::kMissingField, step + "empty state");
     if (state_dim > kMaxDim) return bad(Reject::kTooLarge, step + "state size " + std::to_string(state_dim));
-    if (ws.state().size() != state_dim) return bad(Reject::kSizeMismatch, step + "state size differs from step 0");
+    if (ws.state().size() != state_dim)
+      return bad(Reject::kSizeMismatch, step + "state size differs from step 0");
     if (!AllFinite(ws.features()) || !AllFinite(ws.probs()) || !AllFinite(ws.state()) ||
         !std::isfinite(ws.entropy()))
       return bad(Reject::kNonFinite, step + "non-finite values");
@@ -190,7 +195,8 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w, Reject* why) {
   if (w.objects().size() != no * od) return bad(Reject::kSizeMismatch, "objects are not N×object_dim");
   if (!w.ground_probs().empty() && w.ground_probs().size() != no)
     return bad(Reject::kSizeMismatch, "grounding π is not N");
-  if (!AllFinite(w.objects()) || !AllFinite(w.ground_probs())) return bad(Reject::kNonFinite, "object features");
+  if (!AllFinite(w.objects()) || !AllFinite(w.ground_probs()))
+    return bad(Reject::kNonFinite, "object features");
   t.obj_ids.assign(w.obj_ids().begin(), w.obj_ids().end());
   t.objects = Eigen::Map<const RowMatrixXf>(w.objects().data(), static_cast<Eigen::Index>(no),
                                             static_cast<Eigen::Index>(od));
@@ -225,8 +231,8 @@ void ToWire(const LabelRequestMsg& m, wire::LabelRequest* out) {
 
 Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w, Reject* why) {
   ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "LabelRequest", why));
-  const Refusal bad(why, "LabelRequest for '" + Printable(w.agent_id()) + "' episode " +
-                             std::to_string(w.episode_uid()));
+  const Refusal bad(
+      why, "LabelRequest for '" + Printable(w.agent_id()) + "' episode " + std::to_string(w.episode_uid()));
   ATENA_RETURN_IF_ERROR(bad.Text(w.agent_id(), "agent_id", kMaxId, true));
   ATENA_RETURN_IF_ERROR(bad.Text(w.learner_id(), "learner_id", kMaxId, true));
   ATENA_RETURN_IF_ERROR(bad.Text(w.closed_by(), "closed_by", kMaxId));
@@ -244,7 +250,8 @@ Result<LabelRequestMsg> FromWire(const wire::LabelRequest& w, Reject* why) {
   if (w.path().empty()) return bad(Reject::kMissingField, "empty path");
   ATENA_RETURN_IF_ERROR(bad.Texts(w.path(), "path viewpoints", kMaxSteps + 1));
   if (w.step_confidence().size() > kMaxSteps) return bad(Reject::kTooLarge, "too many steps");
-  if (!AllFinite(w.step_confidence()) || !std::isfinite(w.mean_entropy()) || !std::isfinite(w.start_heading()))
+  if (!AllFinite(w.step_confidence()) || !std::isfinite(w.mean_entropy()) ||
+      !std::isfinite(w.start_heading()))
     return bad(Reject::kNonFinite, "non-finite values");
   ATENA_RETURN_IF_ERROR(bad.Text(w.dataset(), "dataset", kMaxId));
   const Result<Task> dataset = ParseTask(w.dataset());
@@ -274,7 +281,8 @@ void ToWire(const LabelMsg& m, wire::Label* out) {
 
 Result<LabelMsg> FromWire(const wire::Label& w, Reject* why) {
   ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "Label", why));
-  const Refusal bad(why, "Label from '" + Printable(w.labeler_id()) + "' for episode " + std::to_string(w.episode_uid()));
+  const Refusal bad(
+      why, "Label from '" + Printable(w.labeler_id()) + "' for episode " + std::to_string(w.episode_uid()));
   ATENA_RETURN_IF_ERROR(bad.Text(w.labeler_id(), "labeler_id", kMaxId, true));
   ATENA_RETURN_IF_ERROR(bad.Text(w.agent_id(), "agent_id", kMaxId, true));
   LabelMsg m;
@@ -302,7 +310,8 @@ void ToWire(const AckMsg& m, wire::EpisodeAck* out) {
 
 Result<AckMsg> FromWire(const wire::EpisodeAck& w, Reject* why) {
   ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "EpisodeAck", why));
-  const Refusal bad(why, "EpisodeAck for '" + Printable(w.agent_id()) + "' episode " + std::to_string(w.episode_uid()));
+  const Refusal bad(
+      why, "EpisodeAck for '" + Printable(w.agent_id()) + "' episode " + std::to_string(w.episode_uid()));
   ATENA_RETURN_IF_ERROR(bad.Text(w.agent_id(), "agent_id", kMaxId, true));
   ATENA_RETURN_IF_ERROR(bad.Text(w.model_id(), "model_id", kMaxId));
   ATENA_RETURN_IF_ERROR(bad.Text(w.learner_id(), "learner_id", kMaxId));
@@ -333,7 +342,8 @@ void ToWire(const LabelAckMsg& m, wire::LabelAck* out) {
 
 Result<LabelAckMsg> FromWire(const wire::LabelAck& w, Reject* why) {
   ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "LabelAck", why));
-  const Refusal bad(why, "LabelAck for '" + Printable(w.labeler_id()) + "' episode " + std::to_string(w.episode_uid()));
+  const Refusal bad(
+      why, "LabelAck for '" + Printable(w.labeler_id()) + "' episode " + std::to_string(w.episode_uid()));
   ATENA_RETURN_IF_ERROR(bad.Text(w.labeler_id(), "labeler_id", kMaxId, true));
   ATENA_RETURN_IF_ERROR(bad.Text(w.agent_id(), "agent_id", kMaxId, true));
   ATENA_RETURN_IF_ERROR(bad.Text(w.learner_id(), "learner_id", kMaxId));

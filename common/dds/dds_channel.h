@@ -15,6 +15,7 @@
 #include <deque>
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -24,7 +25,6 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <functional>
 #include <map>
 #include <memory>
@@ -180,7 +180,8 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
                      n >= 10 ? "; further ones are counted, logged at every power of ten" : "", m.message());
       std::optional<Result<Received<T>>> out;
       if constexpr (WireOf<T>::kDeliverRejected) {
-        if (auto id = RejectedIdentity(wire_)) out = Result<Received<T>>(Received<T>{std::move(*id), false, m.message()});
+        if (auto id = RejectedIdentity(wire_))
+          out = Result<Received<T>>(Received<T>{std::move(*id), false, m.message()});
       }
       if (!out) out = Result<Received<T>>(m.status());
       wire_ = W();  // a refused sample may be huge: do not keep its buffers' capacity

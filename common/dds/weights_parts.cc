@@ -39,25 +39,32 @@ Status CheckPart(const wire::Weights& w, Reject* why) {
   const std::string who = Who(w);
   if (w.model_id().empty()) return Refuse(why, Reject::kMissingField, who + ": empty model_id");
   if (!GoodId(w.model_id()) || !GoodId(w.learner_id()))
-    return Refuse(why, IsValidUtf8(w.model_id()) && IsValidUtf8(w.learner_id()) ? Reject::kTooLarge : Reject::kBadUtf8,
-                  who + ": model_id or learner_id is not a short UTF-8 string");
-  if (w.parts() == 0 || w.parts() > kMaxWeightsParts) return Refuse(why, Reject::kBadValue, who + ": bad part count");
+    return Refuse(
+        why, IsValidUtf8(w.model_id()) && IsValidUtf8(w.learner_id()) ? Reject::kTooLarge : Reject::kBadUtf8,
+        who + ": model_id or learner_id is not a short UTF-8 string");
+  if (w.parts() == 0 || w.parts() > kMaxWeightsParts)
+    return Refuse(why, Reject::kBadValue, who + ": bad part count");
   if (w.part() >= w.parts()) return Refuse(why, Reject::kBadValue, who + ": part index out of range");
-  if (w.tensors().size() > kMaxTensorsPerSet) return Refuse(why, Reject::kTooLarge, who + ": too many tensors");
+  if (w.tensors().size() > kMaxTensorsPerSet)
+    return Refuse(why, Reject::kTooLarge, who + ": too many tensors");
   for (const auto& t : w.tensors()) {
-    if (!GoodId(t.name())) return Refuse(why, Reject::kBadUtf8, who + ": a tensor name is not a short UTF-8 string");
+    if (!GoodId(t.name()))
+      return Refuse(why, Reject::kBadUtf8, who + ": a tensor name is not a short UTF-8 string");
     if (static_cast<uint64_t>(t.rows()) * t.cols() != t.values().size())
       return Refuse(why, Reject::kSizeMismatch, who + ": tensor " + t.name() + " is not rows×cols");
     if (static_cast<uint64_t>(t.row_offset()) + t.rows() > t.total_rows())
-      return Refuse(why, Reject::kSizeMismatch, who + ": tensor " + t.name() + " slice lies outside its rows");
-    if (!AllFinite(t.values())) return Refuse(why, Reject::kNonFinite, who + ": tensor " + t.name() + " is not finite");
+      return Refuse(why, Reject::kSizeMismatch,
+                    who + ": tensor " + t.name() + " slice lies outside its rows");
+    if (!AllFinite(t.values()))
+      return Refuse(why, Reject::kNonFinite, who + ": tensor " + t.name() + " is not finite");
   }
   return Status::Ok();
 }
 
 size_t PartBytes(const wire::Weights& w) {
   size_t n = sizeof(wire::Weights);
-  for (const auto& t : w.tensors()) n += sizeof(wire::Tensor) + t.name().size() + sizeof(float) * t.values().size();
+  for (const auto& t : w.tensors())
+    n += sizeof(wire::Tensor) + t.name().size() + sizeof(float) * t.values().size();
   return n;
 }
 
@@ -79,16 +86,19 @@ Result<WeightsMsg> Join(const std::vector<std::optional<wire::Weights>>& parts, 
                              t.row_offset() == layout.back().filled;
       if (continues) {
         if (t.cols() != layout.back().cols || t.total_rows() != layout.back().total_rows)
-          return Refuse(why, Reject::kSizeMismatch, who + ": slices of tensor " + t.name() + " disagree on its shape");
+          return Refuse(why, Reject::kSizeMismatch,
+                        who + ": slices of tensor " + t.name() + " disagree on its shape");
         layout.back().filled += t.rows();
         target.push_back(layout.size() - 1);
         continue;
       }
       if (!layout.empty() && layout.back().filled != layout.back().total_rows)
-        return Refuse(why, Reject::kSizeMismatch, who + ": tensor " + layout.back().name + " is missing rows");
+        return Refuse(why, Reject::kSizeMismatch,
+                      who + ": tensor " + layout.back().name + " is missing rows");
       if (t.row_offset() != 0)
         return Refuse(why, Reject::kSizeMismatch, who + ": tensor " + t.name() + " does not start at row 0");
-      if (layout.size() >= kMaxTensorsPerSet) return Refuse(why, Reject::kTooLarge, who + ": too many tensors");
+      if (layout.size() >= kMaxTensorsPerSet)
+        return Refuse(why, Reject::kTooLarge, who + ": too many tensors");
       layout.push_back({t.name(), t.cols(), t.total_rows(), t.rows()});
       target.push_back(layout.size() - 1);
     }
@@ -113,7 +123,8 @@ Result<WeightsMsg> Join(const std::vector<std::optional<wire::Weights>>& parts, 
         std::memcpy(dst.data() + static_cast<size_t>(t.row_offset()) * t.cols(), t.values().data(),
                     sizeof(float) * t.values().size());
     }
-  if (WeightsChecksum(m.weights) != m.checksum) return Refuse(why, Reject::kChecksum, who + ": checksum mismatch");
+  if (WeightsChecksum(m.weights) != m.checksum)
+    return Refuse(why, Reject::kChecksum, who + ": checksum mismatch");
   return m;
 }
 }  // namespace

@@ -60,9 +60,11 @@ long RejectCounts::Total() const {
   return t;
 }
 
-void RejectCounts::AppendTo(const std::string& prefix, std::vector<std::pair<std::string, double>>* out) const {
+void RejectCounts::AppendTo(const std::string& prefix,
+                            std::vector<std::pair<std::string, double>>* out) const {
   for (size_t i = 0; i < kRejectReasons; ++i) {
-    AddRejectCounter(out, prefix + RejectName(static_cast<Reject>(i)), counts_[i].load(std::memory_order_relaxed));
+    AddRejectCounter(out, prefix + RejectName(static_cast<Reject>(i)),
+                     counts_[i].load(std::memory_order_relaxed));
   }
 }
 

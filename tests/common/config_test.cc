@@ -124,6 +124,8 @@ TEST(ConfigFile, OutOfRangeValuesAreRefusedWithTheirLine) {
       {"agent { sync_timeout_s: 0 }", "agent.sync_timeout_s: value 0 must be > 0"},
       {"learner { adaptation { fstta_ema: 1 } }", "learner.adaptation.fstta_ema: value 1 must be < 1"},
       {"learner { sampling { delta: inf } }", "learner.sampling.delta: value inf must be a finite number"},
+      // NaN compares false with every bound: refused as non-finite (the config fuzzer's input).
+      {"learner { gold_rate: nan }", "learner.gold_rate: value nan must be a finite number"},
       {"learner { id: \"\" }", "learner.id: value \"\" must not be empty"},
       {"bench { sweep_lambda: [0.5, 2] }", "bench.sweep_lambda[1]: value 2 must be <= 1"},
       {"dds { domain: 233 }", "dds.domain: value 233 must be <= 232"},

@@ -11,14 +11,14 @@
 // readers keep everything (KEEP_ALL) every sample sent is one refusal counted.
 #pragma once
 
+#include <chrono>
+#include <cstdio>
+#include <cstring>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/topic/TopicDataType.hpp>
-#include <chrono>
-#include <cstdio>
-#include <cstring>
 #include <functional>
 #include <limits>
 #include <map>
@@ -90,8 +90,9 @@ inline fdds::DataWriterQos FloodQos() {
   q.endpoint().history_memory_policy = rtps::DYNAMIC_RESERVE_MEMORY_MODE;
   // A 50 MB sample is ~800 fragments sent in one burst, most of them lost in the receiver's
   // socket buffer; with the default 3 s heartbeat each repair round waited that long.
-  q.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 20000000);
-  q.reliable_writer_qos().times.nackResponseDelay = eprosima::fastrtps::Duration_t(0, 0);
+  // (20 ms and no NACK delay turned the repair of three readers' 50 MB samples into a resend
+  // storm that starved a 2-core machine for minutes.)
+  q.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100000000);
   return q;
 }
 
@@ -133,21 +134,26 @@ class HostilePublisher {
   // cycle through 8 values, so the receivers' instance tables are not exhausted.
   // With `await_readers` false the samples wait in the writer's history for readers that join
   // later (the writers are TRANSIENT_LOCAL), instead of waiting here for a reader to appear.
+  // With `pace` > 0, every `pace` samples wait until the readers have them: a burst larger than a
+  // reader's history (KEEP_ALL, 1,024 per instance) is refused and sent again and again, which
+  // floods the reader's receive thread rather than its checks (see the closing note of issue 14).
   template <typename T>
-  bool Flood(const HostileSet<typename dds::WireOf<T>::Type>& set, long per_type, int huge, bool await_readers = true,
-             double deadline_s = 300) {
+  bool Flood(const HostileSet<typename dds::WireOf<T>::Type>& set, long per_type, int huge,
+             bool await_readers = true, long pace = 0, double deadline_s = 300) {
     using W = typename dds::WireOf<T>::Type;
     const W& base = set.base;
     const auto& kinds = set.kinds;
     namespace hd = hostile_detail;
-    const auto deadline = std::chrono::steady_clock::now() +
-                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                              std::chrono::duration<double>(deadline_s));
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                               std::chrono::duration<double>(deadline_s));
     typename dds::WireOf<T>::PubSub genuine;
     auto& pair = by_topic_[dds::WireOf<T>::kTopic];
     if (pair.first == nullptr) {
-      pair.first = Writer(typed_.get(), dds::WireOf<T>::kTopic, std::make_unique<typename dds::WireOf<T>::PubSub>());
-      pair.second = Writer(raw_.get(), dds::WireOf<T>::kTopic, std::make_unique<hd::RawType>(genuine.getName()));
+      pair.first =
+          Writer(typed_.get(), dds::WireOf<T>::kTopic, std::make_unique<typename dds::WireOf<T>::PubSub>());
+      pair.second =
+          Writer(raw_.get(), dds::WireOf<T>::kTopic, std::make_unique<hd::RawType>(genuine.getName()));
       if (pair.first == nullptr || pair.second == nullptr) return false;
       if (await_readers) WaitMatched(pair.first, pair.second, deadline);
     }
@@ -156,7 +162,8 @@ class HostilePublisher {
     const std::string topic = std::string(dds::WireOf<T>::kTopic).substr(6);  // past "atena/"
     // Raw bytes: a valid encapsulation header and schema version, then a string length of 2 GB.
     hd::RawSample garbage;
-    garbage.bytes = {0x00, 0x01, 0x00, 0x00, 0x03, 0x00, 0x00, 0x00, 0xf0, 0xff, 0xff, 0x7f, 'x', 'y', 'z', 0};
+    garbage.bytes = {0x00, 0x01, 0x00, 0x00, 0x03, 0x00, 0x00, 0x00,
+                     0xf0, 0xff, 0xff, 0x7f, 'x',  'y',  'z',  0};
     hd::RawSample truncated;
     {
       W copy = base;
@@ -183,6 +190,10 @@ class HostilePublisher {
         if (ok) ++sent_[topic + "/" + RejectName(kinds[static_cast<size_t>(k)].reason)];
       }
       if (!ok) return false;
+      if (pace > 0 && (i + 1) % pace == 0) {
+        tw->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(deadline_s));
+        rw->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(deadline_s));
+      }
     }
     const auto t_small = std::chrono::steady_clock::now();
     for (int i = 0; i < huge; ++i) {
@@ -191,6 +202,7 @@ class HostilePublisher {
       set.make_huge(&w);
       if (!hd::WriteUntil(tw, &w, deadline)) return false;
       ++sent_[topic + "/" + RejectName(Reject::kTooLarge)];
+      tw->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(deadline_s));  // one 50 MB at a time
     }
     // Everything delivered (the writers stay, and the last samples must not wait behind a new flood).
     const bool acked = tw->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(deadline_s)) ==
@@ -244,7 +256,8 @@ class HostilePublisher {
 
   std::unique_ptr<dds::Node> typed_, raw_;
   std::vector<std::pair<dds::Node*, eprosima::fastdds::dds::DataWriter*>> writers_;
-  std::map<std::string, std::pair<eprosima::fastdds::dds::DataWriter*, eprosima::fastdds::dds::DataWriter*>> by_topic_;
+  std::map<std::string, std::pair<eprosima::fastdds::dds::DataWriter*, eprosima::fastdds::dds::DataWriter*>>
+      by_topic_;
   Counts sent_;
 };
 

@@ -88,11 +88,11 @@ TEST(WireReject, Utf8IsCheckedByTheStandardsRules) {
   EXPECT_TRUE(IsValidUtf8(""));
   EXPECT_TRUE(IsValidUtf8("plain ascii"));
   EXPECT_TRUE(IsValidUtf8("café → 90° 🙂"));
-  EXPECT_FALSE(IsValidUtf8(std::string("\xc3", 1)));            // cut short
-  EXPECT_FALSE(IsValidUtf8(std::string("\xc3\x28", 2)));        // not a continuation
-  EXPECT_FALSE(IsValidUtf8(std::string("\xc0\xaf", 2)));        // overlong '/'
-  EXPECT_FALSE(IsValidUtf8(std::string("\xe0\x80\xaf", 3)));    // overlong, 3 bytes
-  EXPECT_FALSE(IsValidUtf8(std::string("\xed\xa0\x80", 3)));    // a surrogate
+  EXPECT_FALSE(IsValidUtf8(std::string("\xc3", 1)));              // cut short
+  EXPECT_FALSE(IsValidUtf8(std::string("\xc3\x28", 2)));          // not a continuation
+  EXPECT_FALSE(IsValidUtf8(std::string("\xc0\xaf", 2)));          // overlong '/'
+  EXPECT_FALSE(IsValidUtf8(std::string("\xe0\x80\xaf", 3)));      // overlong, 3 bytes
+  EXPECT_FALSE(IsValidUtf8(std::string("\xed\xa0\x80", 3)));      // a surrogate
   EXPECT_FALSE(IsValidUtf8(std::string("\xf4\x90\x80\x80", 4)));  // above U+10FFFF
   EXPECT_FALSE(IsValidUtf8(std::string("\xff", 1)));
   EXPECT_FALSE(IsValidUtf8(std::string("\x80", 1)));
@@ -152,7 +152,8 @@ TEST(WireReject, TheWeightsAssemblerForgetsNewModelIdsBeforeOneThatCompletedASet
   }
   // Its next set is under way when a peer opens sets under 100 new ids.
   ASSERT_FALSE(a.Add(OnePartSet(kSharedModelId, 2, 16)).has_value());
-  for (int i = 0; i < 100; ++i) ASSERT_FALSE(a.Add(OnePartSet("intruder-" + std::to_string(i), 1, 16)).has_value());
+  for (int i = 0; i < 100; ++i)
+    ASSERT_FALSE(a.Add(OnePartSet("intruder-" + std::to_string(i), 1, 16)).has_value());
   EXPECT_LE(a.models(), dds::WeightsAssembler::kMaxModels);
   // The shared set is still there: its second part completes it.
   wire::Weights second = OnePartSet(kSharedModelId, 2, 16);
