@@ -18,8 +18,8 @@ namespace atena::dds {
 
 // Per message type: its wire type, type support (the generated one, with getKey serialised and a
 // size limit on what it decodes: see key_locked_type.h), topic and QoS profile base name (the XML
-// holds <profile>_writer and <profile>_reader). The limits are far above what the roles send (a
-// Trajectory of the deployed policy is ~100 KB, a Weights part ~230 KB, a Status ~10 KB) and
+// holds <profile>_writer and <profile>_reader). The limits are far above what the roles send
+// (atena-wire-bench's Trajectory is 17.5 KB, a Weights part of the deployed policy ~240 KB) and
 // bound what a peer can make a reader decode.
 template <typename T>
 struct WireOf;
