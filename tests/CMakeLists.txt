@@ -40,3 +40,8 @@ set_tests_properties(Deploy.AdaptExperimentBadFlags PROPERTIES TIMEOUT 60)
 add_test(NAME Deploy.ConsoleTypist COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/console_typist_check.sh
   ${CMAKE_BINARY_DIR}/console-typist ${PROJECT_SOURCE_DIR}/deploy/console-typist.sh ${ATENA_BIN_DIR})
 set_tests_properties(Deploy.ConsoleTypist PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)
+
+# deploy/hostile-soak.sh (issue 14, section 3, at length): bad arguments refused before any run.
+add_test(NAME Deploy.HostileSoakBadArgs COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/hostile_soak_bad_args.sh
+  ${PROJECT_SOURCE_DIR}/deploy/hostile-soak.sh)
+set_tests_properties(Deploy.HostileSoakBadArgs PROPERTIES TIMEOUT 30)
