@@ -3,19 +3,7 @@
 # anything with exit 2 and a message naming what is wrong. Usage: hostile_soak_bad_args.sh SCRIPT
 set -uo pipefail
 script="$1"
-bad=0
-check() {
-  want="$1"
-  shift
-  msg="$("$script" "$@" 2>&1)"
-  rc=$?
-  if [ $rc != 2 ] || [[ "$msg" != *"$want"* ]]; then
-    echo "FAIL: hostile-soak.sh $* exited $rc (want 2), said: $msg (want it to name '$want')"
-    bad=1
-  else
-    echo "ok: hostile-soak.sh $* -> $(echo "$msg" | head -1)"
-  fi
-}
+. "$(dirname "$0")/bad_args_lib.sh"
 check "not 'abc'" abc
 check "not '5'" 5
 check "not '1.5'" 1.5
