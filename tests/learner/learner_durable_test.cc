@@ -290,6 +290,66 @@ TEST_F(LearnerDurableTest, ARefusedTrajectoryIsAnsweredNotApplied) {
   EXPECT_EQ(Checksum(**l), sum);
 }
 
+// A trajectory the model cannot take (it decodes, but its feature width is wrong) is refused
+// before it is journaled: killed and restarted from the journal, the learner has lost none of the
+// valid episodes around it, applied none twice, and refuses the bad one again when it is resent.
+TEST_F(LearnerDurableTest, ARefusedTrajectoryLeavesNoJournalRecordAndSurvivesAKill) {
+  TrajectoryMsg wide = w_->trajs[3];
+  wide.agent_id = "intruder";
+  wide.episode_uid = EpisodeUid(0x99, 0);
+  for (auto& st : wide.traj.steps) st.features.conservativeResize(st.features.rows(), st.features.cols() + 1);
+  uint64_t uninterrupted = 0;
+  long clean_replayed = 0;  // records a restart replays from the journal of the same run without it
+  {
+    testing::TempDir clean;
+    {
+      Bus bus;
+      auto l = Start(&bus, clean.file("j"));
+      ASSERT_TRUE(l.ok()) << l.message();
+      Feed(l->get(), &bus, 0, 6);
+      uninterrupted = Checksum(**l);
+    }
+    Bus bus;
+    auto l = Start(&bus, clean.file("j"));
+    ASSERT_TRUE(l.ok()) << l.message();
+    clean_replayed = (*l)->stats().replayed;
+  }
+  testing::TempDir dir;
+  LearnerStats first;
+  {
+    Bus bus;
+    auto l = Start(&bus, dir.file("j"));
+    ASSERT_TRUE(l.ok()) << l.message();
+    Feed(l->get(), &bus, 0, 3);
+    ASSERT_TRUE(bus.agent->Write(wide).ok());
+    (*l)->Poll();
+    Feed(l->get(), &bus, 3, 6);
+    first = (*l)->stats();
+    EXPECT_EQ(first.rejected, 1);
+    StatusCounters c = (*l)->rejected_counters();
+    ASSERT_EQ(c.size(), 1u);
+    EXPECT_EQ(c[0], (std::pair<std::string, double>{"rejected/trajectory/shape", 1}));
+  }  // killed: no stop, no final snapshot; only what the journal holds survives
+  Bus bus;
+  auto l = Start(&bus, dir.file("j"));
+  ASSERT_TRUE(l.ok()) << l.message();
+  const LearnerStats again = (*l)->stats();
+  EXPECT_EQ(again.updates, first.updates);    // nothing lost
+  EXPECT_EQ(again.rejected, 0);               // the refusal left no record
+  EXPECT_EQ(again.replayed, clean_replayed);  // the refusal left no record either
+  EXPECT_EQ(Checksum(**l), uninterrupted);
+  ASSERT_TRUE(bus.agent->Write(wide).ok());
+  ASSERT_TRUE(bus.agent->Write(w_->trajs[2]).ok());
+  (*l)->Poll();
+  const auto acks = TakeAll(bus.ack_tap);
+  ASSERT_EQ(acks.size(), 2u);
+  EXPECT_FALSE(acks[0].duplicate);  // refused again, as the first time
+  EXPECT_FALSE(acks[0].updated);
+  EXPECT_TRUE(acks[1].duplicate);  // applied once, not twice
+  EXPECT_EQ((*l)->stats().updates, first.updates);
+  EXPECT_EQ(Checksum(**l), uninterrupted);
+}
+
 // One Weights sample per processed batch, carrying the newest version: agents apply only the
 // newest they have, and each sample is the whole policy.
 TEST_F(LearnerDurableTest, ABatchOfUpdatesPublishesItsWeightsOnce) {
