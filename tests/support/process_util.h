@@ -5,10 +5,11 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
-#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <fstream>
 #include <sstream>
@@ -20,6 +21,8 @@ extern char** environ;
 
 namespace atena::testing {
 
+double PeakRssMiB(pid_t pid);
+
 class Process {
  public:
   Process() = default;
@@ -30,6 +33,7 @@ class Process {
       ::kill(pid_, SIGKILL);
       ::waitpid(pid_, nullptr, 0);
     }
+    StopSampler();
   }
 
   // Starts `bin` (a name in build/bin) with `args`; stdout+stderr go to `log`.
@@ -53,7 +57,16 @@ class Process {
     posix_spawn_file_actions_adddup2(&fa, 1, 2);
     const int rc = posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), envp.data());
     posix_spawn_file_actions_destroy(&fa);
-    return rc == 0;
+    if (rc != 0) return false;
+    sampling_ = true;
+    sampler_ = std::thread([this] {
+      while (sampling_.load()) {
+        const double hwm = testing::PeakRssMiB(pid_);  // -1 once it is a zombie: keep the last value
+        if (hwm > peak_mib_.load()) peak_mib_.store(hwm);
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    });
+    return true;
   }
 
   void Signal(int sig) {
@@ -67,10 +80,9 @@ class Process {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
     for (;;) {
       int status = 0;
-      struct rusage ru {};
-      const pid_t r = ::wait4(pid_, &status, WNOHANG, &ru);
+      const pid_t r = ::waitpid(pid_, &status, WNOHANG);
       if (r == pid_) {
-        max_rss_kib_ = ru.ru_maxrss;
+        StopSampler();
         exited_ = true;
         code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
         return code_;
@@ -78,6 +90,7 @@ class Process {
       if (std::chrono::steady_clock::now() > deadline) {
         ::kill(pid_, SIGKILL);
         ::waitpid(pid_, nullptr, 0);
+        StopSampler();
         exited_ = true;
         code_ = -1;
         return code_;
@@ -93,8 +106,11 @@ class Process {
   }
 
   pid_t pid() const { return pid_; }
-  // The peak resident set of the process in MiB: while it runs from /proc, once reaped from its
-  // rusage (-1 when unknown).
+  // The peak resident set of the process in MiB (VmHWM, read every 10 ms while it runs; -1 when
+  // unknown). Not the rusage's ru_maxrss: posix_spawn runs the child on the parent's memory until
+  // exec, and the kernel carries that memory's high-water mark into the child's ru_maxrss, so a
+  // child of a large test process "peaked" at the test's own size (an agent of 230 MiB spawned
+  // after a 50 MB flood reported 997 MiB).
   double PeakRssMiB() const;
 
   std::string Output() const {
@@ -106,7 +122,13 @@ class Process {
 
  private:
   pid_t pid_ = -1;
-  long max_rss_kib_ = -1;
+  void StopSampler() {
+    sampling_ = false;
+    if (sampler_.joinable()) sampler_.join();
+  }
+  std::atomic<double> peak_mib_{-1};
+  std::atomic<bool> sampling_{false};
+  std::thread sampler_;
   bool exited_ = false;
   int code_ = -1;
   std::string log_;
@@ -122,8 +144,8 @@ inline double PeakRssMiB(pid_t pid) {
 }
 
 inline double Process::PeakRssMiB() const {
-  if (exited_) return max_rss_kib_ < 0 ? -1 : static_cast<double>(max_rss_kib_) / 1024.0;
-  return testing::PeakRssMiB(pid_);
+  if (exited_) return peak_mib_.load();
+  return std::max(peak_mib_.load(), testing::PeakRssMiB(pid_));
 }
 
 }  // namespace atena::testing
