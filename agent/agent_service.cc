@@ -55,6 +55,53 @@ AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentP
       options_(options),
       outbox_(outbox),
       heartbeat_(options.agent_id, kRoleAgent, options.status_period_s, ports.status) {
+  // Both readers are emptied as samples arrive (common/service/reader_pump.h): their histories are
+  // shared with any peer that writes on this agent's instances.
+  const std::string id = options_.agent_id;
+  const uint32_t run = outbox_->run_id();
+  ack_pump_ = std::make_unique<ReaderPump<AckMsg>>(
+      ports.acks, "atena/ack", kMaxQueuedAcks, [this, id, run](const AckMsg& a, Reject*) {
+        if (a.agent_id != id) return false;  // another agent's
+        if (static_cast<uint32_t>(a.episode_uid >> 32) == run) return true;
+        // Another run of this agent id (an older one, or a process refused at start), or a peer's
+        // invention: it must not move the learner epoch (that resends everything).
+        ack_rejects_.Add(Reject::kUnknownId);
+        const long n = ack_rejects_.Get(Reject::kUnknownId);
+        if (RejectLogDue(n))
+          spdlog::warn("{}: ack for episode {:#x}, which this run never sent ({} so far)", id, a.episode_uid,
+                       n);
+        return false;
+      });
+  // Only sets this network can take wait in the pump's queue: well-formed sets that do not fit it
+  // (a broken or hostile peer's, by the thousand) would push the learner's out. Counted as shape.
+  std::map<std::string, std::pair<long, long>> dims;
+  const auto& params = core_->policy().params();
+  for (int i = 0; i < params.size(); ++i)
+    dims[params.at(i).name] = {static_cast<long>(params.at(i).value.rows()),
+                               static_cast<long>(params.at(i).value.cols())};
+  weights_pump_ = std::make_unique<ReaderPump<WeightsMsg>>(
+      ports.weights, "atena/weights", kMaxQueuedWeights,
+      [this, id, dims = std::move(dims)](const WeightsMsg& w, Reject*) {
+        std::string wrong;
+        if (w.weights.names.size() != w.weights.values.size()) wrong = "names and tensors differ in count";
+        for (size_t i = 0; wrong.empty() && i < w.weights.names.size(); ++i) {
+          auto it = dims.find(w.weights.names[i]);
+          if (it == dims.end())
+            wrong = "unknown tensor " + w.weights.names[i];
+          else if (it->second.first != static_cast<long>(w.weights.values[i].rows()) ||
+                   it->second.second != static_cast<long>(w.weights.values[i].cols()))
+            wrong = "tensor " + w.weights.names[i] + " has the wrong shape";
+        }
+        if (wrong.empty()) return true;
+        weights_misfit_.fetch_add(1, std::memory_order_relaxed);
+        weights_rejects_.Add(Reject::kShape);
+        if (RejectLogDue(weights_rejects_.Get(Reject::kShape)))
+          spdlog::warn("{}: rejected weights v{} of model {}: {}", options_.agent_id, w.weights.version,
+                       w.model_id, wrong);
+        return false;
+      });
+  ports_.acks = ack_pump_.get();
+  ports_.weights = weights_pump_.get();
   ports_.weights->SetNotify([this] { wake_.Poke(); });
   ports_.acks->SetNotify([this] { wake_.Poke(); });
   // Quiet is counted from the start: before the first ack nothing has had time to be answered.
@@ -73,9 +120,12 @@ AgentService::~AgentService() {
   sender_abort_ = true;
   cv_.notify_all();
   sender_.join();
-  // The readers outlive the service: stop them from poking a destroyed Wakeup.
+  // The readers outlive the service: stop them from poking a destroyed Wakeup, and the pumps'
+  // threads before the counters their filter uses.
   ports_.weights->SetNotify({});
   ports_.acks->SetNotify({});
+  ack_pump_.reset();
+  weights_pump_.reset();
 }
 
 void AgentService::Enqueue(const std::vector<uint64_t>& uids) {
@@ -272,9 +322,9 @@ void AgentService::DrainAcks() {
     if (!r->ok() || r->value().disposed) continue;
     const AckMsg& a = r->value().value;
     if (a.agent_id != options_.agent_id) continue;
-    // Another run of this agent id (an older one, or a process refused at start), or an episode
-    // this run never published (a broken or hostile peer's): not ours. It must not move the
-    // learner epoch (that resends everything) nor fill the sync wait's table.
+    // An episode this run never published (a broken or hostile peer's; other runs' acks stop at
+    // the pump): not ours. It must not move the learner epoch (that resends everything) nor fill
+    // the sync wait's table.
     if (static_cast<uint32_t>(a.episode_uid >> 32) != outbox_->run_id() ||
         ((a.episode_uid & 0xffffffffu) >= next_index_ && !outbox_->IsUnacked(a.episode_uid))) {
       ack_rejects_.Add(Reject::kUnknownId);
@@ -337,7 +387,7 @@ void AgentService::PublishStatus(const std::string& health, bool force) {
                   {options_.model_id, core_->version()},
                   Concat({{"episodes", static_cast<double>(stats_.episodes)},
                           {"weights_applied", static_cast<double>(stats_.weights_applied)},
-                          {"weights_rejected", static_cast<double>(stats_.weights_rejected)},
+                          {"weights_rejected", static_cast<double>(stats().weights_rejected)},
                           {"sync_timeouts", static_cast<double>(stats_.sync_timeouts)},
                           {"unacknowledged", static_cast<double>(outbox_->unacked())},
                           {"resent", static_cast<double>(stats_.resent)}},

@@ -18,6 +18,7 @@
 #include <deque>
 #include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <string>
@@ -30,6 +31,7 @@
 #include "common/service/channel.h"
 #include "common/service/heartbeat.h"
 #include "common/service/messages.h"
+#include "common/service/reader_pump.h"
 #include "common/service/reject.h"
 #include "common/service/wakeup.h"
 
@@ -126,7 +128,11 @@ class AgentService {
   // Before the first episode: waits up to `timeout_s` for the current weights of the followed
   // model (durable on the wire, so a late agent starts from the learner's current version).
   void AwaitInitialWeights(double timeout_s, const std::atomic<bool>& stop);
-  const AgentStats& stats() const { return stats_; }
+  AgentStats stats() const {
+    AgentStats s = stats_;
+    s.weights_rejected += weights_misfit_.load(std::memory_order_relaxed);
+    return s;
+  }
   // Refused samples by topic and reason (rejected/<topic>/<reason>): the readers' and the
   // agent's own (weights that do not fit the model, acks for episodes it never sent).
   StatusCounters rejected_counters() const;
@@ -154,6 +160,10 @@ class AgentService {
   AgentStats stats_;
   AgentOutbox* outbox_;
   Wakeup wake_;
+  // Acks (this agent's, this run's) and Weights sets taken off the transport as they arrive.
+  static constexpr size_t kMaxQueuedAcks = 4096, kMaxQueuedWeights = 8;
+  std::unique_ptr<ReaderPump<AckMsg>> ack_pump_;
+  std::unique_ptr<ReaderPump<WeightsMsg>> weights_pump_;
   // Final acks seen (uid → the (epoch, version) its update produced), until the sync wait takes it.
   struct Final {
     uint64_t epoch = 0, version = 0;
@@ -163,7 +173,8 @@ class AgentService {
   uint64_t epoch_seen_ = 0;     // newest learner epoch seen (weights or acks)
   Heartbeat heartbeat_;
   std::map<std::string, WeightsMsg> other_weights_;  // a few other models' newest weights
-  uint64_t next_index_ = 0;  // episodes of this run published so far (indices below it are known)
+  uint64_t next_index_ = 0;              // episodes of this run published so far (indices below it are known)
+  std::atomic<long> weights_misfit_{0};  // sets that do not fit the network (the pump's thread counts)
   RejectCounts weights_rejects_, ack_rejects_;  // the agent's own refusals (the readers count theirs)
   // The sender thread: writes queued trajectories (durable ones, read from the outbox).
   std::mutex mu_;

@@ -204,23 +204,30 @@ std::optional<Result<WeightsMsg>> WeightsAssembler::Add(const wire::Weights& par
   const size_t bytes = PartBytes(part);
   if (bytes > kMaxSetBytes)
     return Result<WeightsMsg>(Refuse(why, Reject::kTooLarge, Who(part) + ": a part above the set limit"));
-  auto it = sets_.find(part.model_id());
-  if (it == sets_.end()) {
+  auto it = models_.find(part.model_id());
+  if (it == models_.end()) {
     MakeRoom();
-    it = sets_.emplace(part.model_id(), Set{}).first;
+    it = models_.emplace(part.model_id(), Model{}).first;
   }
-  Set& s = it->second;
-  s.touched = ++clock_;
-  const auto key = std::make_pair(part.epoch(), part.version());
-  const auto cur = std::make_pair(s.epoch, s.version);
-  if (!s.parts.empty() && key < cur) return std::nullopt;  // stale: a newer set is under way
-  if (s.parts.empty() || key != cur || s.checksum != part.checksum() || s.parts.size() != part.parts()) {
-    Drop(&s);
-    s.epoch = part.epoch();
-    s.version = part.version();
-    s.checksum = part.checksum();
-    s.parts.resize(part.parts());
+  Model& m = it->second;
+  m.touched = ++clock_;
+  auto si = m.sets.begin();
+  while (si != m.sets.end() && !(si->epoch == part.epoch() && si->version == part.version() &&
+                                 si->checksum == part.checksum() && si->parts.size() == part.parts()))
+    ++si;
+  if (si == m.sets.end()) {
+    if (m.sets.size() >= kSetsPerModel)
+      Drop(&m, std::min_element(m.sets.begin(), m.sets.end(),
+                                [](const Set& a, const Set& b) { return a.touched < b.touched; }));
+    Set fresh;
+    fresh.epoch = part.epoch();
+    fresh.version = part.version();
+    fresh.checksum = part.checksum();
+    fresh.parts.resize(part.parts());
+    si = m.sets.insert(m.sets.end(), std::move(fresh));
   }
+  Set& s = *si;
+  s.touched = clock_;
   auto& slot = s.parts[part.part()];
   if (slot) {
     s.bytes -= PartBytes(*slot);
@@ -229,7 +236,7 @@ std::optional<Result<WeightsMsg>> WeightsAssembler::Add(const wire::Weights& par
     ++s.have;
   }
   if (s.bytes + bytes > kMaxSetBytes) {
-    Drop(&s);
+    Drop(&m, si);
     return Result<WeightsMsg>(Refuse(why, Reject::kTooLarge, Who(part) + ": the set grows above its limit"));
   }
   slot = part;  // a republished set: the same bytes again
@@ -239,41 +246,50 @@ std::optional<Result<WeightsMsg>> WeightsAssembler::Add(const wire::Weights& par
   }
   if (s.have < s.parts.size()) return std::nullopt;
   Result<WeightsMsg> whole = Join(s.parts, why);
-  if (whole.ok()) s.delivered = true;
-  Drop(&s);  // handed out (or refused): a republish starts a new set
+  if (whole.ok()) m.delivered = true;
+  Drop(&m, si);  // handed out (or refused): a republish starts a new set
   return whole;
 }
 
-void WeightsAssembler::Drop(Set* s) {
-  held_ -= s->bytes;
-  s->bytes = 0;
-  s->parts.clear();
-  s->have = 0;
+size_t WeightsAssembler::sets() const {
+  size_t n = 0;
+  for (const auto& [id, m] : models_) n += m.sets.size();
+  return n;
+}
+
+void WeightsAssembler::Drop(Model* m, std::list<Set>::iterator set) {
+  held_ -= set->bytes;
+  m->sets.erase(set);
 }
 
 void WeightsAssembler::MakeRoom() {
-  while (sets_.size() >= kMaxModels) {
+  while (models_.size() >= kMaxModels) {
     // A model that never completed a valid set goes first: parts a peer sends under ever new ids
     // cannot push out a model that agents follow. Then the least recently touched.
-    auto victim = sets_.begin();
-    for (auto it = sets_.begin(); it != sets_.end(); ++it)
+    auto victim = models_.begin();
+    for (auto it = models_.begin(); it != models_.end(); ++it)
       if (std::make_pair(it->second.delivered, it->second.touched) <
           std::make_pair(victim->second.delivered, victim->second.touched))
         victim = it;
-    Drop(&victim->second);
-    sets_.erase(victim);
+    for (const Set& s : victim->second.sets) held_ -= s.bytes;
+    models_.erase(victim);
   }
 }
 
 bool WeightsAssembler::Evict(const Set* keep) {
-  Set* victim = nullptr;
-  for (auto& [id, s] : sets_)
-    if (&s != keep && s.bytes > 0 &&
-        (victim == nullptr ||
-         std::make_pair(s.delivered, s.touched) < std::make_pair(victim->delivered, victim->touched)))
-      victim = &s;
-  if (victim == nullptr) return false;
-  Drop(victim);
+  Model* vm = nullptr;
+  std::list<Set>::iterator vi;
+  for (auto& [id, m] : models_)
+    for (auto j = m.sets.begin(); j != m.sets.end(); ++j) {
+      if (&*j == keep || j->bytes == 0) continue;
+      if (vm == nullptr ||
+          std::make_pair(m.delivered, j->touched) < std::make_pair(vm->delivered, vi->touched)) {
+        vm = &m;
+        vi = j;
+      }
+    }
+  if (vm == nullptr) return false;
+  Drop(vm, vi);
   return true;
 }
 

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <list>
 #include <map>
 #include <optional>
 #include <string>
@@ -49,25 +50,33 @@ WeightsPlan PlanWeightsParts(const WeightsUpdate& w);
 // Part `part` of `plan` for `m`.
 void WeightsPartToWire(const WeightsMsg& m, const WeightsPlan& plan, uint32_t part, wire::Weights* out);
 
-// Collects parts per model and hands out each (epoch, version) once all its parts are in. Parts
-// of a newer (epoch, version) replace an unfinished older set (the writer's history keeps only
-// the latest parts); parts of an older one are ignored.
-// Memory is bounded whatever peers send: one set per model, at most kMaxModels models (a model
-// that never completed a valid set is forgotten first), at most kMaxSetBytes per set and
-// kMaxHeldBytes over all unfinished sets (the least recently touched other set is dropped).
+// Collects parts per model and hands out each set (epoch, version, checksum, part count) once all
+// its parts are in. Sets of one model are assembled apart: a part of another set — a newer one, or
+// a peer's sent in between (found by flooding a running agent: a single hostile part under the
+// agent's model id used to drop the learner's half-received set, and the agent waited 120 s for
+// weights that never completed) — costs an unfinished set nothing. Which set is newest is the
+// receiver's decision (it orders by (epoch, version)): a well-formed set from anyone is handed out.
+// Memory is bounded whatever peers send: at most kSetsPerModel unfinished sets per model (the
+// least recently touched goes: the writer's history keeps only the latest parts, so an older
+// unfinished set would seldom complete), kMaxModels models (a model that never completed a valid
+// set is forgotten first), kMaxSetBytes per set and kMaxHeldBytes over all unfinished sets (the
+// least recently touched other set is dropped).
 class WeightsAssembler {
  public:
   static constexpr size_t kMaxModels = 16;
+  static constexpr size_t kSetsPerModel = 4;
   static constexpr size_t kMaxSetBytes = size_t{128} << 20;
   static constexpr size_t kMaxHeldBytes = size_t{256} << 20;
 
-  // Nothing while the set is incomplete or the part is stale; the whole message when this part
-  // completes its set; an error naming what is wrong with a malformed part or set (and `why`,
-  // when given, set to its kind).
+  // Nothing while the set is incomplete; the whole message when this part completes its set; an
+  // error naming what is wrong with a malformed part or set (and `why`, when given, set to its
+  // kind).
   std::optional<Result<WeightsMsg>> Add(const wire::Weights& part, Reject* why = nullptr);
   // Bytes of parts held for unfinished sets.
   size_t held_bytes() const { return held_; }
-  size_t models() const { return sets_.size(); }
+  size_t models() const { return models_.size(); }
+  // Unfinished sets held, over all models.
+  size_t sets() const;
 
  private:
   struct Set {
@@ -75,12 +84,16 @@ class WeightsAssembler {
     std::vector<std::optional<wire::Weights>> parts;
     size_t have = 0, bytes = 0;
     uint64_t touched = 0;
-    bool delivered = false;  // has completed a valid set
   };
-  void Drop(Set* s);
+  struct Model {
+    std::list<Set> sets;     // unfinished (a list: dropping one leaves the others in place)
+    bool delivered = false;  // has completed a valid set
+    uint64_t touched = 0;
+  };
+  void Drop(Model* m, std::list<Set>::iterator set);
   void MakeRoom();
   bool Evict(const Set* keep);
-  std::map<std::string, Set> sets_;  // by model id
+  std::map<std::string, Model> models_;  // by model id
   size_t held_ = 0;
   uint64_t clock_ = 0;
 };

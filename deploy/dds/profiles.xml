@@ -89,7 +89,12 @@
     weights                  RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 8 per model: a Weights set travels
                              as up to 8 parts of ~256 KiB (common/dds/weights_parts.h: Fast DDS 2.9
                              repairs at most 256 missing fragments of one sample per round trip),
-                             and a late agent gets the last complete set.
+                             and a late agent gets the last complete set. The reader keeps ALL (32
+                             per model): a model's instance is shared with any writer that names it,
+                             and a peer's parts replaced the learner's in a KEEP_LAST 8 reader before
+                             the agent took them (a set lost, a sync agent waiting 120 s; issue 14).
+                             Full, it refuses and the writer repairs; the agent's pump
+                             (common/service/reader_pump.h) takes parts as they arrive.
     label_request            RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per (learner, slot): each slot's
                              latest state (open, or closed once answered or timed out), so a console
                              that starts late sees the pending queue. Slots are reused, so instances
@@ -127,8 +132,10 @@
   number of samples ever queued at once times the largest sample, and it only grows. Measured
   (heaptrack attached to the learner after the 1,000-episode warm-up of deploy/memory-soak.sh,
   kill -9 at 11,000): of 8.5 MB live growth, 5.4 MB were trajectory payloads kept by the reader's
-  reusable pool. Weights keep DYNAMIC_REUSABLE: their parts are 230 KB (mmap-sized, a fresh
-  mapping per part would cost page faults on every update) and their count is capped by depth.
+  reusable pool. Weights writers keep DYNAMIC_REUSABLE: their parts are 230 KB (mmap-sized, a
+  fresh mapping per part would cost page faults on every update) and their count is capped by
+  depth. Weights readers do not: any peer can send them a sample of any size (a 50 MB one stayed
+  in the pool for good).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -428,11 +435,11 @@
     </data_writer>
     <data_reader profile_name="atena_weights_reader">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>512</max_samples>
+          <max_samples>2048</max_samples>
           <max_instances>64</max_instances>
-          <max_samples_per_instance>8</max_samples_per_instance>
+          <max_samples_per_instance>32</max_samples_per_instance>
           <allocated_samples>1</allocated_samples>
         </resourceLimitsQos>
       </topic>
@@ -440,7 +447,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
-      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
     </data_reader>
 
     <!-- label_request: learner → consoles / scripted oracle -->

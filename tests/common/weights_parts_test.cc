@@ -105,29 +105,61 @@ TEST(WeightsParts, TheWritersPlanNeverExceedsTheHistoryDepth) {
   }
 }
 
-TEST(WeightsParts, ANewerSetReplacesAnUnfinishedOneAndOlderPartsAreIgnored) {
+TEST(WeightsParts, InterleavedSetsOfOneModelAreAssembledApart) {
   const WeightsMsg v3 = Make({{100, 100}}, 3), v4 = Make({{100, 100}}, 4);
   const WeightsPlan plan = PlanWeightsParts(v3.weights, 3000);
   const auto p3 = Parts(v3, plan), p4 = Parts(v4, plan);
   ASSERT_GE(p3.size(), 3u);
   WeightsAssembler a;
   EXPECT_FALSE(a.Add(p3[0]).has_value());
-  EXPECT_FALSE(a.Add(p4[0]).has_value());  // v4 starts: v3's parts are dropped
-  for (size_t i = 1; i < p3.size(); ++i) EXPECT_FALSE(a.Add(p3[i]).has_value()) << "stale v3 part " << i;
-  std::optional<Result<WeightsMsg>> whole;
-  for (size_t i = 1; i < p4.size(); ++i) whole = a.Add(p4[i]);
-  ASSERT_TRUE(whole && whole->ok());
-  ExpectSame(**whole, v4);
-  // A restarted learner: a new epoch outranks a higher version of the old one.
+  EXPECT_FALSE(a.Add(p4[0]).has_value());  // v4 starts: v3 keeps its part
+  // A peer's set of one part under the same model id, sent in between: a set of its own, handed
+  // out (the receiver judges it), and nothing of the others is lost.
+  const WeightsMsg intruder = Make({{2, 2}}, 1000000000, 1ull << 62);
+  auto lone = a.Add(Parts(intruder, PlanWeightsParts(intruder.weights, 1 << 20))[0]);
+  ASSERT_TRUE(lone && lone->ok());
+  EXPECT_EQ((*lone)->weights.version, 1000000000u);
+  std::optional<Result<WeightsMsg>> whole3;
+  for (size_t i = 1; i < p3.size(); ++i) whole3 = a.Add(p3[i]);
+  ASSERT_TRUE(whole3 && whole3->ok()) << "v3 lost its parts to v4's";
+  ExpectSame(**whole3, v3);
+  std::optional<Result<WeightsMsg>> whole4;
+  for (size_t i = 1; i < p4.size(); ++i) whole4 = a.Add(p4[i]);
+  ASSERT_TRUE(whole4 && whole4->ok());
+  ExpectSame(**whole4, v4);
+  EXPECT_EQ(a.sets(), 0u);
+  EXPECT_EQ(a.held_bytes(), 0u);
+  // A restarted learner's set (new epoch), and the same set published again (a lagging agent):
+  // each handed out.
   const WeightsMsg restarted = Make({{100, 100}}, 1, 8);
-  std::optional<Result<WeightsMsg>> r;
-  for (const auto& p : Parts(restarted, plan)) r = a.Add(p);
-  ASSERT_TRUE(r && r->ok());
-  EXPECT_EQ((*r)->epoch, 8u);
-  // The same set published again (a lagging agent) is handed out again.
-  std::optional<Result<WeightsMsg>> again;
-  for (const auto& p : Parts(restarted, plan)) again = a.Add(p);
-  ASSERT_TRUE(again && again->ok());
+  for (int round = 0; round < 2; ++round) {
+    std::optional<Result<WeightsMsg>> r;
+    for (const auto& p : Parts(restarted, plan)) r = a.Add(p);
+    ASSERT_TRUE(r && r->ok()) << round;
+    EXPECT_EQ((*r)->epoch, 8u);
+  }
+}
+
+TEST(WeightsParts, UnfinishedSetsPerModelAreBoundedAndTheOneInProgressSurvives) {
+  const WeightsMsg genuine = Make({{100, 100}}, 5);
+  const WeightsPlan plan = PlanWeightsParts(genuine.weights, 3000);
+  const auto parts = Parts(genuine, plan);
+  ASSERT_GE(parts.size(), 3u);
+  WeightsAssembler a;
+  // Between every two parts of the genuine set, first parts of many sets that never complete.
+  uint64_t v = 100;
+  std::optional<Result<WeightsMsg>> whole;
+  for (const auto& p : parts) {
+    whole = a.Add(p);
+    for (size_t k = 0; k + 1 < WeightsAssembler::kSetsPerModel; ++k) {
+      const WeightsMsg other = Make({{100, 100}}, ++v);
+      EXPECT_FALSE(a.Add(Parts(other, plan)[0]).has_value());
+      EXPECT_LE(a.sets(), WeightsAssembler::kSetsPerModel);
+    }
+  }
+  ASSERT_TRUE(whole && whole->ok()) << "the set in progress was dropped";
+  ExpectSame(**whole, genuine);
+  EXPECT_EQ(a.sets(), WeightsAssembler::kSetsPerModel);  // the last three, unfinished
 }
 
 TEST(WeightsParts, MalformedPartsAndSetsAreRefusedWithAReason) {

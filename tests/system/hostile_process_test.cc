@@ -60,11 +60,11 @@ class HostileProcessTest : public ::testing::Test {
             "--lr-human",   "1e-3",
             "--lr-self",    "1e-4"};
   }
-  // Answers after 40-80 ms: the agent waits for its human-routed episodes, so that it is still
+  // Answers after 100-120 ms: the agent waits for its human-routed episodes, so that it is still
   // running while the peer floods its topics (the labels, hence the run, do not depend on it).
   static std::vector<std::string> OracleArgs(const std::string& tag) {
     return {"--world", File("world"),    "--summary", File(tag + "_o.json"), "--log-level",
-            "warn",    "--latency-mean", "0.06",      "--latency-max",       "0.08"};
+            "warn",    "--latency-mean", "0.1",       "--latency-max",       "0.12"};
   }
   static std::vector<std::string> AgentArgs(const std::string& tag, int episodes) {
     return {"--checkpoint",   File("policy.ckpt"),
@@ -145,11 +145,11 @@ bool FloodServiceTopics(HostilePublisher* h, long n, int huge) {
          h->Flood<LabelAckMsg>(testing::HostileLabelAcks(), n, huge, true, kPace) &&
          h->Flood<StatusMsg>(testing::HostileStatuses(), n, huge, true, kPace);
 }
-// Before the agent starts: the samples wait in the peer's history (TRANSIENT_LOCAL) and reach the
-// agent as it joins, in one burst.
-bool FloodAgentTopics(HostilePublisher* h, long n, int huge) {
-  return h->Flood<WeightsMsg>(testing::HostileWeights(), n, huge, false) &&
-         h->Flood<AckMsg>(testing::HostileAcks(), n, huge, false);
+// Before the agent starts (`queued`): the samples wait in the peer's history (TRANSIENT_LOCAL)
+// and reach the agent as it joins, in one burst. Once it runs: paced like the others.
+bool FloodAgentTopics(HostilePublisher* h, long n, int huge, bool queued) {
+  return h->Flood<WeightsMsg>(testing::HostileWeights(), n, huge, !queued, queued ? 0 : kPace) &&
+         h->Flood<AckMsg>(testing::HostileAcks(), n, huge, !queued, queued ? 0 : kPace);
 }
 
 // A refusal count from a summary's rejected_by_reason (0 when absent).
@@ -202,26 +202,31 @@ TEST_F(HostileProcessTest, EveryProcessRefusesAFloodOfMalformedSamplesAndTheRunI
   ASSERT_NE(hostile, nullptr);
   // First the flood alone: every episode follows it. The agent's own topics are queued for it
   // (TRANSIENT_LOCAL) and reach it in one burst as it joins: ATENA_HOSTILE_AGENT_COUNT each
-  // (default 1,000; at 10,000 the burst overflows the agent's ack history and the run changes:
-  // see the closing note of issue 14). Then, while the agent runs, a tenth as much again on the
-  // service topics.
+  // (default 1,000; at 10,000 the burst overflows the agent's ack history, shared with the peer,
+  // and the run can change: see the closing notes of issue 14). Then, while the agent runs, the
+  // full count on the agent's topics, paced, and a tenth as much again on the service topics.
   const char* ac = std::getenv("ATENA_HOSTILE_AGENT_COUNT");
   const long agent_n = ac != nullptr && std::atol(ac) > 0 ? std::atol(ac) : std::min(n, 1000L);
   auto t0 = std::chrono::steady_clock::now();
   ASSERT_TRUE(FloodServiceTopics(hostile.get(), n, 2));
-  ASSERT_TRUE(FloodAgentTopics(hostile.get(), agent_n, 2));
+  ASSERT_TRUE(FloodAgentTopics(hostile.get(), agent_n, 2, true));
   const double before_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(agent.Start("atena-agent", AgentArgs("hostile", episodes), File("hostile_a.log"), Env(domain)));
+  ASSERT_TRUE(hb.WaitFor("agent-1", "episodes", 1, 60)) << agent.Output();
   t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(FloodAgentTopics(hostile.get(), n, 0, false));
+  const double episodes_then = hb.Counter("agent-1", "episodes");
   ASSERT_TRUE(FloodServiceTopics(hostile.get(), n / 10, 0));
   const double during_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const double episodes_then = hb.Counter("agent-1", "episodes");
   const HostilePublisher::Counts sent = hostile->sent();
   std::printf(
       "flood: %ld samples per type (+2 of 50 MB) on the service topics and %ld (+2 of 50 MB) on the "
-      "agent's in %.1f s before the agent; %ld more per service topic in %.1f s after it started (its "
-      "heartbeat then said %.0f of %d episodes)\n",
-      n, agent_n, before_s, n / 10, during_s, episodes_then, episodes);
+      "agent's in %.1f s before the agent; then %ld per agent topic (after which its heartbeat said %.0f "
+      "of %d episodes) and %ld per service topic in %.1f s while it ran\n",
+      n, agent_n, before_s, n, episodes_then, episodes, n / 10, during_s);
+  // Every sample on its topics reached a running agent, between its episodes and inside its sync
+  // waits (else the exact counts below would not test its checks).
+  EXPECT_LT(episodes_then, episodes);
 
   ASSERT_TRUE(hb.WaitFor("agent-1", "episodes", episodes, 300)) << agent.Output();
   hostile.reset();  // the peer leaves
@@ -249,7 +254,7 @@ TEST_F(HostileProcessTest, EveryProcessRefusesAFloodOfMalformedSamplesAndTheRunI
   const auto ca = Json(File("clean_a.json")), ha = Json(File("hostile_a.json"));
   const auto cl = Json(File("clean_l.json")), hl = Json(File("hostile_l.json"));
   for (const char* c : {"episodes", "weights_applied", "final_version", "sync_timeouts"})
-    EXPECT_EQ(ha[c], ca[c]) << c;
+    EXPECT_EQ(ha[c], ca[c]) << c << "\nagent:\n" << agent.Output() << "\nlearner:\n" << learner.Output();
   for (const char* c : {"updates", "self_labeled", "human_requested", "human_answered", "version"})
     EXPECT_EQ(hl[c], cl[c]) << c;
   EXPECT_GT(hl["updates"].get<int>(), 0);
@@ -296,11 +301,11 @@ TEST_F(HostileProcessTest, EveryProcessRefusesAFloodOfMalformedSamplesAndTheRunI
     EXPECT_GE(hb.Counter("console-h", "rejected/label_request/undecodable"), 1);
     EXPECT_GE(hb.Counter("console-h", "rejected/status/undecodable"), 1);
   }
-  // Memory: a 50 MB sample is held while it is refused, never decoded into a second copy. The
-  // agent meets four of them at once as it joins (its queued Weights and acks), and its Fast DDS
-  // readers then peaked at ~950 MiB (25 MiB clean): an open finding of issue 14; the bound here
-  // catches growth beyond it.
-  const double allowance[3] = {300, 300, 1200};
+  // Memory: a 50 MB sample is held while it is refused, never decoded into a second copy; Fast
+  // DDS reserves the whole sample when its first fragment arrives, so the peak is the 50 MB
+  // samples in flight at once. Measured (VmHWM): learner and oracle ~75 MiB (24 clean), agent
+  // 150-195 MiB (26 clean: it meets its queued Weights and acks in one burst as it joins).
+  const double allowance[3] = {200, 200, 400};
   for (int i = 0; i < 3; ++i) {
     EXPECT_GT(peak[i], 0) << i;
     EXPECT_LT(peak[i], clean_peak[i] + allowance[i]) << i;
