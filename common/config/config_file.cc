@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "common/core/json_file.h"
+#include "common/core/label.h"
 
 namespace atena::config {
 
@@ -90,6 +91,16 @@ void CollectOrigins(const pb::Message& m, const TextFormat::ParseInfoTree& tree,
 
 }  // namespace
 
+namespace {
+// An element of a path list may carry a label, "NAME=PATH" (data.episodes: SPLIT=FILE); only its
+// path is made relative to `dir`.
+std::string ResolveLabelled(const std::string& v, const std::filesystem::path& dir) {
+  const auto [label, path] = SplitLabel(v);
+  if (path.empty() || std::filesystem::path(path).is_absolute()) return v;
+  return (label.empty() ? "" : label + "=") + (dir / path).lexically_normal().string();
+}
+}  // namespace
+
 void ResolveRelativePaths(pb::Message* m, const std::filesystem::path& dir) {
   const pb::Reflection* r = m->GetReflection();
   std::vector<const pb::FieldDescriptor*> fields;
@@ -103,9 +114,13 @@ void ResolveRelativePaths(pb::Message* m, const std::filesystem::path& dir) {
         ResolveRelativePaths(r->MutableMessage(m, f), dir);
       continue;
     }
-    if (f->cpp_type() != pb::FieldDescriptor::CPPTYPE_STRING || f->is_repeated() ||
-        !f->options().GetExtension(proto::path))
+    if (f->cpp_type() != pb::FieldDescriptor::CPPTYPE_STRING || !f->options().GetExtension(proto::path))
       continue;
+    if (f->is_repeated()) {
+      for (int i = 0; i < r->FieldSize(*m, f); ++i)
+        r->SetRepeatedString(m, f, i, ResolveLabelled(r->GetRepeatedString(*m, f, i), dir));
+      continue;
+    }
     const std::string v = r->GetString(*m, f);
     if (v.empty() || std::filesystem::path(v).is_absolute()) continue;
     r->SetString(m, f, (dir / v).lexically_normal().string());

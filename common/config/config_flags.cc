@@ -16,6 +16,8 @@ const FlagTable& DataFlagRows() {
       {"--train", "data.train", "Real data: train file (with --holdout-scans: the held-out split)"},
       {"--val", "data.val", "Real data: val_seen file"},
       {"--bbox", "data.bbox", "Object boxes (BBox dir or BBoxes.json)"},
+      {"--episodes", "data.episodes",
+       "Episode file(s) by name, FILE or SPLIT=FILE, repeatable (split: the file's name less R2R_/REVERIE_)"},
       {"--holdout-scans", "data.holdout_scans",
        "Real data: hold out this many train scans as split 'holdout'"},
       {"--task", "data.task", "Task"},
@@ -144,6 +146,9 @@ Status ConfigFlags::Register(CLI::App& app, const FlagTable& table) {
       b.option = app.add_flag(s.flag, b.on, help);
     else
       b.option = app.add_option(s.flag, b.text, help)->type_name(TypeName(f));
+    // A list flag may be given again and again (--episodes a.json --episodes b.json) as well as
+    // comma-separated.
+    if (f->is_repeated()) b.option->multi_option_policy(CLI::MultiOptionPolicy::Join)->delimiter(',');
   }
   return Status::Ok();
 }

@@ -1,6 +1,8 @@
 #include "common/config/convert.h"
 
 #include "common/config/fields.h"
+#include "common/core/label.h"
+#include "common/nav/dataset.h"
 #include "common/nav/experiment.h"
 
 namespace atena::config {
@@ -128,17 +130,25 @@ Result<DatasetSpec> ToDatasetSpec(const proto::Data& d) {
     if (!d.connectivity().empty())
       return Status::InvalidArgument(
           "give data.world (--world) or data.connectivity (--connectivity), not both");
-    spec = WorldSpec(d.world(), task, {d.split() == "holdout" ? "train" : d.split()});
+    // The world's own file for the streamed split, unless a named file provides that split.
+    const std::string own = d.split() == "holdout" ? "train" : d.split();
+    bool named = false;
+    for (const auto& e : d.episodes()) {
+      const auto [label, file] = SplitLabel(e);
+      named = named || (label.empty() ? SplitNameOfFile(file) : label) == own;
+    }
+    spec = WorldSpec(d.world(), task, named ? std::vector<std::string>{} : std::vector<std::string>{own});
   } else {
     if (d.connectivity().empty())
       return Status::InvalidArgument(
-          "no dataset: give --world DIR (data.world), or --connectivity with --train/--val");
+          "no dataset: give --world DIR (data.world), or --connectivity with --train/--val/--episodes");
     spec.task = task;
     spec.connectivity_dir = d.connectivity();
     if (!d.train().empty()) spec.split_files["train"] = d.train();
     if (!d.val().empty()) spec.split_files["val_seen"] = d.val();
     spec.bbox = d.bbox();
   }
+  ATENA_RETURN_IF_ERROR(AddEpisodeFiles({d.episodes().begin(), d.episodes().end()}, &spec));
   spec.holdout_scans = d.holdout_scans();
   return spec;
 }
@@ -148,8 +158,12 @@ Result<Dataset> LoadData(const proto::Data& d) {
   if (!spec.ok()) return spec.status();
   auto ds = LoadDataset(*spec);
   if (!ds.ok()) return ds.status();
-  if (ds->split(d.split()) == nullptr)
-    return Status::NotFound("no split '" + d.split() + "' in the dataset (data.split, --split)");
+  if (ds->split(d.split()) == nullptr) {
+    std::string have;
+    for (const auto& [name, set] : ds->splits) have += (have.empty() ? "" : ", ") + name;
+    return Status::NotFound("no split '" + d.split() + "' in the dataset (it has " + have +
+                            "); choose one with --split (data.split)");
+  }
   return ds;
 }
 

@@ -1,6 +1,8 @@
 #include "common/data/predictions.h"
 
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "common/core/json_file.h"
 
@@ -37,10 +39,23 @@ Result<std::vector<Prediction>> ParsePredictions(const nlohmann::json& j, const 
       else
         return bad("trajectory step " + step.dump() + " is not [viewpoint, heading, elevation]");
     }
-    if (e.contains("predObjId") && !e["predObjId"].is_null()) {
-      if (!e["predObjId"].is_number_integer()) return bad("'predObjId' is not an integer");
-      p.pred_obj_id = e["predObjId"].get<int>();
+    // REVERIE's submission key is predObjId; DUET's in-memory results (what its evaluation
+    // reads) call it pred_objid. Either is taken; both must then agree.
+    std::optional<int> obj;
+    for (const char* key : {"predObjId", "pred_objid"}) {
+      if (!e.contains(key) || e[key].is_null()) continue;
+      const auto& v = e[key];
+      if (!v.is_number_integer()) return bad(std::string("'") + key + "' is not an integer");
+      // As int64 first: get<int>() would wrap 2^32+5 into 5.
+      const long long n = v.get<long long>();
+      if (n < std::numeric_limits<int>::min() || n > std::numeric_limits<int>::max())
+        return bad(std::string("'") + key + "' " + v.dump() + " is out of range");
+      if (obj && *obj != static_cast<int>(n))
+        return bad("'predObjId' " + std::to_string(*obj) + " and 'pred_objid' " + std::to_string(n) +
+                   " differ");
+      obj = static_cast<int>(n);
     }
+    if (obj) p.pred_obj_id = *obj;
     out.push_back(std::move(p));
   }
   return out;

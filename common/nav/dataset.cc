@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "common/core/label.h"
 #include "common/model/layers/rng.h"
 
 namespace atena {
@@ -91,6 +92,31 @@ Result<Dataset> LoadDataset(const DatasetSpec& spec) {
     ds.splits["train"] = Subset(train, [&](const PathEntry& p) { return !held(p); });
   }
   return ds;
+}
+
+std::string SplitNameOfFile(const std::string& file) {
+  std::string name = std::filesystem::path(file).filename().string();
+  if (name.size() > 5 && name.compare(name.size() - 5, 5, ".json") == 0) name.resize(name.size() - 5);
+  for (const char* prefix : {"R2R_", "R4R_", "REVERIE_"}) {
+    const std::string p = prefix;
+    if (name.size() > p.size() && name.compare(0, p.size(), p) == 0) return name.substr(p.size());
+  }
+  return name;
+}
+
+Status AddEpisodeFiles(const std::vector<std::string>& entries, DatasetSpec* spec) {
+  for (const std::string& entry : entries) {
+    auto [split, file] = SplitLabel(entry);
+    if (file.empty()) return Status::InvalidArgument("episodes '" + entry + "': no file named");
+    if (split.empty()) split = SplitNameOfFile(file);
+    if (split.empty() || split == "." || split == "..")
+      return Status::InvalidArgument("episodes '" + entry + "': no split name; give it as SPLIT=FILE");
+    auto [it, fresh] = spec->split_files.emplace(split, file);
+    if (!fresh)
+      return Status::InvalidArgument("episodes '" + entry + "': split '" + split + "' is already given (" +
+                                     it->second + "); name one of them SPLIT=FILE");
+  }
+  return Status::Ok();
 }
 
 }  // namespace atena

@@ -39,4 +39,13 @@ struct Dataset {
 DatasetSpec WorldSpec(const std::string& dir, Task task, const std::vector<std::string>& splits);
 Result<Dataset> LoadDataset(const DatasetSpec& spec);
 
+// The split an episode file holds, by its name: R2R_val_unseen.json → val_unseen,
+// REVERIE_val_seen.json → val_seen, my_split.json → my_split (a leading R2R_, R4R_ or REVERIE_
+// and a trailing .json dropped).
+std::string SplitNameOfFile(const std::string& file);
+// Adds `entries` ("FILE" or "SPLIT=FILE", as data.episodes holds them) to spec.split_files.
+// Errors name the entry: an empty file or split name, a split name that is not a plain word, or a
+// split already given (by another entry or by the spec).
+Status AddEpisodeFiles(const std::vector<std::string>& entries, DatasetSpec* spec);
+
 }  // namespace atena

@@ -18,7 +18,8 @@ int main(int argc, char** argv) {
   app.add_option("--connectivity", files.connectivity_dir, "Directory of <scan>_connectivity.json files")
       ->required();
   app.add_option("--episodes", files.episodes, "R2R_<split>.json or REVERIE_<split>.json")->required();
-  app.add_option("--predictions", files.predictions, "Predictions [{instr_id, trajectory, predObjId?}]")
+  app.add_option("--predictions", files.predictions,
+                 "Predictions [{instr_id, trajectory, predObjId? (or DUET's pred_objid)}]")
       ->required();
   app.add_option("--task", task, "r2r or reverie")->check(CLI::IsMember({"r2r", "reverie"}));
   app.add_option("--bbox", files.bbox, "REVERIE object boxes: BBox directory or BBoxes.json");

@@ -13,6 +13,7 @@
 #include "common/config/validate.h"
 #include "common/nav/experiment.h"
 #include "tests/support/test_util.h"
+#include "tests/support/test_world.h"
 
 namespace atena::config {
 namespace {
@@ -178,6 +179,80 @@ TEST(ConfigFlags, FlagsOverrideTheFile) {
   EXPECT_EQ(d->data().world(), std::filesystem::absolute("w").string());  // flags: the working directory's
   EXPECT_EQ(d->learner().adaptation().lr_human(), 5e-6);                  // default
   EXPECT_EQ(cli.flags.origins().at("learner.adaptation.lambda"), "--lambda");
+}
+
+// --episodes: any split file by name (issue 15), with a world or with real-data paths.
+TEST(ConfigFlags, EpisodeFilesByNameAreSplits) {
+  testing::TempDir dir;
+  const std::string w = dir.file("world");
+  ASSERT_TRUE(testing::WriteGeneratedWorld(w).ok());
+  std::filesystem::create_directories(dir.file("mine"));
+  std::filesystem::copy_file(w + "/R2R_val_unseen.json", dir.file("mine/my_split.json"));
+  const size_t unseen = testing::WorldSize{}.r2r_unseen_episodes();
+  {  // With the world: a user's own split is streamed by its name; a labelled one sits beside it.
+    Cli cli(kTable);
+    auto d = cli.Run({"--world", w, "--episodes", dir.file("mine/my_split.json"), "--episodes",
+                      "extra=" + w + "/R2R_val_seen.json", "--split", "my_split"});
+    ASSERT_TRUE(d.ok()) << d.message();
+    ASSERT_EQ(d->data().episodes_size(), 2);
+    auto ds = LoadData(d->data());
+    ASSERT_TRUE(ds.ok()) << ds.message();
+    ASSERT_NE(ds->split("my_split"), nullptr);
+    EXPECT_EQ(ds->split("my_split")->episodes.size(), unseen);
+    EXPECT_NE(ds->split("extra"), nullptr);
+    EXPECT_EQ(ds->split("val_unseen"), nullptr);  // only what was named, and the streamed split
+  }
+  {  // Real-data paths: R2R_val_unseen.json is split val_unseen, the default streamed split.
+    Cli cli(kTable);
+    auto d = cli.Run({"--connectivity", w + "/connectivity", "--episodes", w + "/R2R_val_unseen.json"});
+    ASSERT_TRUE(d.ok()) << d.message();
+    auto ds = LoadData(d->data());
+    ASSERT_TRUE(ds.ok()) << ds.message();
+    EXPECT_EQ(ds->split("val_unseen")->episodes.size(), unseen);
+  }
+  // Comma-separated like every list flag, and relative paths are the working directory's.
+  {
+    Cli cli(kTable);
+    auto d = cli.Run({"--connectivity", "c", "--episodes", "a/R2R_x.json,y=b/z.json"});
+    ASSERT_TRUE(d.ok()) << d.message();
+    ASSERT_EQ(d->data().episodes_size(), 2);
+    EXPECT_EQ(d->data().episodes(0), std::filesystem::absolute("a/R2R_x.json").lexically_normal().string());
+    EXPECT_EQ(d->data().episodes(1),
+              "y=" + std::filesystem::absolute("b/z.json").lexically_normal().string());
+  }
+  // In a file, relative to the file's directory, label kept.
+  dir.write("c.textproto",
+            "data { connectivity: \"world/connectivity\" episodes: \"u=mine/my_split.json\" }\n");
+  proto::Deployment fromfile;
+  ASSERT_TRUE(LoadConfigFile(dir.file("c.textproto"), &fromfile, nullptr).ok());
+  EXPECT_EQ(fromfile.data().episodes(0), "u=" + dir.file("mine/my_split.json"));
+  // Errors name what is wrong.
+  struct Bad {
+    std::vector<std::string> args;
+    std::string want;
+  };
+  for (const Bad& b : std::vector<Bad>{
+           {{"--connectivity", w + "/connectivity", "--episodes", w + "/R2R_val_unseen.json", "--episodes",
+             dir.file("mine/val_unseen.json")},
+            "split 'val_unseen' is already given (" + w +
+                "/R2R_val_unseen.json); name one of them SPLIT=FILE"},
+           {{"--connectivity", w + "/connectivity", "--episodes", dir.file("mine/my_split.json"), "--split",
+             "nope"},
+            "no split 'nope' in the dataset (it has my_split); choose one with --split"},
+           {{"--connectivity", w + "/connectivity", "--episodes", "s=" + dir.file("mine/absent.json")},
+            dir.file("mine/absent.json")},
+           {{"--connectivity", w + "/connectivity", "--episodes", "s="}, "episodes 's=': no file named"},
+           {{"--connectivity", w + "/connectivity", "--train", dir.file("mine/my_split.json"), "--episodes",
+             "train=" + w + "/R2R_train.json"},
+            "split 'train' is already given"},
+       }) {
+    Cli cli(kTable);
+    auto d = cli.Run(b.args);
+    ASSERT_TRUE(d.ok()) << d.message();
+    auto ds = LoadData(d->data());
+    ASSERT_FALSE(ds.ok()) << b.want;
+    EXPECT_TRUE(Contains(ds.message(), b.want)) << ds.message();
+  }
 }
 
 TEST(ConfigFlags, ThePresetSeesOnlyWhatAFileOrFlagSet) {

@@ -150,6 +150,38 @@ TEST(Predictions, ParseAndRoundTrip) {
   EXPECT_NE(bad.message().find("instr_id \"1_0\""), std::string::npos) << bad.message();
 }
 
+TEST(Predictions, DuetsPredObjidKeyIsReadAsWellAsPredObjId) {
+  auto p = ParsePredictions(nlohmann::json::parse(R"([
+      {"instr_id": "1_0", "trajectory": [["a", 0, 0]], "pred_objid": 7},
+      {"instr_id": "1_1", "trajectory": [["a", 0, 0]], "pred_objid": 7, "predObjId": 7},
+      {"instr_id": "1_2", "trajectory": [["a", 0, 0]], "pred_objid": null}])"),
+                            "duet.json");
+  ASSERT_TRUE(p.ok()) << p.message();
+  EXPECT_EQ((*p)[0].pred_obj_id, 7);
+  EXPECT_EQ((*p)[1].pred_obj_id, 7);
+  EXPECT_EQ((*p)[2].pred_obj_id, -1);
+  // Written back in the submission's spelling.
+  EXPECT_EQ(PredictionsToJson(*p)[0]["predObjId"], 7);
+  struct Bad {
+    const char* json;
+    const char* want;
+  };
+  for (const Bad& b : {
+           Bad{R"([{"instr_id": "1_0", "trajectory": [], "pred_objid": 3, "predObjId": 4}])",
+               "prediction 0 (instr_id \"1_0\"): 'predObjId' 4 and 'pred_objid' 3 differ"},
+           Bad{R"([{"instr_id": "1_0", "trajectory": [], "pred_objid": "3"}])",
+               "'pred_objid' is not an integer"},
+           Bad{R"([{"instr_id": "1_0", "trajectory": [], "pred_objid": 4294967301}])",
+               "'pred_objid' 4294967301 is out of range"},
+           Bad{R"([{"instr_id": "1_0", "trajectory": [], "predObjId": 2.5}])",
+               "'predObjId' is not an integer"},
+       }) {
+    auto r = ParsePredictions(nlohmann::json::parse(b.json), "duet.json");
+    ASSERT_FALSE(r.ok()) << b.json;
+    EXPECT_NE(r.message().find(b.want), std::string::npos) << r.message();
+  }
+}
+
 TEST(RealData, R2RAndReverieLoadAgainstGraphs) {
   if (!testing::HaveRealData()) GTEST_SKIP() << "no ../shared/vln";
   const std::string root = testing::RealDataDir();
