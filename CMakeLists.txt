@@ -64,6 +64,11 @@ find_package(Protobuf REQUIRED)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps 2.9 REQUIRED)
 find_package(spdlog REQUIRED)
+# Per-view image features in HDF5 (libhdf5-dev): the C library only, found directly because
+# FindHDF5 try-compiles C and this project enables only CXX. Debian puts the serial build under
+# hdf5/serial/.
+find_path(ATENA_HDF5_INCLUDE_DIR hdf5.h PATH_SUFFIXES hdf5/serial REQUIRED)
+find_library(ATENA_HDF5_LIBRARY NAMES hdf5_serial hdf5 PATH_SUFFIXES hdf5/serial REQUIRED)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 
 # The dependency rules are the compiler's, not a convention: each top-level folder is reachable

@@ -5,6 +5,9 @@ atena_add_lib(atena_core ROOT common DEPS nlohmann_json::nlohmann_json GLOBS cor
 atena_add_lib(atena_data ROOT common
   DEPS atena_core Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
   GLOBS graph/*.cc data/*.cc metrics/*.cc baselines/*.cc)
+# hdf5.h is the feature reader's own business: private include path, public link.
+target_include_directories(atena_data SYSTEM PRIVATE ${ATENA_HDF5_INCLUDE_DIR})
+target_link_libraries(atena_data PUBLIC ${ATENA_HDF5_LIBRARY})
 atena_add_lib(atena_world ROOT common DEPS atena_data GLOBS world/*.cc)
 # Numerics: Eigen only — no DDS, no I/O, no logging (atena_core for Status and ATENA_CHECK).
 atena_add_lib(atena_model ROOT common DEPS atena_core Eigen3::Eigen GLOBS model/*.cc model/layers/*.cc)

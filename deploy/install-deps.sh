@@ -14,6 +14,7 @@ PACKAGES=(
   openssl  # deploy/security/make-pki.sh: the DDS-Security CA, identities and signed documents
   iptables libnetfilter-queue-dev  # deploy/loss-test.sh: netem-nfq, the userspace loss/delay stand-in
   gnuplot-nox  # atena-bench --plots: PNG charts (its png/pngcairo terminals)
+  libhdf5-dev  # --features FILE.h5: per-view image features in the layout VLN code writes
 )
 
 missing=()

@@ -23,6 +23,9 @@ foreach(folder common agent learner oracle_console system)
   endforeach()
 endforeach()
 
+# The feature-file tests write malformed HDF5 files themselves, with the C API.
+target_include_directories(view_features_test SYSTEM PRIVATE ${ATENA_HDF5_INCLUDE_DIR})
+
 # The layout rules on the source tree (deploy/check-layout.sh names every violation).
 add_test(NAME Layout.DependencyRules COMMAND ${PROJECT_SOURCE_DIR}/deploy/check-layout.sh)
 

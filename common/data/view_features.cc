@@ -1,6 +1,9 @@
 #include "common/data/view_features.h"
 
-#include <charconv>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -90,6 +93,8 @@ class TsvViewFeatures final : public ViewFeatures {
         return Status::Corruption(at + ": viewpoint listed twice");
     }
     if (f->index_.empty()) return Status::Corruption(path + ": no feature records");
+    f->fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (f->fd_ < 0) return Status::IoError(path + ": cannot open the feature file: " + std::strerror(errno));
     return std::unique_ptr<ViewFeatures>(std::move(f));
   }
 
@@ -97,11 +102,18 @@ class TsvViewFeatures final : public ViewFeatures {
     const std::string key = Key(scan, vp);
     auto it = index_.find(key);
     if (it == index_.end()) return Status::NotFound(path_ + ": no features for viewpoint " + key);
-    std::ifstream in(path_, std::ios::binary);
+    // pread on one descriptor: no seek state, so concurrent reads need no lock.
     std::string text(it->second.length, '\0');
-    in.seekg(static_cast<std::streamoff>(it->second.offset));
-    if (!in || !in.read(text.data(), static_cast<std::streamsize>(text.size())))
-      return Status::Corruption(path_ + ": " + key + ": the record cannot be read back (the file changed?)");
+    size_t got = 0;
+    while (got < text.size()) {
+      const ssize_t r =
+          ::pread(fd_, text.data() + got, text.size() - got, static_cast<off_t>(it->second.offset + got));
+      if (r < 0 && errno == EINTR) continue;
+      if (r <= 0)
+        return Status::Corruption(path_ + ": " + key +
+                                  ": the record cannot be read back (the file changed?)");
+      got += static_cast<size_t>(r);
+    }
     std::string why;
     auto bytes = Base64Decode(text, &why);
     if (!bytes) return Status::Corruption(path_ + ": " + key + ": " + why);
@@ -110,25 +122,35 @@ class TsvViewFeatures final : public ViewFeatures {
       return Status::Corruption(path_ + ": " + key + ": wrong size (the file changed?)");
     out->resize(n);
     std::memcpy(out->data(), bytes->data(), n * 4);  // little-endian hosts only (x86-64, arm64)
-    for (size_t i = 0; i < n; ++i)
-      if (!std::isfinite((*out)[i]))
-        return Status::Corruption(path_ + ": " + key + ": view " + std::to_string(i / dim_) + ", value " +
-                                  std::to_string(i % dim_) + " is not finite");
-    return Status::Ok();
+    return CheckFinite(key, *out);
+  }
+  ~TsvViewFeatures() override {
+    if (fd_ >= 0) ::close(fd_);
   }
 
  private:
   explicit TsvViewFeatures(std::string path) : ViewFeatures(std::move(path)) {}
+  int fd_ = -1;
 };
 
 }  // namespace
 
 Result<std::unique_ptr<ViewFeatures>> ViewFeatures::Open(const std::string& path) {
   if (EndsWith(path, ".tsv")) return TsvViewFeatures::Open(path);
-  if (EndsWith(path, ".hdf5") || EndsWith(path, ".h5"))
-    return Status::InvalidArgument(path +
-                                   ": HDF5 feature files are not readable by this build yet (use .tsv)");
+  if (EndsWith(path, ".hdf5") || EndsWith(path, ".h5")) return OpenHdf5ViewFeatures(path);
   return Status::InvalidArgument(path + ": unknown feature file type (expected .tsv, .hdf5 or .h5)");
+}
+
+Status ViewFeatures::CheckFinite(const std::string& key, const std::vector<float>& values) const {
+  // x·0 is 0 for finite x and NaN otherwise: one vectorisable pass, then a search only on failure.
+  float probe = 0.0f;
+  for (float v : values) probe += v * 0.0f;
+  if (std::isfinite(probe)) return Status::Ok();
+  for (size_t i = 0; i < values.size(); ++i)
+    if (!std::isfinite(values[i]))
+      return Status::Corruption(path_ + ": " + key + ": view " + std::to_string(i / dim_) + ", value " +
+                                std::to_string(i % dim_) + " is not finite");
+  return Status::Ok();
 }
 
 Status ViewFeatures::CheckCovers(const std::vector<std::pair<std::string, std::string>>& viewpoints) const {

@@ -4,7 +4,8 @@
 // On-disk layouts, chosen by the file's extension:
 //   .tsv        R2R's: scanId \t viewpointId \t image_w \t image_h \t vfov \t features, features the
 //               base64 of 36 × D float32 (little-endian), one viewpoint per line, no header;
-//   .hdf5, .h5  one dataset per "<scan>_<viewpoint>", 36 × D float32 (not in this build yet).
+//   .hdf5, .h5  one dataset per "<scan>_<viewpoint>" in the root group, 36 × D floating point
+//               (float32 as written by the field's tools; float16/float64 are converted on read).
 // Lazy: opening reads the file once to index where each viewpoint's record is and to check its
 // shape; values are read and decoded only when asked for, so a file of many GB never has to fit
 // in memory (what opening keeps is ~100 bytes per viewpoint).
@@ -30,6 +31,7 @@ class ViewFeatures {
   static Result<std::unique_ptr<ViewFeatures>> Open(const std::string& path);
 
   int dim() const { return dim_; }
+  const std::string& path() const { return path_; }
   size_t size() const { return index_.size(); }
   bool Has(const std::string& scan, const std::string& viewpoint) const {
     return index_.count(Key(scan, viewpoint)) > 0;
@@ -47,6 +49,8 @@ class ViewFeatures {
   }
 
  protected:
+  // The first non-finite value, by view and index, as Corruption naming `key`.
+  Status CheckFinite(const std::string& key, const std::vector<float>& values) const;
   struct Where {
     uint64_t offset = 0;  // of the record's bytes in the file
     uint64_t length = 0;
@@ -64,5 +68,27 @@ struct ViewFeatureRecord {
 // Writes `records` as an R2R feature TSV (what the embedded world and the tests write), in order.
 // Errors: a record whose size is not kViews × dim, dim < 1, an id with a tab or newline, I/O.
 Status WriteViewFeaturesTsv(const std::string& path, const std::vector<ViewFeatureRecord>& records, int dim);
+// The same records as HDF5 (one float32 dataset of kViews × dim per "<scan>_<viewpoint>"), written
+// to a temporary name and renamed: a crash leaves no half file under `path`. Errors as above, and
+// a key given twice.
+Status WriteViewFeaturesHdf5(const std::string& path, const std::vector<ViewFeatureRecord>& records, int dim);
+
+// The HDF5 writer one record at a time (a world's features need not be in memory at once). The
+// file appears under `path` only at Finish; destroyed before that, it removes its temporary file.
+class Hdf5FeatureWriter {
+ public:
+  static Result<std::unique_ptr<Hdf5FeatureWriter>> Create(const std::string& path, int dim);
+  ~Hdf5FeatureWriter();
+  Status Add(const ViewFeatureRecord& r);
+  Status Finish();
+
+ private:
+  Hdf5FeatureWriter(std::string path, int dim) : path_(std::move(path)), dim_(dim) {}
+  std::string path_;
+  int dim_;
+  int64_t file_ = -1, space_ = -1;  // hid_t, kept out of this header
+};
+// Opens an HDF5 feature file (view_features_hdf5.cc); ViewFeatures::Open calls it by extension.
+Result<std::unique_ptr<ViewFeatures>> OpenHdf5ViewFeatures(const std::string& path);
 
 }  // namespace atena

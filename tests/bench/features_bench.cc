@@ -1,15 +1,19 @@
-// What reading per-view image features costs (common/data/view_features.h): opening an R2R feature
-// TSV (one pass to index and check every record) and reading one viewpoint's 36 × D block, on a
-// file of realistic size written first — by default R2R's 10,567 viewpoints at D = 768 (ViT-B/16),
-// 1.6 GB; ATENA_FEATURES_BENCH_VIEWPOINTS and ATENA_FEATURES_BENCH_DIM change it. The counters
-// give the file's size, the index's resident memory (VmRSS after opening minus before) and MB/s.
+// What reading per-view image features costs (common/data/view_features.h): opening a feature file
+// (TSV: one pass to index and check every record; HDF5: every dataset's shape and type, no
+// values) and reading one viewpoint's 36 × D block, on files of realistic size written first — by
+// default R2R's 10,567 viewpoints at D = 768 (ViT-B/16): 1.6 GB as TSV, 1.2 GB as HDF5;
+// ATENA_FEATURES_BENCH_VIEWPOINTS and ATENA_FEATURES_BENCH_DIM change it. Argument 0 is the TSV,
+// 1 the HDF5. The counters give the file's size, the index's resident memory (VmRSS after opening
+// minus before) and MB/s; BM_CacheHit is what the encoder pays per step once a viewpoint is held.
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <random>
 
+#include "common/data/view_feature_cache.h"
 #include "common/data/view_features.h"
 
 namespace atena {
@@ -33,10 +37,18 @@ struct File {
   long viewpoints = 0;
   int dim = 0;
   double mb = 0;
-  File() {
+  explicit File(bool hdf5) {
     viewpoints = EnvOr("ATENA_FEATURES_BENCH_VIEWPOINTS", 10567);
     dim = static_cast<int>(EnvOr("ATENA_FEATURES_BENCH_DIM", 768));
-    path = (std::filesystem::temp_directory_path() / "atena_features_bench.tsv").string();
+    path = (std::filesystem::temp_directory_path() /
+            (hdf5 ? "atena_features_bench.h5" : "atena_features_bench.tsv"))
+               .string();
+    std::unique_ptr<Hdf5FeatureWriter> writer;
+    if (hdf5) {
+      auto w = Hdf5FeatureWriter::Create(path, dim);
+      if (!w.ok()) std::abort();
+      writer = std::move(w).value();
+    }
     // Written in slices: the records of the whole file would not fit the memory this measures.
     std::mt19937 rng(1);
     std::normal_distribution<float> n(0, 1);
@@ -50,6 +62,11 @@ struct File {
         for (float& x : r.values) x = n(rng);
         recs.push_back(std::move(r));
       }
+      if (writer) {
+        for (const auto& r : recs)
+          if (!writer->Add(r).ok()) std::abort();
+        continue;
+      }
       const std::string part = path + ".part";
       if (!WriteViewFeaturesTsv(part, recs, dim).ok()) std::abort();
       std::ofstream out(path, std::ios::binary | std::ios::app);
@@ -57,18 +74,24 @@ struct File {
       out << in.rdbuf();
       std::filesystem::remove(part);
     }
+    if (writer && !writer->Finish().ok()) std::abort();
     mb = static_cast<double>(std::filesystem::file_size(path)) / 1e6;
   }
   ~File() { std::filesystem::remove(path); }
 };
 
-File& TheFile() {
-  static File f;
-  return f;
+// One file at a time on disk: asking for the other format removes the first.
+File& TheFile(bool hdf5) {
+  static std::unique_ptr<File> f[2];
+  if (!f[hdf5]) {
+    f[!hdf5].reset();
+    f[hdf5] = std::make_unique<File>(hdf5);
+  }
+  return *f[hdf5];
 }
 
-void BM_OpenTsv(benchmark::State& state) {
-  File& f = TheFile();
+void BM_Open(benchmark::State& state) {
+  File& f = TheFile(state.range(0) == 1);
   double rss = 0;
   for (auto _ : state) {
     const double before = RssMiB();
@@ -87,10 +110,10 @@ void BM_OpenTsv(benchmark::State& state) {
   state.counters["MB/s"] =
       benchmark::Counter(f.mb * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_OpenTsv)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(BM_Open)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(2);
 
 void BM_ReadViewpoint(benchmark::State& state) {
-  File& f = TheFile();
+  File& f = TheFile(state.range(0) == 1);
   auto v = ViewFeatures::Open(f.path);
   if (!v.ok()) {
     state.SkipWithError(v.message().c_str());
@@ -109,7 +132,31 @@ void BM_ReadViewpoint(benchmark::State& state) {
   }
   state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) * ViewFeatures::kViews * f.dim * 4);
 }
-BENCHMARK(BM_ReadViewpoint)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ReadViewpoint)->Arg(0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Open)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(BM_ReadViewpoint)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// A held viewpoint: a lock, a hash lookup and a list splice.
+void BM_CacheHit(benchmark::State& state) {
+  File& f = TheFile(true);
+  auto v = ViewFeatures::Open(f.path);
+  if (!v.ok()) {
+    state.SkipWithError(v.message().c_str());
+    return;
+  }
+  ViewFeatureCache cache(std::move(v).value());
+  std::vector<std::pair<std::string, std::string>> vps;
+  for (long i = 0; i < 64; ++i) {
+    vps.emplace_back("scan" + std::to_string(i / 117), "vp" + std::to_string(i));
+    if (!cache.Get(vps.back().first, vps.back().second).ok()) std::abort();
+  }
+  size_t i = 0;
+  for (auto _ : state) {
+    const auto& [scan, vp] = vps[i++ % vps.size()];
+    benchmark::DoNotOptimize(cache.Get(scan, vp));
+  }
+}
+BENCHMARK(BM_CacheHit)->Unit(benchmark::kNanosecond);
 
 }  // namespace
 }  // namespace atena

@@ -3,10 +3,12 @@
 #include "common/data/view_features.h"
 
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 
 #include "common/core/base64.h"
@@ -147,6 +149,165 @@ TEST(ViewFeatures, EveryMalformedFileIsRefusedNamingWhere) {
   EXPECT_FALSE(WriteViewFeaturesTsv(dir.file("w.tsv"), {{"s", "a", Values(dim, 0)}}, dim + 1).ok());
   EXPECT_FALSE(WriteViewFeaturesTsv(dir.file("w.tsv"), {{"s\t", "a", Values(dim, 0)}}, dim).ok());
   EXPECT_FALSE(WriteViewFeaturesTsv(dir.file("w.tsv"), {}, 0).ok());
+}
+
+// Writes one dataset named `name` of `dims` and `type` (values from `data`, converted from float).
+void WriteRawDataset(hid_t file, const std::string& name, std::vector<hsize_t> dims, hid_t type,
+                     const std::vector<float>& data) {
+  hid_t space = H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr);
+  hid_t ds = H5Dcreate2(file, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  ASSERT_GE(ds, 0) << name;
+  ASSERT_GE(H5Dwrite(ds, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()), 0) << name;
+  H5Dclose(ds);
+  H5Sclose(space);
+}
+
+TEST(ViewFeatures, Hdf5WrittenAndReadBackLazily) {
+  testing::TempDir dir;
+  const int dim = 6;
+  std::vector<ViewFeatureRecord> recs = {{"scanA", "vp1", Values(dim, 0)},
+                                         {"scanA", "vp2", Values(dim, 100)},
+                                         {"scanB", "vp1", Values(dim, -50)}};
+  const std::string path = dir.file("f.h5");
+  ASSERT_TRUE(WriteViewFeaturesHdf5(path, recs, dim).ok());
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  auto f = ViewFeatures::Open(path);
+  ASSERT_TRUE(f.ok()) << f.message();
+  EXPECT_EQ((*f)->dim(), dim);
+  EXPECT_EQ((*f)->size(), 3u);
+  std::vector<float> got;
+  for (const auto& r : recs) {
+    ASSERT_TRUE((*f)->Read(r.scan, r.viewpoint, &got).ok());
+    EXPECT_EQ(got, r.values) << r.scan << " " << r.viewpoint;
+  }
+  auto missing = (*f)->Read("scanB", "vp2", &got);
+  EXPECT_EQ(missing.code(), StatusCode::kNotFound);
+  EXPECT_TRUE(Contains(missing.message(), "no features for viewpoint scanB_vp2")) << missing.message();
+  auto uncovered = (*f)->CheckCovers({{"scanA", "vp1"}, {"scanC", "vp9"}});
+  EXPECT_TRUE(Contains(uncovered.message(), "scanC_vp9")) << uncovered.message();
+  // Also under .hdf5; and float64 or float16 storage is converted (what some feature extractors
+  // write), while the values stay the file's.
+  std::filesystem::copy_file(path, dir.file("f.hdf5"));
+  EXPECT_TRUE(ViewFeatures::Open(dir.file("f.hdf5")).ok());
+  {
+    hid_t file = H5Fcreate(dir.file("f64.h5").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    WriteRawDataset(file, "s_a", {36, 3}, H5T_IEEE_F64LE, Values(3, 1));
+    H5Fclose(file);
+  }
+  auto f64 = ViewFeatures::Open(dir.file("f64.h5"));
+  ASSERT_TRUE(f64.ok()) << f64.message();
+  ASSERT_TRUE((*f64)->Read("s", "a", &got).ok());
+  EXPECT_EQ(got, Values(3, 1));
+  // The writer refuses a key twice and values of the wrong size, and leaves no file behind.
+  EXPECT_TRUE(Contains(WriteViewFeaturesHdf5(dir.file("w.h5"), {recs[0], recs[0]}, dim).message(), "twice"));
+  EXPECT_FALSE(WriteViewFeaturesHdf5(dir.file("w.h5"), {recs[0]}, dim + 1).ok());
+  EXPECT_FALSE(WriteViewFeaturesHdf5(dir.file("w.h5"), {{"s/x", "a", Values(dim, 0)}}, dim).ok());
+  EXPECT_FALSE(std::filesystem::exists(dir.file("w.h5")));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("w.h5.tmp")));
+}
+
+TEST(ViewFeatures, MalformedHdf5IsRefusedNamingTheKey) {
+  testing::TempDir dir;
+  struct Case {
+    const char* name;
+    std::function<void(hid_t)> make;
+    std::string want;
+  };
+  const std::vector<Case> cases = {
+      {"wrong rows",
+       [](hid_t f) {
+         WriteRawDataset(f, "s_a", {35, 4}, H5T_IEEE_F32LE, Values(4, 0));
+       },
+       "s_a: shape 35 × 4; expected 36 × D"},
+      {"rank 3",
+       [](hid_t f) {
+         WriteRawDataset(f, "s_a", {36, 2, 2}, H5T_IEEE_F32LE, Values(4, 0));
+       },
+       "s_a: rank 3; expected 36 × D"},
+      {"integers",
+       [](hid_t f) {
+         WriteRawDataset(f, "s_a", {36, 4}, H5T_STD_I32LE, Values(4, 0));
+       },
+       "s_a: holds integer values; expected float32"},
+      {"dims differ",
+       [](hid_t f) {
+         WriteRawDataset(f, "s_a", {36, 4}, H5T_IEEE_F32LE, Values(4, 0));
+         WriteRawDataset(f, "s_b", {36, 3}, H5T_IEEE_F32LE, Values(3, 0));
+       },
+       "s_b: 36 × 3; the file's other datasets are 36 × 4"},
+      {"a group", [](hid_t f) { H5Gclose(H5Gcreate2(f, "s_a", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT)); },
+       "s_a: not a dataset"},
+      {"empty", [](hid_t) {}, "no feature datasets"},
+  };
+  for (const auto& c : cases) {
+    const std::string p = dir.file(std::string("bad_") + std::to_string(&c - cases.data()) + ".h5");
+    hid_t file = H5Fcreate(p.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    c.make(file);
+    H5Fclose(file);
+    auto f = ViewFeatures::Open(p);
+    ASSERT_FALSE(f.ok()) << c.name;
+    EXPECT_EQ(f.status().code(), StatusCode::kCorruption) << c.name;
+    EXPECT_TRUE(Contains(f.message(), p)) << c.name << ": " << f.message();
+    EXPECT_TRUE(Contains(f.message(), c.want)) << c.name << ": " << f.message();
+  }
+  // A NaN is found when read, named by view and index.
+  std::vector<float> nan = Values(4, 0);
+  nan[3 * 4 + 2] = std::numeric_limits<float>::quiet_NaN();
+  ASSERT_TRUE(WriteViewFeaturesHdf5(dir.file("nan.h5"), {{"s", "a", nan}}, 4).ok());
+  auto f = ViewFeatures::Open(dir.file("nan.h5"));
+  ASSERT_TRUE(f.ok()) << f.message();
+  std::vector<float> v;
+  EXPECT_TRUE(Contains((*f)->Read("s", "a", &v).message(), "s_a: view 3, value 2 is not finite"));
+  // Not HDF5 at all, though named so.
+  {
+    std::ofstream out(dir.file("text.h5"));
+    out << "scanId\tviewpointId\n";
+  }
+  EXPECT_TRUE(Contains(ViewFeatures::Open(dir.file("text.h5")).message(), "not an HDF5 file"));
+  EXPECT_EQ(ViewFeatures::Open(dir.file("absent.h5")).status().code(), StatusCode::kNotFound);
+}
+
+// A file cut short at every eighth of its length: refused on open or on read, with an error that
+// names the file — never a crash, never values that are not the file's.
+TEST(ViewFeatures, TruncatedHdf5IsRefusedAtEveryLength) {
+  testing::TempDir dir;
+  const int dim = 64;
+  std::vector<ViewFeatureRecord> recs;
+  for (int i = 0; i < 20; ++i) recs.push_back({"scan", "vp" + std::to_string(i), Values(dim, 10.0f * i)});
+  ASSERT_TRUE(WriteViewFeaturesHdf5(dir.file("full.h5"), recs, dim).ok());
+  std::string bytes;
+  {
+    std::ifstream in(dir.file("full.h5"), std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  int refused_on_open = 0, refused_on_read = 0;
+  for (int eighth = 0; eighth < 8; ++eighth) {
+    const std::string p = dir.file("cut" + std::to_string(eighth) + ".h5");
+    {
+      std::ofstream out(p, std::ios::binary);
+      out.write(bytes.data(), static_cast<std::streamsize>(bytes.size() * eighth / 8));
+    }
+    auto f = ViewFeatures::Open(p);
+    if (!f.ok()) {
+      ++refused_on_open;
+      EXPECT_TRUE(Contains(f.message(), p)) << f.message();
+      continue;
+    }
+    bool all_good = true;
+    std::vector<float> v;
+    for (const auto& r : recs) {
+      auto st = (*f)->Read(r.scan, r.viewpoint, &v);
+      if (!st.ok()) {
+        all_good = false;
+        EXPECT_TRUE(Contains(st.message(), p)) << st.message();
+      } else {
+        EXPECT_EQ(v, r.values) << eighth << " " << r.viewpoint;
+      }
+    }
+    refused_on_read += all_good ? 0 : 1;
+    EXPECT_FALSE(all_good) << "cut at " << eighth << "/8 read back whole";
+  }
+  EXPECT_EQ(refused_on_open + refused_on_read, 8);
 }
 
 }  // namespace
