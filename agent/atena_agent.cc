@@ -98,9 +98,9 @@ int main(int argc, char** argv) {
   auto ds = atena::config::LoadData(cfg->data());
   if (!ds.ok()) return Fail(ds.status());
   const atena::EpisodeSet& split = *ds->split(split_name);
-  atena::ObservationEncoder enc(ds->objects_or_null(), loaded->meta.visual_dim);
-  if (auto fit = atena::app::CheckEncoderFits(enc, *loaded); !fit.ok()) return Fail(fit);
-  atena::NavContext ctx{&enc, &loaded->tokenizer};
+  auto enc = atena::app::MakeEncoder(*ds, *loaded, checkpoint);
+  if (!enc.ok()) return Fail(enc.status());
+  atena::NavContext ctx{enc->get(), &loaded->tokenizer};
   std::vector<const atena::Episode*> episodes;
   for (int i :
        atena::EpisodeOrder(split.episodes.size(), atena::SeedsFor(cfg->seed()).order, ac.max_episodes()))

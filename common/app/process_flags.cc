@@ -63,4 +63,27 @@ Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& polic
                                  std::to_string(enc.feature_dim()));
 }
 
+Result<std::unique_ptr<ObservationEncoder>> MakeEncoder(const Dataset& ds, const LoadedPolicy& policy,
+                                                        const std::string& checkpoint) {
+  const CheckpointMeta& m = policy.meta;
+  const ViewFeatureCache* images = ds.features_or_null();
+  const std::string kind = std::string("'") + CandidateInputName(m.input) + "'";
+  if (UsesImage(m.input) && images == nullptr)
+    return Status::InvalidArgument(checkpoint + " was trained on image features (input " + kind +
+                                   ", D = " + std::to_string(m.image_dim) +
+                                   "): give the feature file with --features FILE (data.features)");
+  if (!UsesImage(m.input) && images != nullptr)
+    return Status::InvalidArgument(
+        checkpoint + " was trained on object bags (input 'objects'): it cannot read " + "--features " +
+        images->file().path() +
+        "; drop --features, or use a checkpoint made with atena-pretrain --input image");
+  if (images != nullptr && images->dim() != m.image_dim)
+    return Status::InvalidArgument(
+        checkpoint + " was trained on image features of D = " + std::to_string(m.image_dim) + "; " +
+        images->file().path() + " has D = " + std::to_string(images->dim()));
+  auto enc = std::make_unique<ObservationEncoder>(ds.objects_or_null(), m.visual_dim, m.input, images);
+  ATENA_RETURN_IF_ERROR(CheckEncoderFits(*enc, policy).WithContext(checkpoint));
+  return enc;
+}
+
 }  // namespace atena::app

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -11,6 +12,7 @@
 #include "common/checkpoint/checkpoint.h"
 #include "common/core/status.h"
 #include "common/dds/node.h"
+#include "common/nav/dataset.h"
 #include "common/nav/observation.h"
 #include "proto/config.pb.h"
 
@@ -37,5 +39,12 @@ Status SetupLogging(const std::string& process, const proto::Log& log, const std
 // Errors (InvalidArgument) when the checkpoint's candidate-feature width differs from what the
 // data produces.
 Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& policy);
+
+// The encoder the checkpoint was trained with over the dataset's objects and image features.
+// Refused (InvalidArgument, naming `checkpoint` and what it needs): an image checkpoint without
+// --features, an object-bag checkpoint given --features, a feature file of another D, and what
+// CheckEncoderFits refuses.
+Result<std::unique_ptr<ObservationEncoder>> MakeEncoder(const Dataset& ds, const LoadedPolicy& policy,
+                                                        const std::string& checkpoint);
 
 }  // namespace atena::app

@@ -41,6 +41,11 @@ uint64_t Checksum(const proto::Checkpoint& c) {
                     int64_t(m.vocab_size()), int64_t(m.max_tokens()), int64_t(m.candidate_dim()),
                     int64_t(m.object_dim()), int64_t(m.visual_dim()), int64_t(m.seed())})
     f.Int(v);
+  // Only when not object bags: an objects checkpoint keeps the checksum it had before.
+  if (!m.input().empty()) {
+    f.Str(m.input());
+    f.Int(m.image_dim());
+  }
   for (const auto& w : c.vocabulary()) f.Str(w);
   for (const auto& t : c.tensors()) AddTensor(&f, t);
   f.Str(c.task());
@@ -128,6 +133,21 @@ Status ValidateConfig(const proto::ModelConfig& m, const std::string& path) {
   if (m.ffn_dim() <= 0 || m.num_layers() < 0 || m.num_layers() > 32) return bad("ffn_dim/num_layers");
   if (m.vocab_size() < 3 || m.max_tokens() < 2) return bad("vocab_size/max_tokens");
   if (m.candidate_dim() <= 0 || m.object_dim() < 0 || m.visual_dim() <= 0) return bad("feature widths");
+  const auto input =
+      m.input().empty() ? std::optional(CandidateInput::kObjects) : ParseCandidateInput(m.input());
+  if (!input || m.input() == "objects")
+    return bad("input '" + m.input() + "' (expected \"\", \"image\" or \"image+objects\")");
+  if (UsesImage(*input) != (m.image_dim() > 0) || m.image_dim() < 0 || m.image_dim() > (1 << 20))
+    return bad("image_dim " + std::to_string(m.image_dim()) + " with input '" + m.input() + "'");
+  // The candidate row is [objects | image | 7 geometry columns] (common/nav/observation.h). Not
+  // checked for object bags: files from before this field did not have to agree.
+  if (m.input().empty()) return Status::Ok();
+  const int64_t want = (UsesObjects(*input) ? int64_t{m.visual_dim()} : 0) + m.image_dim() + 7;
+  if (m.candidate_dim() != want)
+    return bad("candidate_dim " + std::to_string(m.candidate_dim()) + " is not " + std::to_string(want) +
+               " (input '" + (m.input().empty() ? "objects" : m.input()) + "', visual_dim " +
+               std::to_string(m.visual_dim()) + ", image_dim " + std::to_string(m.image_dim()) +
+               ", 7 geometry)");
   return Status::Ok();
 }
 
@@ -187,6 +207,9 @@ Result<LoadedPolicy> FromCheckpointProto(const proto::Checkpoint& c, const std::
   out.tokenizer =
       Tokenizer::FromWords({c.vocabulary().begin(), c.vocabulary().end()}, c.config().max_tokens());
   out.meta.visual_dim = c.config().visual_dim();
+  out.meta.input =
+      c.config().input().empty() ? CandidateInput::kObjects : *ParseCandidateInput(c.config().input());
+  out.meta.image_dim = c.config().image_dim();
   out.meta.task = c.task();
   out.meta.notes = c.notes();
   if (c.self_head_size() > 0) {
@@ -256,6 +279,11 @@ Result<std::string> EncodeCheckpoint(const model::Policy<float>& policy, const T
   m->set_object_dim(cfg.object_dim);
   m->set_visual_dim(meta.visual_dim);
   m->set_seed(cfg.seed);
+  if (meta.input != CandidateInput::kObjects) {
+    m->set_input(CandidateInputName(meta.input));
+    m->set_image_dim(meta.image_dim);
+    if (Status st = ValidateConfig(*m, "checkpoint"); !st.ok()) return Status::InvalidArgument(st.message());
+  }
   for (const auto& w : tokenizer.words()) c.add_vocabulary(w);
   const auto& params = policy.params();
   for (int i = 0; i < params.size(); ++i) AddTensorProto(params.at(i), c.add_tensors());

@@ -9,6 +9,7 @@
 
 #include "common/adapt/self_head.h"
 #include "common/core/status.h"
+#include "common/data/candidate_input.h"
 #include "common/model/policy.h"
 #include "common/model/tokenizer.h"
 
@@ -24,6 +25,8 @@ struct CheckpointMeta {
   int visual_dim = 32;
   std::string task = "r2r";
   std::string notes;
+  CandidateInput input = CandidateInput::kObjects;
+  int image_dim = 0;  // the feature file's D when `input` uses images
 };
 
 struct LoadedPolicy {

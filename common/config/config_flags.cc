@@ -20,6 +20,8 @@ const FlagTable& DataFlagRows() {
        "Episode file(s) by name, FILE or SPLIT=FILE, repeatable (split: the file's name less R2R_/REVERIE_)"},
       {"--holdout-scans", "data.holdout_scans",
        "Real data: hold out this many train scans as split 'holdout'"},
+      {"--features", "data.features", "Per-view image features, .h5/.hdf5 or R2R .tsv (image checkpoints)"},
+      {"--features-cache-mb", "data.features_cache_mb", "Memory for decoded image features, MiB"},
       {"--task", "data.task", "Task"},
       {"--split", "data.split", "Split to stream: val_unseen | val_seen | holdout | train"},
   };

@@ -150,6 +150,8 @@ Result<DatasetSpec> ToDatasetSpec(const proto::Data& d) {
   }
   ATENA_RETURN_IF_ERROR(AddEpisodeFiles({d.episodes().begin(), d.episodes().end()}, &spec));
   spec.holdout_scans = d.holdout_scans();
+  spec.features = d.features();
+  spec.features_cache_bytes = static_cast<size_t>(d.features_cache_mb()) << 20;
   return spec;
 }
 

@@ -68,6 +68,22 @@ Result<Dataset> LoadDataset(const DatasetSpec& spec) {
   } else if (spec.task == Task::kReverie) {
     return Status::InvalidArgument("dataset: REVERIE needs object boxes (--bbox)");
   }
+  if (!spec.features.empty()) {
+    auto file = ViewFeatures::Open(spec.features);
+    if (!file.ok()) return file.status();
+    // Any viewpoint of a scan can be visited, not only those on the episodes' paths.
+    int missing = 0;
+    std::string first;
+    for (const auto& scan : scans) {
+      const NavGraph* g = ds.graphs.find(scan);
+      for (int v = 0; v < g->size(); ++v)
+        if (!(*file)->Has(scan, g->id(v)) && missing++ == 0) first = ViewFeatures::Key(scan, g->id(v));
+    }
+    if (missing > 0)
+      return Status::NotFound(spec.features + ": no features for viewpoint " + first + " (" +
+                              std::to_string(missing) + " of the episodes' scans' viewpoints are missing)");
+    ds.features = std::make_shared<ViewFeatureCache>(std::move(file).value(), spec.features_cache_bytes);
+  }
   if (spec.holdout_scans > 0) {
     auto it = ds.splits.find("train");
     if (it == ds.splits.end()) return Status::InvalidArgument("dataset: --holdout-scans needs a train split");

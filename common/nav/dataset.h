@@ -5,12 +5,14 @@
 
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "common/core/status.h"
 #include "common/data/episodes.h"
 #include "common/data/objects.h"
+#include "common/data/view_feature_cache.h"
 #include "common/graph/graph_set.h"
 
 namespace atena {
@@ -20,6 +22,10 @@ struct DatasetSpec {
   std::string connectivity_dir;                    // <dir>/scans.txt + connectivity files
   std::map<std::string, std::string> split_files;  // split name → episode file
   std::string bbox;                                // BBox dir or BBoxes.json ("" = none)
+  // Per-view image features (.h5/.hdf5/.tsv; "" = none): every viewpoint of every scan the
+  // episodes use must be in the file (checked when loading, by key; values are read lazily).
+  std::string features;
+  size_t features_cache_bytes = ViewFeatureCache::kDefaultBudgetBytes;
   int holdout_scans = 0;  // move the episodes of this many train scans into split "holdout"
   uint64_t holdout_seed = 1;
 };
@@ -30,9 +36,11 @@ struct Dataset {
   std::map<std::string, EpisodeSet> splits;
   ObjectIndex objects;
   bool has_objects = false;
-  std::vector<std::string> holdout;  // scans held out of train
+  std::vector<std::string> holdout;                  // scans held out of train
+  std::shared_ptr<const ViewFeatureCache> features;  // null without DatasetSpec::features
   const EpisodeSet* split(const std::string& name) const;
   const ObjectIndex* objects_or_null() const { return has_objects ? &objects : nullptr; }
+  const ViewFeatureCache* features_or_null() const { return features.get(); }
 };
 
 // The world layout written by atena-world: connectivity/, <TASK>_<split>.json, BBox/.

@@ -2,13 +2,20 @@
 
 #include <cmath>
 
+#include "common/core/check.h"
 #include "common/core/hash.h"
 #include "common/graph/geometry.h"
 
 namespace atena {
 
-ObservationEncoder::ObservationEncoder(const ObjectIndex* objects, int visual_dim)
-    : objects_(objects), visual_dim_(visual_dim) {
+ObservationEncoder::ObservationEncoder(const ObjectIndex* objects, int visual_dim, CandidateInput input,
+                                       const ViewFeatureCache* images)
+    : objects_(objects),
+      visual_dim_(visual_dim),
+      input_(input),
+      images_(UsesImage(input) ? images : nullptr),
+      image_dim_(images_ != nullptr ? images_->dim() : 0) {
+  ATENA_CHECK(!UsesImage(input) || images != nullptr);
   if (objects_ != nullptr)
     for (const auto& n : objects_->names()) table_.emplace(n, CategoryEmbedding(n));
 }
@@ -37,22 +44,33 @@ Eigen::VectorXf ObservationEncoder::CategoryEmbedding(const std::string& name) c
   return v.normalized();
 }
 
-Observation ObservationEncoder::Encode(const NavGraph& g, int vp, double heading) const {
+Result<Observation> ObservationEncoder::Encode(const NavGraph& g, int vp, double heading) const {
   const auto& nb = g.neighbors(vp);
   const int k = static_cast<int>(nb.size()) + 1;
+  std::shared_ptr<const ViewFeatureCache::Entry> image;
+  if (images_ != nullptr) {
+    auto got = images_->Get(g.scan(), g.id(vp));
+    if (!got.ok()) return got.status();
+    image = std::move(got).value();
+  }
   Observation obs;
   obs.cand_vp.assign(nb.begin(), nb.end());
   obs.cand_vp.push_back(-1);
   obs.features.setZero(k, feature_dim());
   const std::vector<ObjectView>* objs = nullptr;
-  if (objects_ != nullptr) objs = &objects_->objects_at(g.scan(), g.id(vp));
-  const int e = visual_dim_;
+  if (objects_ != nullptr && UsesObjects(input_)) objs = &objects_->objects_at(g.scan(), g.id(vp));
+  const int ow = visual_dim_;     // object columns [0, ow) when used
+  const int i0 = object_cols();   // image columns [i0, i0 + image_dim_)
+  const int e = i0 + image_dim_;  // geometry from here
 
   std::vector<int> view_of(nb.size());
   for (size_t j = 0; j < nb.size(); ++j) {
     const double hd = HeadingTo(g.position(vp), g.position(nb[j]));
     const double el = ElevationTo(g.position(vp), g.position(nb[j]));
     view_of[j] = ViewIndex(hd, el);
+    if (image)
+      obs.features.row(j).segment(i0, image_dim_) =
+          Eigen::Map<const Eigen::RowVectorXf>(image->view(view_of[j]), image_dim_);
     const double rel = WrapAngle(hd - heading);
     auto row = obs.features.row(j);
     row[e + 1] = static_cast<float>(std::sin(rel));
@@ -69,20 +87,23 @@ Observation ObservationEncoder::Encode(const NavGraph& g, int vp, double heading
       for (size_t j = 0; j < nb.size(); ++j) {
         for (int v : o.visible_pos) {
           if (v == view_of[j]) {
-            obs.features.row(j).head(e) += emb.transpose();
+            obs.features.row(j).head(ow) += emb.transpose();
             ++counts[j];
             break;
           }
         }
       }
-      obs.features.row(k - 1).head(e) += emb.transpose();
+      obs.features.row(k - 1).head(ow) += emb.transpose();
       ++counts[k - 1];
     }
   }
   for (int j = 0; j < k; ++j) {
-    if (counts[j] > 0) obs.features.row(j).head(e) /= static_cast<float>(counts[j]);
+    if (counts[j] > 0) obs.features.row(j).head(ow) /= static_cast<float>(counts[j]);
     obs.features(j, e) = static_cast<float>(std::log1p(counts[j]));
   }
+  if (image)
+    obs.features.row(k - 1).segment(i0, image_dim_) =
+        Eigen::Map<const Eigen::RowVectorXf>(image->summary(), image_dim_);
   obs.features(k - 1, e + 6) = 1.0f;  // STOP flag
   return obs;
 }

@@ -1,8 +1,13 @@
 // What the policy sees at a viewpoint, built the same way from real and synthetic data.
-// Candidates are the navigable neighbours plus STOP (always last). A neighbour's features are the
-// objects visible in the view bin facing it (BBox annotations), pooled through frozen per-category
-// "visual" embeddings, plus sin/cos of relative heading and elevation and the distance. STOP
-// describes the current viewpoint: all objects visible from it.
+// Candidates are the navigable neighbours plus STOP (always last). A neighbour is described by the
+// view bin facing it, STOP by the whole viewpoint, through one or both of:
+//  - objects: the objects visible in that view (BBox annotations; for STOP, all visible from the
+//    viewpoint), pooled through frozen per-category "visual" embeddings (visual_dim wide);
+//  - image: that view's precomputed image feature (for STOP, the mean of the 36 views: the
+//    panorama summary), image_dim wide (the feature file's D).
+// then 7 geometry columns: log(1 + object count), sin/cos of relative heading and of elevation,
+// the distance and the STOP flag. Row layout: [objects | image | geometry]; with objects only it
+// is the layout every checkpoint before image features was trained on.
 #pragma once
 
 #include <Eigen/Core>
@@ -10,7 +15,10 @@
 #include <unordered_map>
 #include <vector>
 
+#include "common/core/status.h"
+#include "common/data/candidate_input.h"
 #include "common/data/objects.h"
+#include "common/data/view_feature_cache.h"
 #include "common/graph/nav_graph.h"
 #include "common/model/trajectory.h"
 
@@ -30,15 +38,21 @@ struct ObjectCandidates {
 
 class ObservationEncoder {
  public:
-  // `objects` may be null (no annotations: object features are zero). Not owned; must outlive.
-  explicit ObservationEncoder(const ObjectIndex* objects, int visual_dim = 32);
+  // `objects` may be null (no annotations: object features are zero). `images` is required when
+  // `input` uses images (else ignored). Neither is owned; both must outlive the encoder.
+  explicit ObservationEncoder(const ObjectIndex* objects, int visual_dim = 32,
+                              CandidateInput input = CandidateInput::kObjects,
+                              const ViewFeatureCache* images = nullptr);
 
+  CandidateInput input() const { return input_; }
   int visual_dim() const { return visual_dim_; }
-  int feature_dim() const { return visual_dim_ + kGeomDims; }
+  int image_dim() const { return image_dim_; }  // 0 when the input has no image part
+  int feature_dim() const { return object_cols() + image_dim_ + kGeomDims; }
   int object_feature_dim() const { return visual_dim_ + 1; }
 
-  // `heading` is the agent's current heading (radians, Matterport convention).
-  Observation Encode(const NavGraph& g, int vp, double heading) const;
+  // `heading` is the agent's current heading (radians, Matterport convention). Errors: the
+  // feature file's, for a viewpoint it lacks or cannot read (named by key).
+  Result<Observation> Encode(const NavGraph& g, int vp, double heading) const;
   ObjectCandidates EncodeObjects(const NavGraph& g, int vp) const;
 
   // Frozen embedding of an object category: a unit vector drawn deterministically from the name,
@@ -48,10 +62,14 @@ class ObservationEncoder {
  private:
   // log(1 + object count), sin/cos relative heading, sin/cos elevation, distance, is-stop flag.
   static constexpr int kGeomDims = 7;
+  int object_cols() const { return UsesObjects(input_) ? visual_dim_ : 0; }
   // Embedding of `name`, from the table built at construction (computed on a miss).
   const Eigen::VectorXf& Embed(const std::string& name) const;
   const ObjectIndex* objects_;
   int visual_dim_;
+  CandidateInput input_;
+  const ViewFeatureCache* images_;
+  int image_dim_;
   std::unordered_map<std::string, Eigen::VectorXf> table_;  // read-only after construction
 };
 

@@ -30,6 +30,7 @@ Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavC
   if (!graphs_of.ok()) return graphs_of.status();
   const std::vector<const NavGraph*> g = std::move(graphs_of).value();
   std::vector<Prediction> preds(n);
+  std::vector<Status> errors(n);
   std::atomic<int> next{0};
   auto work = [&] {
     model::Policy<float>::EpisodeCache cache;
@@ -37,7 +38,8 @@ Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavC
     RolloutOptions ro;
     ro.max_steps = opt.max_steps;
     for (int i; (i = next.fetch_add(1)) < n;) {
-      Rollout(policy, ctx, *g[i], episodes.episodes[i], ro, nullptr, &cache, &traj);
+      errors[i] = Rollout(policy, ctx, *g[i], episodes.episodes[i], ro, nullptr, &cache, &traj);
+      if (!errors[i].ok()) continue;
       Prediction& p = preds[i];
       p.instr_id = traj.instr_id;
       p.trajectory.clear();
@@ -49,6 +51,7 @@ Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavC
   for (int t = 1; t < std::max(1, opt.threads); ++t) pool.emplace_back(work);
   work();
   for (auto& t : pool) t.join();
+  for (const Status& e : errors) ATENA_RETURN_IF_ERROR(e);
   auto result = Evaluate(graphs, episodes, preds, objects);
   if (preds_out) *preds_out = std::move(preds);
   return result;

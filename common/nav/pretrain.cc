@@ -14,6 +14,7 @@ struct Pretrainer::Worker {
   std::vector<int> teacher;
   model::Policy<float>::StepGrads grads;
   double loss = 0;
+  Status error;  // the first rollout error of this batch
 };
 
 Pretrainer::Pretrainer(model::Policy<float>* policy, const NavContext& ctx, const GraphSet* graphs,
@@ -49,7 +50,10 @@ double Pretrainer::TrainEpisode(Worker* w, int index, int epoch, double teacher_
   ro.max_steps = opt_.max_steps;
   ro.mode = ActionMode::kTeacherMix;
   ro.teacher_prob = teacher_prob;
-  Rollout(*w->policy, ctx_, *g, ep, ro, &rng, &w->cache, &w->traj, &w->teacher);
+  if (Status st = Rollout(*w->policy, ctx_, *g, ep, ro, &rng, &w->cache, &w->traj, &w->teacher); !st.ok()) {
+    if (w->error.ok()) w->error = st;
+    return 0.0;
+  }
   const int n = static_cast<int>(w->traj.steps.size());
   w->grads.dlogits.resize(n);
   w->grads.dstate.clear();
@@ -73,7 +77,7 @@ double Pretrainer::TrainEpisode(Worker* w, int index, int epoch, double teacher_
   return loss;
 }
 
-EpochStats Pretrainer::RunEpoch(int epoch, const std::function<void(int, int)>& progress) {
+Result<EpochStats> Pretrainer::RunEpoch(int epoch, const std::function<void(int, int)>& progress) {
   const auto start = std::chrono::steady_clock::now();
   const int n = static_cast<int>(train_->episodes.size());
   std::vector<int> order(n);
@@ -104,6 +108,8 @@ EpochStats Pretrainer::RunEpoch(int epoch, const std::function<void(int, int)>& 
     for (int wi = 1; wi < nw; ++wi) pool.emplace_back(run, wi);
     run(0);
     for (auto& t : pool) t.join();
+    for (auto& w : workers_)
+      if (!w->error.ok()) return w->error.WithContext("epoch " + std::to_string(epoch));
     // Mean over the batch, summed in worker order so results do not depend on thread timing.
     auto& params = policy_->params();
     const float inv = 1.0f / static_cast<float>(e - b);

@@ -48,8 +48,9 @@ class Pretrainer {
   ~Pretrainer();
 
   // One pass over the training episodes in a seeded shuffled order. `progress(done, total)` is
-  // called from the calling thread after each batch.
-  EpochStats RunEpoch(int epoch, const std::function<void(int, int)>& progress = {});
+  // called from the calling thread after each batch. Errors: a rollout's (the feature file), which
+  // stops the epoch before that batch's update.
+  Result<EpochStats> RunEpoch(int epoch, const std::function<void(int, int)>& progress = {});
 
  private:
   struct Worker;

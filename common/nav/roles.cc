@@ -23,7 +23,7 @@ Result<Trajectory> AgentCore::Navigate(const Episode& episode) {
   Trajectory traj;
   RolloutOptions ro;
   ro.max_steps = max_steps_;
-  Rollout(*policy_, ctx_, **g, episode, ro, nullptr, &cache_, &traj);
+  ATENA_RETURN_IF_ERROR(Rollout(*policy_, ctx_, **g, episode, ro, nullptr, &cache_, &traj));
   traj.policy_version = version_;
   return traj;
 }

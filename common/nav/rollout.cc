@@ -33,9 +33,9 @@ int Sample(const Eigen::VectorXf& p, model::Rng* rng) {
 
 }  // namespace
 
-void Rollout(const model::Policy<float>& policy, const NavContext& ctx, const NavGraph& g,
-             const Episode& episode, const RolloutOptions& opt, model::Rng* rng,
-             model::Policy<float>::EpisodeCache* ep, Trajectory* out, std::vector<int>* teacher) {
+Status Rollout(const model::Policy<float>& policy, const NavContext& ctx, const NavGraph& g,
+               const Episode& episode, const RolloutOptions& opt, model::Rng* rng,
+               model::Policy<float>::EpisodeCache* ep, Trajectory* out, std::vector<int>* teacher) {
   out->instr_id = episode.instr_id;
   out->scan = episode.scan;
   out->tokens = ctx.tokenizer->Encode(episode.instruction);
@@ -54,7 +54,9 @@ void Rollout(const model::Policy<float>& policy, const NavContext& ctx, const Na
   policy.Begin(out->tokens, ep);
   const model::Mask all_valid;
   for (int t = 0; t < opt.max_steps; ++t) {
-    Observation obs = ctx.encoder->Encode(g, vp, heading);
+    auto encoded = ctx.encoder->Encode(g, vp, heading);
+    if (!encoded.ok()) return encoded.status().WithContext("episode " + episode.instr_id);
+    Observation obs = std::move(encoded).value();
     const auto& step = policy.Step(obs.features, all_valid, ep);
     const int expert = TeacherAction(g, obs, vp, goal);
     if (teacher) teacher->push_back(expert);
@@ -100,6 +102,7 @@ void Rollout(const model::Policy<float>& policy, const NavContext& ctx, const Na
       out->objects = std::move(oc.features);
     }
   }
+  return Status::Ok();
 }
 
 }  // namespace atena

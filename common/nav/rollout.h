@@ -40,9 +40,10 @@ int TeacherAction(const NavGraph& g, const Observation& obs, int vp, int goal);
 
 // Runs one episode. `teacher` (optional) receives the teacher action per step (for the
 // imitation loss); `rng` is used by kSample and kTeacherMix. The policy's episode cache `ep` is
-// left holding the forward pass so the caller can backpropagate.
-void Rollout(const model::Policy<float>& policy, const NavContext& ctx, const NavGraph& g,
-             const Episode& episode, const RolloutOptions& opt, model::Rng* rng,
-             model::Policy<float>::EpisodeCache* ep, Trajectory* out, std::vector<int>* teacher = nullptr);
+// left holding the forward pass so the caller can backpropagate. Errors: the encoder's (a viewpoint
+// the feature file lacks or cannot read), with `out` holding the steps made before it.
+Status Rollout(const model::Policy<float>& policy, const NavContext& ctx, const NavGraph& g,
+               const Episode& episode, const RolloutOptions& opt, model::Rng* rng,
+               model::Policy<float>::EpisodeCache* ep, Trajectory* out, std::vector<int>* teacher = nullptr);
 
 }  // namespace atena

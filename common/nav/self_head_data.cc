@@ -40,7 +40,11 @@ Result<HeadRollouts> CollectHeadRollouts(const model::Policy<float>& policy, con
     for (int i; (i = next.fetch_add(1)) < n;) {
       const Episode& ep = episodes.episodes[i];
       model::Rng rng(SplitMix64(opt.seed ^ SplitMix64(static_cast<uint64_t>(i))));
-      Rollout(policy, ctx, *g[i], ep, ro, &rng, &cache, &traj);
+      if (Status st = Rollout(policy, ctx, *g[i], ep, ro, &rng, &cache, &traj); !st.ok()) {
+        errors[i] = st;
+        done.fetch_add(1);
+        continue;
+      }
       // The rollout's own forward pass is the one the adapter replays from the trajectory with the
       // same weights (tests/common/self_head_train_test.cc checks they agree bit for bit), so its
       // mean state is the head's test-time input without a second forward pass.

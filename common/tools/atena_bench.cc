@@ -368,9 +368,9 @@ int main(int argc, char** argv) {
   auto ds = atena::config::LoadData(cfg->data());
   if (!ds.ok()) return Fail(ds.status());
   const atena::EpisodeSet* episodes = ds->split(cfg->data().split());
-  atena::ObservationEncoder enc(ds->objects_or_null(), loaded->meta.visual_dim);
-  if (auto fit = atena::app::CheckEncoderFits(enc, *loaded); !fit.ok()) return Fail(fit);
-  atena::NavContext ctx{&enc, &loaded->tokenizer};
+  auto enc = atena::app::MakeEncoder(*ds, *loaded, checkpoint);
+  if (!enc.ok()) return Fail(enc.status());
+  atena::NavContext ctx{enc->get(), &loaded->tokenizer};
   const int per_pass = bc.max_episodes() > 0
                            ? std::min<int>(bc.max_episodes(), static_cast<int>(episodes->episodes.size()))
                            : static_cast<int>(episodes->episodes.size());

@@ -1,6 +1,7 @@
 // atena-pretrain: imitation pre-training of the navigation policy on the embedded world or on
 // real R2R/REVERIE data; keeps the checkpoint with the best validation (val_seen) SR.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -8,6 +9,7 @@
 #include "common/app/exit_codes.h"
 #include "common/app/process_flags.h"
 #include "common/checkpoint/checkpoint.h"
+#include "common/core/label.h"
 #include "common/nav/dataset.h"
 #include "common/nav/policy_eval.h"
 #include "common/nav/pretrain.h"
@@ -23,7 +25,9 @@ int Usage(const std::string& m) { return Fail(atena::Status::InvalidArgument(m))
 int main(int argc, char** argv) {
   CLI::App app{"Pre-train the ATENA navigation policy by imitation (teacher + student forcing)"};
   std::string world, connectivity, train_file, val_file, bbox, out = "policy.ckpt", task_name = "r2r";
-  std::vector<std::string> report_files;
+  std::vector<std::string> report_files, episode_files;
+  std::string features, input_name;
+  int features_cache_mb = 512;
   int epochs = 8, dim = 128, heads = 4, ffn = 256, layers = 1, visual_dim = 32, min_count = 2, holdout = 0;
   int val_episodes = 0;
   atena::PretrainOptions opt;
@@ -34,6 +38,18 @@ int main(int argc, char** argv) {
   app.add_option("--val", val_file,
                  "Real data: validation episode file (val_seen) that picks the best epoch");
   app.add_option("--bbox", bbox, "Real data: REVERIE BBox directory or BBoxes.json");
+  app.add_option("--episodes", episode_files,
+                 "Episode file(s) by name, FILE or SPLIT=FILE, repeatable (split: the file's name less "
+                 "R2R_/REVERIE_); train and val_seen are the ones used")
+      ->delimiter(',');
+  app.add_option("--features", features,
+                 "Per-view image features, .h5/.hdf5 or R2R .tsv (36 × D per viewpoint of every scan used)");
+  app.add_option("--features-cache-mb", features_cache_mb, "Memory for decoded image features, MiB")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20));
+  app.add_option("--input", input_name,
+                 "Candidate features: objects | image | image+objects (default: image with --features, "
+                 "else objects); recorded in the checkpoint");
   app.add_option("--holdout-scans", holdout,
                  "Hold out this many train scans as an unseen split (never trained on)")
       ->capture_default_str();
@@ -76,18 +92,41 @@ int main(int argc, char** argv) {
 
   auto task = atena::ParseTask(task_name);
   if (!task.ok()) return Usage("--task: " + task.message());
+  if (input_name.empty()) input_name = features.empty() ? "objects" : "image";
+  const auto input = atena::ParseCandidateInput(input_name);
+  if (!input) return Usage("--input '" + input_name + "': expected objects, image or image+objects");
+  if (atena::UsesImage(*input) && features.empty())
+    return Usage("--input " + input_name + " needs the image features: give --features FILE");
+  if (!atena::UsesImage(*input) && !features.empty())
+    return Usage("--features is given but --input is objects: use --input image or image+objects");
   atena::DatasetSpec spec;
   std::string val_split = "val_seen";
   if (!world.empty()) {
-    spec = atena::WorldSpec(world, *task, {"train", "val_seen", "val_unseen"});
+    if (!connectivity.empty()) return Usage("give --world DIR or --connectivity, not both");
+    // The world's own files, less those a named file replaces.
+    std::vector<std::string> own = {"train", "val_seen", "val_unseen"};
+    for (const auto& e : episode_files) {
+      const auto [label, file] = atena::SplitLabel(e);
+      const std::string name = label.empty() ? atena::SplitNameOfFile(file) : label;
+      own.erase(std::remove(own.begin(), own.end(), name), own.end());
+    }
+    spec = atena::WorldSpec(world, *task, own);
   } else {
-    if (connectivity.empty() || train_file.empty() || val_file.empty())
-      return Usage("give --world DIR, or --connectivity, --train and --val for real data");
+    if (connectivity.empty())
+      return Usage("give --world DIR, or --connectivity with --train/--val or --episodes");
     spec.task = *task;
     spec.connectivity_dir = connectivity;
-    spec.split_files = {{"train", train_file}, {"val_seen", val_file}};
+    if (!train_file.empty()) spec.split_files["train"] = train_file;
+    if (!val_file.empty()) spec.split_files["val_seen"] = val_file;
     spec.bbox = bbox;
   }
+  if (auto st = atena::AddEpisodeFiles(episode_files, &spec); !st.ok()) return Fail(st);
+  if (spec.split_files.count("train") == 0 || spec.split_files.count("val_seen") == 0)
+    return Usage(
+        "pre-training needs a train and a val_seen split: give --train and --val, or name them "
+        "with --episodes (e.g. R2R_train.json,R2R_val_seen.json)");
+  spec.features = features;
+  spec.features_cache_bytes = static_cast<size_t>(features_cache_mb) << 20;
   spec.holdout_scans = holdout;
   spec.holdout_seed = opt.seed;
   auto ds = atena::LoadDataset(spec);
@@ -96,7 +135,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> texts;
   for (const auto& e : train.episodes) texts.push_back(e.instruction);
   atena::Tokenizer tok = atena::Tokenizer::Build(texts, min_count);
-  atena::ObservationEncoder enc(ds->objects_or_null(), visual_dim);
+  atena::ObservationEncoder enc(ds->objects_or_null(), visual_dim, *input, ds->features_or_null());
 
   atena::model::PolicyConfig cfg;
   cfg.dim = dim;
@@ -127,8 +166,10 @@ int main(int argc, char** argv) {
   nlohmann::json log = nlohmann::json::array();
   for (int e = 0; e < epochs; ++e) {
     atena::ProgressBar bar("epoch " + std::to_string(e + 1) + "/" + std::to_string(epochs));
-    auto st = trainer.RunEpoch(e, [&](int done, int total) { bar.Update(done, total); });
+    auto epoch_stats = trainer.RunEpoch(e, [&](int done, int total) { bar.Update(done, total); });
     bar.Finish();
+    if (!epoch_stats.ok()) return Fail(epoch_stats.status());
+    const atena::EpochStats& st = *epoch_stats;
     nlohmann::json row = {{"epoch", e + 1},
                           {"loss", st.loss},
                           {"teacher_prob", st.teacher_prob},
@@ -146,6 +187,8 @@ int main(int argc, char** argv) {
         best_sr = r->mean.sr;
         atena::CheckpointMeta meta;
         meta.visual_dim = visual_dim;
+        meta.input = *input;
+        meta.image_dim = enc.image_dim();
         meta.task = task_name;
         meta.notes =
             "epoch " + std::to_string(e + 1) + ", " + val_split + " SR " + std::to_string(r->mean.sr);

@@ -142,6 +142,8 @@ int main(int argc, char** argv) {
   if (!d.world().empty()) {
     atena::DatasetSpec all = atena::WorldSpec(d.world(), task, {"train", "val_seen", "val_unseen"});
     all.holdout_scans = spec->holdout_scans;
+    all.features = spec->features;
+    all.features_cache_bytes = spec->features_cache_bytes;
     *spec = all;
   }
   if (spec->split_files.count("train") == 0)
@@ -157,10 +159,10 @@ int main(int argc, char** argv) {
   const auto t_load = std::chrono::steady_clock::now();
   auto ds = atena::LoadDataset(*spec);
   if (!ds.ok()) return Fail(ds.status());
-  atena::ObservationEncoder enc(ds->objects_or_null(), loaded->meta.visual_dim);
-  if (auto fit = atena::app::CheckEncoderFits(enc, *loaded); !fit.ok()) return Fail(fit);
+  auto enc = atena::app::MakeEncoder(*ds, *loaded, checkpoint);
+  if (!enc.ok()) return Fail(enc.status());
   const double load_s = Seconds(t_load);
-  atena::NavContext ctx{&enc, &loaded->tokenizer};
+  atena::NavContext ctx{enc->get(), &loaded->tokenizer};
   atena::HeadRolloutOptions ro;
   ro.threads = threads;
   ro.max_steps = cfg->agent().max_steps();

@@ -280,7 +280,7 @@ class HeadOnWorldTest : public ::testing::Test {
     po.batch_size = 8;
     const int epochs = 10;
     Pretrainer t(policy_, {enc_, tok_}, &ds_->graphs, ds_->split("train"), nullptr, po, epochs);
-    for (int e = 0; e < epochs; ++e) t.RunEpoch(e);
+    for (int e = 0; e < epochs; ++e) ASSERT_TRUE(t.RunEpoch(e).ok());
   }
   static void TearDownTestSuite() {
     delete policy_;
