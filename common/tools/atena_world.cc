@@ -48,7 +48,8 @@ int main(int argc, char** argv) {
       "Write a deterministic synthetic VLN world in the Matterport3D / R2R / REVERIE file formats:\n"
       "  DIR/connectivity/<scan>_connectivity.json, DIR/connectivity/scans.txt,\n"
       "  DIR/R2R_{train,val_seen,val_unseen}.json, DIR/REVERIE_{train,val_seen,val_unseen}.json,\n"
-      "  DIR/BBox/<scan>_<vp>.json, DIR/meta/ (manifest and ground truth, synthetic only)."};
+      "  DIR/BBox/<scan>_<vp>.json, DIR/features/views.h5 (per-view image features, 36 x D per\n"
+      "  viewpoint, HDF5 as VLN code writes them), DIR/meta/ (manifest and ground truth, synthetic only)."};
   app.footer(aw::ShiftKnobHelp());
   aw::WorldOptions o;
   std::string out;
@@ -72,7 +73,10 @@ int main(int argc, char** argv) {
   app.add_option("--shift-severity", o.shift.severity, "Shift severity of val_unseen, 0 (none) to 5")
       ->capture_default_str();
   app.add_option("--shifts", shifts,
-                 "Shift knobs: all, none, or a comma list of cooccurrence,synonyms,layout,detector")
+                 "Shift knobs: all, none, or a comma list of cooccurrence,synonyms,layout,detector,camera")
+      ->capture_default_str();
+  app.add_option("--feature-dim", o.feature_dim,
+                 "D of the per-view image features in features/views.h5 (0: no feature file)")
       ->capture_default_str();
   app.add_option("--threads", threads, "Worker threads (0 = all cores); output does not depend on it")
       ->capture_default_str();

@@ -8,7 +8,9 @@
 #include <fstream>
 
 #include "common/core/json_file.h"
+#include "common/data/view_features.h"
 #include "common/world/object_catalog.h"
+#include "common/world/view_feature_synth.h"
 #include "common/world/visibility.h"
 #include "common/world/world_stats.h"
 
@@ -21,11 +23,11 @@ namespace {
 bool IsDatasetEntry(const std::string& name) {
   auto starts = [&](const char* p) { return name.rfind(p, 0) == 0; };
   auto json = name.size() > 5 && name.compare(name.size() - 5, 5, ".json") == 0;
-  return name == "connectivity" || name == "BBox" || name == "meta" ||
+  return name == "connectivity" || name == "BBox" || name == "meta" || name == "features" ||
          (json && (starts("R2R_") || starts("REVERIE_")));
 }
 
-Status PrepareDir(const std::string& dir, bool overwrite, bool meta, bool dry_run) {
+Status PrepareDir(const std::string& dir, bool overwrite, bool meta, bool features, bool dry_run) {
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
     return Status::FailedPrecondition("output " + dir + " exists and is not a directory");
@@ -50,6 +52,7 @@ Status PrepareDir(const std::string& dir, bool overwrite, bool meta, bool dry_ru
   if (dry_run) return Status::Ok();
   std::vector<std::string> subdirs = {"connectivity", "BBox"};
   if (meta) subdirs.push_back("meta");
+  if (features) subdirs.push_back("features");
   for (const auto& sub : subdirs) {
     fs::create_directories(fs::path(dir) / sub, ec);
     if (ec) return Status::IoError("cannot create " + (fs::path(dir) / sub).string() + ": " + ec.message());
@@ -60,7 +63,7 @@ Status PrepareDir(const std::string& dir, bool overwrite, bool meta, bool dry_ru
 }  // namespace
 
 Status CheckOutputDir(const std::string& dir, bool overwrite) {
-  return PrepareDir(dir, overwrite, /*meta=*/false, /*dry_run=*/true);
+  return PrepareDir(dir, overwrite, /*meta=*/false, /*features=*/false, /*dry_run=*/true);
 }
 
 nlohmann::json ConnectivityJson(const House& h) {
@@ -129,7 +132,9 @@ nlohmann::json ManifestJson(const World& w) {
                           {"mislabel_rate", s.mislabel_rate},
                           {"view_drop_rate", s.view_drop_rate},
                           {"box_jitter_px", s.box_jitter_px},
-                          {"false_positives_per_vp", s.false_positives_per_vp}};
+                          {"false_positives_per_vp", s.false_positives_per_vp},
+                          {"feature_noise_sd", s.feature_noise_sd},
+                          {"appearance_shift_sd", s.appearance_shift_sd}};
   };
   nlohmann::json scans = {{"train", nlohmann::json::array()}, {"val_unseen", nlohmann::json::array()}};
   for (const GeneratedHouse& g : w.houses) scans[g.unseen ? "val_unseen" : "train"].push_back(g.house.scan);
@@ -141,6 +146,7 @@ nlohmann::json ManifestJson(const World& w) {
           {"r2r_paths_per_house", counts(o.r2r)},
           {"reverie_paths_per_house", counts(o.reverie)},
           {"shift", {{"severity", o.shift.severity}, {"knobs", ShiftKnobNames(o.shift)}}},
+          {"feature_dim", o.feature_dim},
           {"strengths",
            {{"train", strengths(StrengthsFor(o.shift, false))},
             {"val_unseen", strengths(StrengthsFor(o.shift, true))}}},
@@ -149,8 +155,18 @@ nlohmann::json ManifestJson(const World& w) {
 }
 
 Status WriteWorld(const World& w, const std::string& dir, bool overwrite) {
-  ATENA_RETURN_IF_ERROR(PrepareDir(dir, overwrite, w.options.write_meta, /*dry_run=*/false));
+  ATENA_RETURN_IF_ERROR(
+      PrepareDir(dir, overwrite, w.options.write_meta, w.options.feature_dim > 0, /*dry_run=*/false));
   const fs::path root(dir);
+  std::unique_ptr<Hdf5FeatureWriter> features;
+  std::unique_ptr<ViewFeatureSynth> synth;
+  if (w.options.feature_dim > 0) {
+    auto created =
+        Hdf5FeatureWriter::Create((root / "features" / "views.h5").string(), w.options.feature_dim);
+    if (!created.ok()) return created.status();
+    features = std::move(created).value();
+    synth = std::make_unique<ViewFeatureSynth>(w.options, w.options.feature_dim);
+  }
   std::vector<std::string> scans;
   for (const GeneratedHouse& g : w.houses) {
     const House& h = g.house;
@@ -166,7 +182,10 @@ Status WriteWorld(const World& w, const std::string& dir, bool overwrite) {
     if (w.options.write_meta)
       ATENA_RETURN_IF_ERROR(
           WriteJsonFile((root / "meta" / (h.scan + ".json")).string(), HouseMetaJson(g), 1));
+    if (features)
+      for (const ViewFeatureRecord& r : synth->ForHouse(g)) ATENA_RETURN_IF_ERROR(features->Add(r));
   }
+  if (features) ATENA_RETURN_IF_ERROR(features->Finish());
   std::sort(scans.begin(), scans.end());
   std::string list;
   for (const auto& s : scans) list += s + "\n";

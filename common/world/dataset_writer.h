@@ -1,6 +1,7 @@
 // Writes a generated world in the real dataset formats (GUIDE §4):
 //   DIR/connectivity/<scan>_connectivity.json, DIR/connectivity/scans.txt,
-//   DIR/R2R_<split>.json, DIR/REVERIE_<split>.json, DIR/BBox/<scan>_<vp>.json
+//   DIR/R2R_<split>.json, DIR/REVERIE_<split>.json, DIR/BBox/<scan>_<vp>.json,
+//   DIR/features/views.h5 (per-view image features, unless feature_dim is 0)
 // plus, unless disabled, DIR/meta/ (manifest.json with the options, knob strengths and counts;
 // <scan>.json with the ground truth — rooms, viewpoint rooms, objects — which real data lacks).
 #pragma once

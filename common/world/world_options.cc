@@ -27,6 +27,10 @@ ShiftStrengths StrengthsFor(const ShiftOptions& shift, bool unseen) {
     s.box_jitter_px = 3.0 * k;
     s.false_positives_per_vp = 0.08 * k;
   }
+  if (shift.camera) {
+    s.feature_noise_sd = 0.2 + 0.15 * k;
+    s.appearance_shift_sd = 0.1 * k;
+  }
   return s;
 }
 
@@ -53,14 +57,15 @@ Status Validate(const WorldOptions& o) {
   ATENA_RETURN_IF_ERROR(CheckRange("--reverie-train", o.reverie.train, 1, 2000));
   ATENA_RETURN_IF_ERROR(CheckRange("--reverie-val-seen", o.reverie.val_seen, 1, 2000));
   ATENA_RETURN_IF_ERROR(CheckRange("--reverie-val-unseen", o.reverie.val_unseen, 1, 2000));
+  ATENA_RETURN_IF_ERROR(CheckRange("--feature-dim", o.feature_dim, 0, 4096));
   return Status::Ok();
 }
 
 Status ParseShiftKnobs(const std::string& list, ShiftOptions* shift) {
   ShiftOptions s = *shift;
-  s.cooccurrence = s.synonyms = s.layout = s.detector = false;
+  s.cooccurrence = s.synonyms = s.layout = s.detector = s.camera = false;
   if (list == "all") {
-    s.cooccurrence = s.synonyms = s.layout = s.detector = true;
+    s.cooccurrence = s.synonyms = s.layout = s.detector = s.camera = true;
   } else if (list != "none") {
     std::stringstream ss(list);
     std::string item;
@@ -73,10 +78,12 @@ Status ParseShiftKnobs(const std::string& list, ShiftOptions* shift) {
         s.layout = true;
       } else if (item == "detector") {
         s.detector = true;
+      } else if (item == "camera") {
+        s.camera = true;
       } else {
         return Status::InvalidArgument(
             "--shifts: unknown knob '" + item +
-            "' (expected all, none or a comma list of cooccurrence,synonyms,layout,detector)");
+            "' (expected all, none or a comma list of cooccurrence,synonyms,layout,detector,camera)");
       }
     }
   }
@@ -95,6 +102,7 @@ std::string ShiftKnobNames(const ShiftOptions& s) {
   add(s.synonyms, "synonyms");
   add(s.layout, "layout");
   add(s.detector, "detector");
+  add(s.camera, "camera");
   return out.empty() ? "none" : out;
 }
 
@@ -109,6 +117,8 @@ std::string ShiftKnobHelp() {
   detector      noisy BBox files: per viewpoint and object missed with p = 0.06*s, mislabelled with
                 p = 0.05*s, views dropped with p = 0.05*s, box jitter sd 3*s px, 0.08*s
                 hallucinated objects per viewpoint
+  camera        image features (features/views.h5) of val_unseen houses: sensor noise sd
+                0.2 + 0.15*s (train 0.2) and a per-house appearance offset, sd 0.1*s per dimension
 )";
 }
 

@@ -17,6 +17,10 @@
 //      each listed view dropped with p = 0.05·s (one is always kept), box corners jittered by
 //      N(0, (3·s px)²); plus on average 0.08·s hallucinated objects per viewpoint.
 //
+//  (e) camera — per-view image features (features/views.h5) as another building's camera sees
+//      it: sensor noise N(0, (0.2 + 0.15·s)²) on every value (train houses: 0.2²) and a per-house
+//      appearance offset N(0, (0.1·s)²) per dimension (train houses: none).
+//
 // REVERIE goals are computed from the (noisy) annotations, so a goal viewpoint always lists its
 // target in its BBox file.
 #pragma once
@@ -34,6 +38,7 @@ struct ShiftOptions {
   bool synonyms = true;
   bool layout = true;
   bool detector = true;
+  bool camera = true;
 };
 
 // The numbers each knob turns into (all zero / train values for train houses).
@@ -50,6 +55,8 @@ struct ShiftStrengths {
   double view_drop_rate = 0.0;
   double box_jitter_px = 0.0;
   double false_positives_per_vp = 0.0;
+  double feature_noise_sd = 0.2;     // image features: per-value sensor noise
+  double appearance_shift_sd = 0.0;  // image features: per-house, per-dimension offset
 };
 
 // Train strengths when `unseen` is false; else those of `shift`.
@@ -68,12 +75,15 @@ struct WorldOptions {
   EpisodeCounts r2r{60, 6, 40};      // R2R paths (3 instructions each)
   EpisodeCounts reverie{40, 6, 30};  // REVERIE paths (3 instructions each)
   ShiftOptions shift;
+  // D of the per-view image features written to features/views.h5 (0: none). 64 keeps the
+  // embedded world small; real files have 512–2048.
+  int feature_dim = 64;
   bool write_meta = true;  // meta/: manifest + per-house ground truth (not a real-data format)
 };
 
 // Checks ranges; the message names the option as the command line spells it.
 Status Validate(const WorldOptions& o);
-// Parses "all", "none" or a comma list of cooccurrence,synonyms,layout,detector.
+// Parses "all", "none" or a comma list of cooccurrence,synonyms,layout,detector,camera.
 Status ParseShiftKnobs(const std::string& list, ShiftOptions* shift);
 std::string ShiftKnobNames(const ShiftOptions& shift);
 // The knob documentation printed by `atena-world --help`.

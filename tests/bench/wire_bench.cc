@@ -2,9 +2,13 @@
 // Weights message (D = 128 policy, group "all"), and the CPU time to convert + serialize on the
 // sending side and deserialize + validate + convert on the receiving side, plus the checksum.
 // Untrained weights on a generated world: sizes and costs do not depend on the values.
+// Argument 0: object-bag candidates (visual_dim 128); 1: image features of D = 768 (ViT-B/16's
+// width, the world's synthetic features written at that D), the largest input real users have
+// short of R2R's 2048.
 #include <benchmark/benchmark.h>
 #include <fastdds/rtps/common/SerializedPayload.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "common/adapt/adapter.h"
@@ -26,18 +30,24 @@ struct Env {
   std::unique_ptr<model::Policy<float>> policy;
   std::vector<TrajectoryMsg> msgs;
   WeightsMsg weights;
-  Env() {
-    dir = (std::filesystem::temp_directory_path() / "atena_wire_bench").string();
+  explicit Env(bool image) {
+    dir = (std::filesystem::temp_directory_path() / (image ? "atena_wire_bench_image" : "atena_wire_bench"))
+              .string();
     world::WorldOptions o;
     o.train_houses = 4;
     o.unseen_houses = 2;
     o.write_meta = false;
+    o.feature_dim = image ? 768 : 0;
     auto w = world::GenerateWorld(o);
     if (!w.ok() || !world::WriteWorld(*w, dir, true).ok()) std::abort();
-    auto d = LoadDataset(WorldSpec(dir, Task::kR2R, {"val_unseen"}));
+    DatasetSpec spec = WorldSpec(dir, Task::kR2R, {"val_unseen"});
+    if (image) spec.features = dir + "/features/views.h5";
+    auto d = LoadDataset(spec);
     if (!d.ok()) std::abort();
     ds = std::move(d).value();
-    enc = std::make_unique<ObservationEncoder>(ds.objects_or_null(), 128);
+    enc = image ? std::make_unique<ObservationEncoder>(nullptr, 128, CandidateInput::kImage,
+                                                       ds.features_or_null())
+                : std::make_unique<ObservationEncoder>(ds.objects_or_null(), 128);
     std::vector<std::string> texts;
     for (const auto& e : ds.split("val_unseen")->episodes) texts.push_back(e.instruction);
     tok = Tokenizer::Build(texts, 1);
@@ -73,28 +83,32 @@ struct Env {
   ~Env() { std::filesystem::remove_all(dir); }
 };
 
-Env& TheEnv() {
-  static Env* env = new Env();  // shared by every case; never destroyed mid-run
-  return *env;
+Env& TheEnv(bool image = false) {
+  static Env* env[2] = {nullptr, nullptr};  // shared by every case; never destroyed mid-run
+  if (env[image] == nullptr) env[image] = new Env(image);
+  return *env[image];
 }
 
 void BM_TrajectorySend(benchmark::State& state) {
-  Env& env = TheEnv();
+  Env& env = TheEnv(state.range(0) == 1);
   wire::Trajectory w;
   wire::TrajectoryPubSubType type;
   eprosima::fastrtps::rtps::SerializedPayload_t payload(8 << 20);
   size_t i = 0;
-  double bytes = 0;
+  double bytes = 0, most = 0;
   for (auto _ : state) {
     dds::ToWire(env.msgs[i++ % env.msgs.size()], &w);
     type.serialize(&w, &payload);
     bytes += payload.length;
+    most = std::max(most, static_cast<double>(payload.length));
   }
   state.counters["bytes/msg"] = bytes / static_cast<double>(state.iterations());
+  state.counters["max bytes/msg"] = most;
+  state.counters["candidate_dim"] = env.enc->feature_dim();
 }
 
 void BM_TrajectoryReceive(benchmark::State& state) {
-  Env& env = TheEnv();
+  Env& env = TheEnv(state.range(0) == 1);
   std::vector<eprosima::fastrtps::rtps::SerializedPayload_t> payloads(16);
   wire::TrajectoryPubSubType type;
   wire::Trajectory w;
@@ -167,8 +181,8 @@ void BM_WeightsChecksum(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(WeightsChecksum(env.weights.weights));
 }
 
-BENCHMARK(BM_TrajectorySend)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_TrajectoryReceive)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TrajectorySend)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TrajectoryReceive)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WeightsSend)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WeightsReceive)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WeightsChecksum)->Unit(benchmark::kMicrosecond);
