@@ -9,14 +9,17 @@
 # the data paths come from $ATENA_DATA_DIR, by flag.
 # Secured by default (DDS-Security: authenticated, access-controlled, encrypted; the PKI is
 # $ATENA_DATA_DIR/pki, made by deploy/security/make-pki.sh when missing); --no-security runs
-# the same processes unsecured.
+# the same processes unsecured. --image runs the policy on the world's per-view image features
+# (features/views.h5, the HDF5 layout real VLN features come in) instead of its object boxes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 security=1
+image=0
 for arg in "$@"; do
   case "$arg" in
     --no-security) security=0 ;;
-    *) echo "quickstart.sh: unknown argument '$arg' (only --no-security)" >&2; exit 2 ;;
+    --image) image=1 ;;
+    *) echo "quickstart.sh: unknown argument '$arg' (only --no-security, --image)" >&2; exit 2 ;;
   esac
 done
 ./deploy/install-deps.sh
@@ -25,6 +28,11 @@ bin=build/bin
 data="${ATENA_DATA_DIR:-data}"
 world="$data/world"
 ckpt="$data/r2r.ckpt"
+feat=()
+if [ "$image" = 1 ]; then
+  ckpt="$data/r2r-image.ckpt"
+  feat=(--features "$world/features/views.h5")
+fi
 mkdir -p "$data"
 export ATENA_DATA_DIR="$data"
 export ATENA_STATE_DIR="${ATENA_STATE_DIR:-$data/state}"  # default summaries, journals, learner state
@@ -40,6 +48,11 @@ if [ ! -f "$world/connectivity/scans.txt" ]; then
   echo "== generating the embedded world in $world"
   "$bin/atena-world" --out "$world" --seed 1
 fi
+if [ "$image" = 1 ] && [ ! -f "$world/features/views.h5" ]; then
+  echo "quickstart.sh: $world has no features/views.h5 (it was made before atena-world wrote image" \
+    "features): remove $world, or run $bin/atena-world --out $world --seed 1 --overwrite" >&2
+  exit 1
+fi
 eval_preds() {
   "$bin/atena-eval" --connectivity "$world/connectivity" --episodes "$world/R2R_val_unseen.json" --predictions "$1" --line
 }
@@ -51,8 +64,9 @@ for agent in reference random heuristic; do
   printf '%-10s %s\n' "$agent" "$(eval_preds "$preds")"
 done
 if [ ! -f "$ckpt" ]; then
-  echo "== pre-training the base policy (about 1-3 minutes on 2 cores)"
-  "$bin/atena-pretrain" --world "$world" --task r2r --epochs 8 --out "$ckpt" > "$data/pretrain_r2r.json"
+  echo "== pre-training the base policy$([ "$image" = 1 ] && echo " on image features") (about 1-3 minutes on 2 cores)"
+  "$bin/atena-pretrain" --world "$world" --task r2r --epochs 8 "${feat[@]}" --out "$ckpt" \
+    > "$data/pretrain_r2r$([ "$image" = 1 ] && echo _image).json"
 fi
 
 # One streamed run over DDS: learner (METHOD) + scripted oracle + a sync agent, with the seed,
@@ -64,7 +78,7 @@ run_service() {
     --summary "$data/quickstart_learner_$method.json"
   svc_start "oracle_$method" "$bin/atena-oracle" --config "$cfg" "${sec[@]}" --world "$world" \
     --summary "$data/quickstart_oracle_$method.json"
-  "$bin/atena-agent" --config "$cfg" "${sec[@]}" --checkpoint "$ckpt" --world "$world" --fresh \
+  "$bin/atena-agent" --config "$cfg" "${sec[@]}" --checkpoint "$ckpt" --world "$world" "${feat[@]}" --fresh \
     --predictions "$data/quickstart_preds_$method.json" --summary "$data/quickstart_agent_$method.json" \
     2>"$ATENA_LOG_DIR/agent_$method.log"
   svc_stop "learner_$method"

@@ -41,8 +41,9 @@ using Clock = std::chrono::steady_clock;
 
 constexpr int kDomain = 190;
 constexpr double kDropRate = 0.20;
-constexpr size_t kWeightsFloats = 458000;  // ~1.83 MB: the whole R2R policy (learner summary)
-constexpr size_t kTrajectoryFloats = 15000;  // ~60 KB
+constexpr size_t kWeightsFloats = 458000;         // ~1.83 MB: the whole R2R policy (learner summary)
+constexpr size_t kTrajectoryFloats = 15000;       // ~60 KB
+constexpr size_t kImageTrajectoryFloats = 57500;  // ~230 KB
 
 const std::string& ProfilesFile() {
   static const std::string f = std::string(ATENA_SOURCE_DIR) + "/deploy/dds/profiles.xml";
@@ -58,8 +59,8 @@ bool LoadProfiles() {
 // The multi-host profile's UDP descriptor (its datagram limit and socket buffers).
 std::shared_ptr<frtps::UDPv4TransportDescriptor> MultihostUdp() {
   fdds::DomainParticipantQos qos;
-  if (fdds::DomainParticipantFactory::get_instance()->get_participant_qos_from_profile("atena_multihost", qos) !=
-      ReturnCode_t::RETCODE_OK)
+  if (fdds::DomainParticipantFactory::get_instance()->get_participant_qos_from_profile(
+          "atena_multihost", qos) != ReturnCode_t::RETCODE_OK)
     return nullptr;
   for (const auto& t : qos.transport().user_transports)
     if (auto udp = std::dynamic_pointer_cast<frtps::UDPv4TransportDescriptor>(t)) return udp;
@@ -151,7 +152,9 @@ bool WaitMatched(fdds::DataWriter* w, fdds::DataReader* r, double seconds) {
   return false;
 }
 
-float Pattern(uint64_t tag, size_t i) { return static_cast<float>((tag * 2654435761u + i * 40503u) % 1000003u); }
+float Pattern(uint64_t tag, size_t i) {
+  return static_cast<float>((tag * 2654435761u + i * 40503u) % 1000003u);
+}
 
 double SecondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
@@ -167,6 +170,7 @@ class DdsLossTest : public ::testing::Test {
     b_ = std::make_unique<LossyParticipant>("lossy_b", dropper_);
     ASSERT_TRUE(a_->ok() && b_->ok()) << "could not create the lossy participants";
   }
+  void StreamTrajectories(size_t floats, double bound_s, const std::string& topic);
   std::shared_ptr<Dropper> dropper_ = std::make_shared<Dropper>();
   std::unique_ptr<LossyParticipant> a_, b_;
 };
@@ -218,16 +222,18 @@ TEST_F(DdsLossTest, WeightsSizedSamplesArriveIntactThroughTwentyPercentLoss) {
     ASSERT_TRUE(got) << "weights version " << v << " did not arrive within 10 s";
   }
   const double s = SecondsSince(t0);
-  EXPECT_GT(dropper_->dropped.load() - dropped_before, 200) << "the loss was not applied: the test proves nothing";
+  EXPECT_GT(dropper_->dropped.load() - dropped_before, 200)
+      << "the loss was not applied: the test proves nothing";
   std::printf("[ weights ] %lu x %.2f MB in %.2f s; datagrams sent %ld, dropped %ld\n",
               static_cast<unsigned long>(kVersions), kWeightsFloats * 4 / 1e6, s, dropper_->sent.load(),
               dropper_->dropped.load());
   EXPECT_LT(s, 20.0);
 }
 
-TEST_F(DdsLossTest, TrajectoryStreamArrivesWholeAndInOrderThroughTwentyPercentLoss) {
-  fdds::Topic* ta = a_->Topic<wire::TrajectoryPubSubType>("atena/trajectory");
-  fdds::Topic* tb = b_->Topic<wire::TrajectoryPubSubType>("atena/trajectory");
+// `floats` values per trajectory; each stream must arrive within `bound_s`.
+void DdsLossTest::StreamTrajectories(size_t floats, double bound_s, const std::string& topic) {
+  fdds::Topic* ta = a_->Topic<wire::TrajectoryPubSubType>(topic);
+  fdds::Topic* tb = b_->Topic<wire::TrajectoryPubSubType>(topic);
   ASSERT_TRUE(ta != nullptr && tb != nullptr);
   fdds::DataWriter* w = a_->Writer(ta, "atena_trajectory_writer");
   fdds::DataReader* r = b_->Reader(tb, "atena_trajectory_reader");
@@ -235,17 +241,16 @@ TEST_F(DdsLossTest, TrajectoryStreamArrivesWholeAndInOrderThroughTwentyPercentLo
   ASSERT_TRUE(WaitMatched(w, r, 15)) << "no match within 15 s at 20 % loss";
 
   constexpr uint64_t kCount = 60;
-  // Measured: ~0.4 s with the profile's heartbeats, ~18 s with Fast DDS's default 3 s ones.
-  constexpr double kBoundS = 10;
+  const double kBoundS = bound_s;
   const long dropped_before = dropper_->dropped.load();
   const auto t0 = Clock::now();
   std::thread writer([&] {  // an async agent: writes as fast as the history lets it
     wire::Trajectory t;
     t.agent_id("agent-1");
-    t.objects().resize(kTrajectoryFloats);
+    t.objects().resize(floats);
     for (uint64_t k = 0; k < kCount; ++k) {
       t.episode_uid(k);
-      for (size_t i = 0; i < kTrajectoryFloats; ++i) t.objects()[i] = Pattern(k + 1000, i);
+      for (size_t i = 0; i < floats; ++i) t.objects()[i] = Pattern(k + 1000, i);
       while (w->write(&t, fdds::HANDLE_NIL) != ReturnCode_t::RETCODE_OK && SecondsSince(t0) < kBoundS) {
       }
     }
@@ -261,18 +266,31 @@ TEST_F(DdsLossTest, TrajectoryStreamArrivesWholeAndInOrderThroughTwentyPercentLo
     }
     if (!info.valid_data) continue;
     ASSERT_EQ(in.episode_uid(), next) << "a trajectory was lost or reordered";
-    ASSERT_EQ(in.objects().size(), kTrajectoryFloats);
-    for (size_t i = 0; i < kTrajectoryFloats; ++i) bad += in.objects()[i] != Pattern(next + 1000, i);
+    ASSERT_EQ(in.objects().size(), floats);
+    for (size_t i = 0; i < floats; ++i) bad += in.objects()[i] != Pattern(next + 1000, i);
     ++next;
   }
   writer.join();
   const double s = SecondsSince(t0);
-  EXPECT_EQ(next, kCount) << "only " << next << " of " << kCount << " trajectories arrived within " << kBoundS << " s";
+  EXPECT_EQ(next, kCount) << "only " << next << " of " << kCount << " trajectories arrived within " << kBoundS
+                          << " s";
   EXPECT_EQ(bad, 0u) << "trajectory values changed on the way";
-  EXPECT_GT(dropper_->dropped.load() - dropped_before, 100) << "the loss was not applied: the test proves nothing";
+  EXPECT_GT(dropper_->dropped.load() - dropped_before, 100)
+      << "the loss was not applied: the test proves nothing";
   std::printf("[ trajectories ] %lu x %.0f KB in %.2f s; datagrams sent %ld, dropped %ld\n",
-              static_cast<unsigned long>(kCount), kTrajectoryFloats * 4 / 1e3, s, dropper_->sent.load(),
+              static_cast<unsigned long>(kCount), floats * 4 / 1e3, s, dropper_->sent.load(),
               dropper_->dropped.load());
+}
+
+TEST_F(DdsLossTest, TrajectoryStreamArrivesWholeAndInOrderThroughTwentyPercentLoss) {
+  // Measured: ~0.4 s with the profile's heartbeats, ~18 s with Fast DDS's default 3 s ones.
+  StreamTrajectories(kTrajectoryFloats, 10, "atena/trajectory");
+}
+
+// The largest trajectory of an image-feature agent at D = 768 (ViT-B/16): 223 KB measured by
+// atena-wire-bench (BM_TrajectorySend/1, max bytes/msg), 82 KB on average.
+TEST_F(DdsLossTest, ImageFeatureTrajectoriesArriveWholeAndInOrderThroughTwentyPercentLoss) {
+  StreamTrajectories(kImageTrajectoryFloats, 20, "atena/trajectory");
 }
 
 // Every reliable writer profile repairs within a tenth of a second: at Fast DDS's default 3 s
@@ -281,10 +299,12 @@ TEST(DdsProfiles, EveryWriterHasAFastHeartbeat) {
   ASSERT_TRUE(LoadProfiles());
   LossyParticipant p("profiles", std::make_shared<Dropper>());
   ASSERT_TRUE(p.ok());
-  for (const char* topic : {"weights", "label_request", "status", "ack", "label", "label_ack", "trajectory"}) {
+  for (const char* topic :
+       {"weights", "label_request", "status", "ack", "label", "label_ack", "trajectory"}) {
     const std::string profile = std::string("atena_") + topic + "_writer";
     fdds::DataWriterQos wq;
-    ASSERT_EQ(p.publisher()->get_datawriter_qos_from_profile(profile, wq), ReturnCode_t::RETCODE_OK) << profile;
+    ASSERT_EQ(p.publisher()->get_datawriter_qos_from_profile(profile, wq), ReturnCode_t::RETCODE_OK)
+        << profile;
     EXPECT_EQ(wq.reliability().kind, fdds::RELIABLE_RELIABILITY_QOS) << profile;
     const auto& hb = wq.reliable_writer_qos().times.heartbeatPeriod;
     EXPECT_LE(hb.seconds * 1e3 + hb.nanosec / 1e6, 100.0) << profile << " heartbeat";
