@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -139,6 +140,14 @@ Result<std::unique_ptr<ViewFeatures>> ViewFeatures::Open(const std::string& path
   if (EndsWith(path, ".tsv")) return TsvViewFeatures::Open(path);
   if (EndsWith(path, ".hdf5") || EndsWith(path, ".h5")) return OpenHdf5ViewFeatures(path);
   return Status::InvalidArgument(path + ": unknown feature file type (expected .tsv, .hdf5 or .h5)");
+}
+
+std::vector<std::string> ViewFeatures::Keys() const {
+  std::vector<std::string> keys;
+  keys.reserve(index_.size());
+  for (const auto& [key, where] : index_) keys.push_back(key);
+  std::sort(keys.begin(), keys.end());
+  return keys;
 }
 
 Status ViewFeatures::CheckFinite(const std::string& key, const std::vector<float>& values) const {

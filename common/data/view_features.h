@@ -33,6 +33,8 @@ class ViewFeatures {
   int dim() const { return dim_; }
   const std::string& path() const { return path_; }
   size_t size() const { return index_.size(); }
+  // Every "<scan>_<viewpoint>" key in the file, sorted.
+  std::vector<std::string> Keys() const;
   bool Has(const std::string& scan, const std::string& viewpoint) const {
     return index_.count(Key(scan, viewpoint)) > 0;
   }

@@ -22,6 +22,7 @@
 #include "common/config/config_file.h"
 #include "common/core/hash.h"
 #include "common/core/record_log.h"
+#include "common/data/view_features.h"
 #include "common/dds/convert.h"
 #include "common/dds/weights_parts.h"
 #include "common/service/records.h"
@@ -395,6 +396,22 @@ nlohmann::json TrimConnectivity(const nlohmann::json& j, size_t n) {
   return out;
 }
 
+// Feature files as the project writes them: R2R TSV and HDF5, two viewpoints of 36 × 4.
+void FeaturesSeeds(const fs::path& scratch) {
+  std::vector<ViewFeatureRecord> recs;
+  for (int i = 0; i < 2; ++i) {
+    ViewFeatureRecord r{"scan", "vp" + std::to_string(i), std::vector<float>(ViewFeatures::kViews * 4)};
+    for (size_t k = 0; k < r.values.size(); ++k)
+      r.values[k] = 0.5f * static_cast<float>(k) - static_cast<float>(i);
+    recs.push_back(std::move(r));
+  }
+  const fs::path tsv = scratch / "f.tsv", h5 = scratch / "f.h5";
+  Check(WriteViewFeaturesTsv(tsv.string(), recs, 4), "features tsv");
+  Check(WriteViewFeaturesHdf5(h5.string(), recs, 4), "features h5");
+  Seed("features", "tsv", std::string(1, '\0') + Slurp(tsv));
+  Seed("features", "h5", std::string(1, '\1') + Slurp(h5));
+}
+
 void JsonSeeds(const fs::path& scratch) {
   world::WorldOptions o;
   o.train_houses = 1;
@@ -473,6 +490,7 @@ int main(int argc, char** argv) {
   ConsoleJournalSeeds(scratch);
   CheckpointSeeds(model);
   JsonSeeds(scratch);
+  FeaturesSeeds(scratch);
   ConfigSeeds(argv[2]);
   fs::remove_all(scratch);
   if (failures > 0) return 1;

@@ -1,6 +1,7 @@
 // The image-feature path end to end with the real binaries, on a small generated world and its
 // synthetic features (features/views.h5), in both file formats:
-//   - atena-pretrain --features trains an image checkpoint, and records its input;
+//   - atena-pretrain --features trains an image checkpoint, and records its input; from the TSV
+//     it writes the same checkpoint, byte for byte;
 //   - a sync run of atena-learner, atena-oracle and atena-agent --features reproduces atena-bench's
 //     in-process run to the last digit, from the HDF5 file and from the same values as R2R TSV;
 //   - the agent killed (-9) mid-run and restarted with --resume ends where the uninterrupted run
@@ -186,6 +187,20 @@ TEST_F(ImageProcessTest, PretrainingRecordsTheImageInput) {
   EXPECT_EQ(loaded->meta.input, CandidateInput::kImage);
   EXPECT_EQ(loaded->meta.image_dim, world::WorldOptions{}.feature_dim);
   EXPECT_EQ(loaded->policy->config().candidate_dim, loaded->meta.image_dim + 7);
+}
+
+// Pre-training is deterministic for a seed and thread count, and the two files hold the same
+// values: the TSV-trained checkpoint is the HDF5-trained one, byte for byte.
+TEST_F(ImageProcessTest, PretrainingFromTheTsvGivesTheSameCheckpoint) {
+  Process pre;
+  ASSERT_TRUE(pre.Start("atena-pretrain",
+                        {"--world", World(), "--features", Tsv(), "--epochs", "1", "--dim", "32", "--heads",
+                         "2", "--ffn", "64", "--threads", "2", "--out", File("image_tsv.ckpt")},
+                        File("pretrain_tsv.log")));
+  ASSERT_EQ(pre.Wait(300), 0) << pre.Output();
+  const std::string a = ReadAll(Ckpt()), b = ReadAll(File("image_tsv.ckpt"));
+  EXPECT_FALSE(a.empty());
+  EXPECT_TRUE(a == b) << "the checkpoints differ (" << a.size() << " and " << b.size() << " bytes)";
 }
 
 TEST_F(ImageProcessTest, DistributedRunMatchesTheBenchInBothFormatsAndSurvivesAKilledAgent) {
