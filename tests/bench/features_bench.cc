@@ -5,8 +5,12 @@
 // ATENA_FEATURES_BENCH_VIEWPOINTS and ATENA_FEATURES_BENCH_DIM change it. Argument 0 is the TSV,
 // 1 the HDF5. The counters give the file's size, the index's resident memory (VmRSS after opening
 // minus before) and MB/s; BM_CacheHit is what the encoder pays per step once a viewpoint is held.
+// ATENA_FEATURES_BENCH_KEEP=1 keeps the files in $TMPDIR and reuses them when present, so that a
+// second run (e.g. --benchmark_filter=BM_Open/1 after dropping the page cache) measures opening
+// in a process that never wrote them.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -43,6 +47,11 @@ struct File {
     path = (std::filesystem::temp_directory_path() /
             (hdf5 ? "atena_features_bench.h5" : "atena_features_bench.tsv"))
                .string();
+    keep = std::getenv("ATENA_FEATURES_BENCH_KEEP") != nullptr;
+    if (keep && std::filesystem::exists(path)) {
+      mb = static_cast<double>(std::filesystem::file_size(path)) / 1e6;
+      return;
+    }
     std::unique_ptr<Hdf5FeatureWriter> writer;
     if (hdf5) {
       auto w = Hdf5FeatureWriter::Create(path, dim);
@@ -77,7 +86,10 @@ struct File {
     if (writer && !writer->Finish().ok()) std::abort();
     mb = static_cast<double>(std::filesystem::file_size(path)) / 1e6;
   }
-  ~File() { std::filesystem::remove(path); }
+  ~File() {
+    if (!keep) std::filesystem::remove(path);
+  }
+  bool keep = false;
 };
 
 // One file at a time on disk: asking for the other format removes the first.
@@ -100,7 +112,7 @@ void BM_Open(benchmark::State& state) {
       state.SkipWithError(v.message().c_str());
       return;
     }
-    rss = RssMiB() - before;
+    rss = std::max(rss, RssMiB() - before);  // the first open: later ones reuse freed pages
     benchmark::DoNotOptimize((*v)->size());
   }
   state.counters["viewpoints"] = static_cast<double>(f.viewpoints);
