@@ -22,7 +22,10 @@
 # NETEM_NFQ_SRC=deploy/netdiag/nfq-netem-rtpslog.c the emulators also log every packet's RTPS
 # submessages (pkt_* in the run directory; deploy/netdiag/rtps_breakdown.py reads them).
 # Usage: sudo deploy/loss-test.sh [--episodes N] [--timeout S] [--profiles XML] [--out DIR]
+#                                 [--checkpoint CKPT] [--features FILE]
 #                                 [LOSS:DELAY ...]      (default: 0:0 0:50 20:50 2:0)
+# --checkpoint (default $ATENA_DATA_DIR/r2r.ckpt) and --features (the agent's, for a checkpoint
+# trained on image features) measure the larger trajectories of an image-feature agent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repo="$PWD"
@@ -32,6 +35,8 @@ stop_grace_s=15
 episodes=100
 timeout_s=1200
 profiles="$repo/deploy/dds/profiles.xml"
+ckpt=""
+features=()
 out=""
 settings=()
 while [ $# -gt 0 ]; do
@@ -39,8 +44,10 @@ while [ $# -gt 0 ]; do
     --episodes) episodes="$2"; shift 2 ;;
     --timeout) timeout_s="$2"; shift 2 ;;
     --profiles) profiles="$(realpath "$2")"; shift 2 ;;
+    --checkpoint) ckpt="$(realpath "$2")"; shift 2 ;;
+    --features) [ -f "$2" ] || die "--features $2: no such file"; features=(--features "$(realpath "$2")"); shift 2 ;;
     --out) out="$2"; shift 2 ;;
-    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,28p' "$0"; exit 0 ;;
     [0-9]*:[0-9]*) settings+=("$1"); shift ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
@@ -51,7 +58,8 @@ done
 command -v iptables >/dev/null || die "apt-get install iptables"
 data="$(realpath "${ATENA_DATA_DIR:-data}")"
 bin="$repo/build/bin"
-for f in "$bin/atena-learner" "$bin/atena-oracle" "$bin/atena-agent" "$data/r2r.ckpt" "$data/world"; do
+ckpt="${ckpt:-$data/r2r.ckpt}"
+for f in "$bin/atena-learner" "$bin/atena-oracle" "$bin/atena-agent" "$ckpt" "$data/world"; do
   [ -e "$f" ] || die "$f is missing (deploy/quickstart.sh builds and makes it)"
 done
 out="${out:-$(mktemp -d /tmp/atena-loss.XXXXXX)}"
@@ -117,14 +125,14 @@ for setting in "${settings[@]}"; do
   mh=(--config "$repo/deploy/config/r2r.textproto" --dds-profiles "$profiles" --dds-profile atena_multihost
     --discovery-server "$IPA:$discovery_port" --state-dir "$run/state" --log-level warn)
   start_discovery "$profiles" "$run/discovery.log"
-  ip netns exec "$A" "$bin/atena-learner" "${mh[@]}" --fresh --checkpoint "$data/r2r.ckpt" \
+  ip netns exec "$A" "$bin/atena-learner" "${mh[@]}" --fresh --checkpoint "$ckpt" \
     --summary "$run/learner.json" >"$run/learner.log" 2>&1 &
   pids+=($!)
   ip netns exec "$A" "$bin/atena-oracle" "${mh[@]}" --world "$data/world" \
     --summary "$run/oracle.json" >"$run/oracle.log" 2>&1 &
   pids+=($!)
   t0=$(date +%s.%N)
-  ip netns exec "$B" "$bin/atena-agent" "${mh[@]}" --fresh --checkpoint "$data/r2r.ckpt" --world "$data/world" \
+  ip netns exec "$B" "$bin/atena-agent" "${mh[@]}" --fresh --checkpoint "$ckpt" --world "$data/world" "${features[@]}" \
     --max-episodes "$episodes" --predictions "$run/preds.json" --summary "$run/agent.json" \
     >"$run/agent.log" 2>&1 &
   agent=$!
