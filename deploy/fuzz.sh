@@ -74,9 +74,18 @@ for h in "${selected[@]}"; do
   maxlen=()
   [ -n "${ATENA_FUZZ_MAX_LEN:-}" ] && maxlen=(-max_len="$ATENA_FUZZ_MAX_LEN")
   log="$build/$h.log"
+  # tests/fuzz/<harness>.lsan: leaks of a system library the harness drives (not ours to fix) are
+  # suppressed by name there, so that what is reported is the project's.
+  # tests/fuzz/<harness>.asan: ASan options for that harness, one per line (# comments).
+  lsan=()
+  [ -f "tests/fuzz/$h.lsan" ] && lsan=("LSAN_OPTIONS=suppressions=$root/tests/fuzz/$h.lsan${LSAN_OPTIONS:+:$LSAN_OPTIONS}")
+  if [ -f "tests/fuzz/$h.asan" ]; then
+    opts=$(grep -v '^#' "tests/fuzz/$h.asan" | grep -v '^$' | paste -sd:)
+    lsan+=("ASAN_OPTIONS=$opts${ASAN_OPTIONS:+:$ASAN_OPTIONS}")
+  fi
   # New inputs go to $work (the first directory); the others are read. Fork mode with one job
   # keeps fuzzing after a finding (each is saved under $art), so a run lasts its SECONDS.
-  "$bin" "$work" "$corpus" "$build/seeds/$h" "${dict[@]}" "${maxlen[@]}" -max_total_time="$seconds" \
+  env "${lsan[@]}" "$bin" "$work" "$corpus" "$build/seeds/$h" "${dict[@]}" "${maxlen[@]}" -max_total_time="$seconds" \
     -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
     -rss_limit_mb="${ATENA_FUZZ_RSS_MB:-2048}" -timeout="${ATENA_FUZZ_TIMEOUT_S:-10}" \
     -artifact_prefix="$art" -print_final_stats=1 -close_fd_mask=1 >"$log" 2>&1

@@ -1,11 +1,23 @@
 // HDF5 feature files through the C API. The serial libhdf5 Debian ships is not thread-safe, so
 // every call into it holds one process-wide lock; a read is a single H5Dread, so the lock is held
-// for a memcpy-sized moment per viewpoint.
+// for a memcpy-sized moment per viewpoint. libhdf5 is not hardened against damaged files, so the
+// file's structure is first read in a watched child process, and a dataset's stored size must
+// match its shape before any value is read.
 #include <hdf5.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
+#include <thread>
 
 #include "common/data/view_features.h"
 
@@ -70,7 +82,69 @@ class Hdf5ViewFeatures final : public ViewFeatures {
     std::error_code ec;
     const auto file_size = std::filesystem::file_size(path, ec);
     if (ec) return Status::NotFound(path + ": cannot open the feature file: " + ec.message());
+    ATENA_RETURN_IF_ERROR(ProbeInChild(path, file_size));
     std::lock_guard<std::mutex> lock(Hdf5Lock());
+    auto f = OpenLocked(path, file_size);
+    if (!f.ok()) return f.status();
+    return std::unique_ptr<ViewFeatures>(std::move(f).value());
+  }
+
+  // The structural pass (superblock, root group, every dataset's header) run first in a child
+  // process, watched: libhdf5 1.10 can loop allocating without end, or crash, on a damaged file
+  // (the features fuzz harness found a file that grows a process to 24 GB in 50 s). A child that
+  // dies, passes kProbeMiB of resident memory or kProbeSeconds refuses the file; one that ends
+  // either way leaves the answer to the same pass here, which then behaves as it did there.
+  static constexpr double kProbeMiB = 2048, kProbeSeconds = 300;
+  static Status ProbeInChild(const std::string& path, uintmax_t file_size) {
+    pid_t pid;
+    {
+      // No thread of ours is inside libhdf5 while its state is copied into the child.
+      std::lock_guard<std::mutex> lock(Hdf5Lock());
+      pid = ::fork();
+      if (pid == 0) {
+        auto f = OpenLocked(path, file_size);  // the child's copy of the lock is held: not taken again
+        ::_exit(f.ok() ? 0 : 1);               // no destructors, no atexit handlers of the parent's
+      }
+    }
+    if (pid < 0)
+      return Status::IoError(path + ": cannot start the HDF5 check (fork: " + std::strerror(errno) + ")");
+    const auto start = std::chrono::steady_clock::now();
+    const std::string status_file = "/proc/" + std::to_string(pid) + "/status";
+    for (;;) {
+      int st = 0;
+      const pid_t r = ::waitpid(pid, &st, WNOHANG);
+      if (r == pid) {
+        if (WIFEXITED(st)) return Status::Ok();
+        return Status::Corruption(path + ": libhdf5 crashed reading the file's structure (signal " +
+                                  std::to_string(WIFSIGNALED(st) ? WTERMSIG(st) : 0) + "): a damaged file");
+      }
+      if (r < 0 && errno != EINTR) return Status::IoError(path + ": the HDF5 check was lost (waitpid)");
+      std::string why;
+      if (ResidentMiB(status_file) > kProbeMiB) {
+        why = "needed more than " + std::to_string(static_cast<int>(kProbeMiB)) + " MiB";
+      } else if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >
+                 kProbeSeconds) {
+        why = "did not finish in " + std::to_string(static_cast<int>(kProbeSeconds)) + " s";
+      }
+      if (!why.empty()) {
+        ::kill(pid, SIGKILL);
+        ::waitpid(pid, nullptr, 0);
+        return Status::Corruption(path + ": libhdf5 " + why +
+                                  " to read the file's structure: a damaged file");
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+
+  static double ResidentMiB(const std::string& status_file) {
+    std::ifstream in(status_file);
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind("VmRSS:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;
+    return 0;
+  }
+
+  // REQUIRES: Hdf5Lock() held (or, in the probe's child, held by the fork).
+  static Result<std::unique_ptr<Hdf5ViewFeatures>> OpenLocked(const std::string& path, uintmax_t file_size) {
     if (H5Fis_hdf5(path.c_str()) <= 0)
       return Status::Corruption(path + ": not an HDF5 file (or its superblock is damaged)");
     Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
@@ -79,11 +153,12 @@ class Hdf5ViewFeatures final : public ViewFeatures {
     H5G_info_t info;
     if (H5Gget_info(file.get(), &info) < 0)
       return Status::Corruption(path + ": the root group cannot be read (a truncated file?)");
-    f->index_.reserve(info.nlinks);
+    // The count is the file's word: a damaged one can claim 2^64 entries.
+    f->index_.reserve(std::min<hsize_t>(info.nlinks, 1u << 20));
     for (hsize_t i = 0; i < info.nlinks; ++i) {
       const ssize_t len =
           H5Lget_name_by_idx(file.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
-      if (len <= 0)
+      if (len <= 0 || len > 4096)
         return Status::Corruption(path + ": entry " + std::to_string(i) + " has no readable name");
       std::string name(static_cast<size_t>(len), '\0');
       H5Lget_name_by_idx(file.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, name.data(), name.size() + 1,
@@ -92,7 +167,7 @@ class Hdf5ViewFeatures final : public ViewFeatures {
     }
     if (f->index_.empty()) return Status::Corruption(path + ": no feature datasets in the root group");
     f->file_ = file.release();
-    return std::unique_ptr<ViewFeatures>(std::move(f));
+    return f;
   }
 
   Status Read(const std::string& scan, const std::string& vp, std::vector<float>* out) const override {
@@ -151,10 +226,26 @@ class Hdf5ViewFeatures final : public ViewFeatures {
       return Status::Corruption(at + ": " + std::to_string(kViews) + " × " + std::to_string(d) +
                                 "; the file's other datasets are " + std::to_string(kViews) + " × " +
                                 std::to_string(dim_));
+    const size_t value_size = H5Tget_size(type.get());
+    if (value_size != 2 && value_size != 4 && value_size != 8)
+      return Status::Corruption(at + ": " + std::to_string(value_size * 8) + "-bit floats; expected float32");
+    // libhdf5 1.10 trusts a compact or contiguous dataset's stored size when it reads: a file whose
+    // size disagrees with the shape makes H5Dread copy past its own buffer (found by the features
+    // fuzz harness). So the two must agree before any read; virtual datasets (other files) are
+    // not read at all.
+    Handle plist(H5Dget_create_plist(ds.get()), H5Pclose);
+    const H5D_layout_t layout = plist.ok() ? H5Pget_layout(plist.get()) : H5D_LAYOUT_ERROR;
+    const hsize_t bytes = H5Dget_storage_size(ds.get());
+    const hsize_t want = static_cast<hsize_t>(kViews) * dims[1] * value_size;
+    if (layout != H5D_COMPACT && layout != H5D_CONTIGUOUS && layout != H5D_CHUNKED)
+      return Status::Corruption(
+          at + ": a virtual or unreadable storage layout (expected the values in this file)");
+    if (layout != H5D_CHUNKED && bytes != want)
+      return Status::Corruption(at + ": stores " + std::to_string(bytes) + " bytes; its shape needs " +
+                                std::to_string(want) + " (a damaged or truncated file)");
     // A contiguous dataset's bytes have a known place: one past the end of the file is a
     // truncated file, found here rather than at the first read.
     const haddr_t offset = H5Dget_offset(ds.get());
-    const hsize_t bytes = H5Dget_storage_size(ds.get());
     if (offset != HADDR_UNDEF && offset + bytes > file_size)
       return Status::Corruption(at + ": its values end at byte " + std::to_string(offset + bytes) +
                                 ", past the file's " + std::to_string(file_size) + " (a truncated file)");

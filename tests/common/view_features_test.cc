@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -308,6 +309,40 @@ TEST(ViewFeatures, TruncatedHdf5IsRefusedAtEveryLength) {
     EXPECT_FALSE(all_good) << "cut at " << eighth << "/8 read back whole";
   }
   EXPECT_EQ(refused_on_open + refused_on_read, 8);
+}
+
+// Files the features fuzz harness found that take libhdf5 1.10 itself down (tests/fuzz/crashes/
+// features/, first byte the harness's format pick): one whose stored size disagrees with its
+// shape (H5Dread then copies past its own buffer), one on which H5Fopen allocates without end
+// (24 GB in 50 s before the probe), one that makes it allocate ~1.6 GB and fail. Each must be
+// refused with an error naming the file, the process's memory untouched by the probe's.
+TEST(ViewFeatures, DamagedHdf5ThatBreaksLibhdf5IsRefusedWithinBounds) {
+  testing::TempDir dir;
+  const std::string crashes = std::string(ATENA_SOURCE_DIR) + "/tests/fuzz/crashes/features/";
+  struct Case {
+    const char* file;
+    std::string want;
+  };
+  for (const Case& c : {Case{"h5_stored_size_short", "scan_vp0: stores 1 bytes; its shape needs 576"},
+                        Case{"h5_unbounded_alloc", "libhdf5 needed more than 2048 MiB"},
+                        Case{"h5_large_alloc", "cannot be read"}}) {
+    std::ifstream in(crashes + c.file, std::ios::binary);
+    ASSERT_TRUE(in) << crashes + c.file;
+    std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    const std::string p = dir.file(std::string(c.file) + ".h5");
+    {
+      std::ofstream out(p, std::ios::binary);
+      out.write(bytes.data() + 1, static_cast<std::streamsize>(bytes.size() - 1));
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    auto f = ViewFeatures::Open(p);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_FALSE(f.ok()) << c.file;
+    EXPECT_EQ(f.status().code(), StatusCode::kCorruption) << c.file;
+    EXPECT_TRUE(Contains(f.message(), p)) << f.message();
+    EXPECT_TRUE(Contains(f.message(), c.want)) << c.file << ": " << f.message();
+    EXPECT_LT(s, 60) << c.file;
+  }
 }
 
 }  // namespace
