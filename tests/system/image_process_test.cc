@@ -225,6 +225,30 @@ TEST_F(ImageProcessTest, DistributedRunMatchesTheBenchInBothFormatsAndSurvivesAK
   EXPECT_EQ(killed.learner.value("received", 0L), kEpisodes);
 }
 
+// REVERIE with image features: navigation reads the views, grounding still the BBox objects.
+TEST_F(ImageProcessTest, ReverieImageCheckpointNavigatesAndGrounds) {
+  Process pre;
+  ASSERT_TRUE(
+      pre.Start("atena-pretrain",
+                {"--world", World(), "--task", "reverie", "--features", H5(), "--epochs", "1", "--dim", "32",
+                 "--heads", "2", "--ffn", "64", "--threads", "2", "--out", File("reverie_image.ckpt")},
+                File("pretrain_reverie.log")));
+  ASSERT_EQ(pre.Wait(300), 0) << pre.Output();
+  auto loaded = LoadCheckpoint(File("reverie_image.ckpt"));
+  ASSERT_TRUE(loaded.ok()) << loaded.message();
+  EXPECT_EQ(loaded->meta.input, CandidateInput::kImage);
+  EXPECT_GT(loaded->policy->config().object_dim, 0) << "the grounding head reads objects";
+  Process bench;
+  ASSERT_TRUE(bench.Start(
+      "atena-bench",
+      {"--checkpoint", File("reverie_image.ckpt"), "--world", World(), "--task", "reverie", "--features",
+       H5(), "--methods", "base", "--seeds", "1", "--threads", "1", "--json", File("bench_reverie.json")},
+      File("bench_reverie.log")));
+  ASSERT_EQ(bench.Wait(240), 0) << bench.Output();
+  const auto run = Json(File("bench_reverie.json"))["runs"][0];
+  EXPECT_TRUE(run.contains("rgs")) << run.dump();
+}
+
 TEST_F(ImageProcessTest, WrongPairingsAreRefusedBeforeAnyWork) {
   struct Case {
     std::string bin;
