@@ -33,7 +33,12 @@ std::mutex& Hdf5Lock() {
 // values with their own messages.
 void QuietHdf5() {
   static std::once_flag once;
-  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+  std::call_once(once, [] {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    // A dataset names its compression filter by number, and libhdf5 would dlopen a plugin for an
+    // unknown one from HDF5_PLUGIN_PATH: a file must not choose code to load.
+    H5PLset_loading_state(0);
+  });
 }
 
 // Closes an hid_t with its kind's close function.
@@ -240,6 +245,20 @@ class Hdf5ViewFeatures final : public ViewFeatures {
     if (layout != H5D_COMPACT && layout != H5D_CONTIGUOUS && layout != H5D_CHUNKED)
       return Status::Corruption(
           at + ": a virtual or unreadable storage layout (expected the values in this file)");
+    if (layout == H5D_CHUNKED) {
+      const int filters = H5Pget_nfilters(plist.get());
+      for (int i = 0; i < filters; ++i) {
+        unsigned flags = 0, config = 0;
+        size_t nvalues = 0;
+        const H5Z_filter_t id = H5Pget_filter2(plist.get(), static_cast<unsigned>(i), &flags, &nvalues,
+                                               nullptr, 0, nullptr, &config);
+        if (id != H5Z_FILTER_DEFLATE && id != H5Z_FILTER_SHUFFLE && id != H5Z_FILTER_FLETCHER32 &&
+            id != H5Z_FILTER_NBIT && id != H5Z_FILTER_SCALEOFFSET)
+          return Status::Corruption(at + ": compressed with filter " + std::to_string(id) +
+                                    ", which is not one of libhdf5's own (deflate, shuffle, fletcher32, "
+                                    "nbit, scaleoffset); plugins are not loaded");
+      }
+    }
     if (layout != H5D_CHUNKED && bytes != want)
       return Status::Corruption(at + ": stores " + std::to_string(bytes) + " bytes; its shape needs " +
                                 std::to_string(want) + " (a damaged or truncated file)");

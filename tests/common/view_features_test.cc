@@ -199,6 +199,27 @@ TEST(ViewFeatures, Hdf5WrittenAndReadBackLazily) {
   ASSERT_TRUE(f64.ok()) << f64.message();
   ASSERT_TRUE((*f64)->Read("s", "a", &got).ok());
   EXPECT_EQ(got, Values(3, 1));
+  // Chunked and deflate-compressed (what h5py writes with compression="gzip") reads back too.
+  {
+    hid_t file = H5Fcreate(dir.file("gz.h5").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hsize_t dims[2] = {36, 3}, chunk[2] = {12, 3};
+    hid_t space = H5Screate_simple(2, dims, nullptr);
+    hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, 2, chunk);
+    H5Pset_shuffle(dcpl);
+    H5Pset_deflate(dcpl, 6);
+    hid_t ds = H5Dcreate2(file, "s_a", H5T_IEEE_F32LE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    const std::vector<float> v = Values(3, 2);
+    H5Dwrite(ds, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+    H5Dclose(ds);
+    H5Pclose(dcpl);
+    H5Sclose(space);
+    H5Fclose(file);
+  }
+  auto gz = ViewFeatures::Open(dir.file("gz.h5"));
+  ASSERT_TRUE(gz.ok()) << gz.message();
+  ASSERT_TRUE((*gz)->Read("s", "a", &got).ok());
+  EXPECT_EQ(got, Values(3, 2));
   // The writer refuses a key twice and values of the wrong size, and leaves no file behind.
   EXPECT_TRUE(Contains(WriteViewFeaturesHdf5(dir.file("w.h5"), {recs[0], recs[0]}, dim).message(), "twice"));
   EXPECT_FALSE(WriteViewFeaturesHdf5(dir.file("w.h5"), {recs[0]}, dim + 1).ok());
@@ -238,6 +259,22 @@ TEST(ViewFeatures, MalformedHdf5IsRefusedNamingTheKey) {
        "s_b: 36 × 3; the file's other datasets are 36 × 4"},
       {"a group", [](hid_t f) { H5Gclose(H5Gcreate2(f, "s_a", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT)); },
        "s_a: not a dataset"},
+      {"a plugin filter",
+       [](hid_t f) {
+         // Filter 32001 (Blosc) is a plugin: optional, so libhdf5 writes without it but records it.
+         const hsize_t dims[2] = {36, 4}, chunk[2] = {36, 4};
+         hid_t space = H5Screate_simple(2, dims, nullptr);
+         hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+         H5Pset_chunk(dcpl, 2, chunk);
+         H5Pset_filter(dcpl, 32001, H5Z_FLAG_OPTIONAL, 0, nullptr);
+         hid_t ds = H5Dcreate2(f, "s_a", H5T_IEEE_F32LE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+         const std::vector<float> v = Values(4, 0);
+         H5Dwrite(ds, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+         H5Dclose(ds);
+         H5Pclose(dcpl);
+         H5Sclose(space);
+       },
+       "s_a: compressed with filter 32001"},
       {"empty", [](hid_t) {}, "no feature datasets"},
   };
   for (const auto& c : cases) {
