@@ -288,7 +288,11 @@ Result<std::unique_ptr<Hdf5FeatureWriter>> Hdf5FeatureWriter::Create(const std::
   std::unique_ptr<Hdf5FeatureWriter> w(new Hdf5FeatureWriter(path, dim));
   const std::string tmp = path + ".tmp";
   std::lock_guard<std::mutex> lock(Hdf5Lock());
-  w->file_ = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  // libhdf5 stamps every object header with the time it was made unless told not to; the same
+  // records must give the same bytes (the embedded world's files are byte-identical per seed).
+  Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
+  H5Pset_obj_track_times(fcpl.get(), false);
+  w->file_ = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT);
   if (w->file_ < 0) return Status::IoError("cannot create " + tmp);
   const hsize_t dims[2] = {static_cast<hsize_t>(ViewFeatures::kViews), static_cast<hsize_t>(dim)};
   w->space_ = H5Screate_simple(2, dims, nullptr);
@@ -317,7 +321,9 @@ Status Hdf5FeatureWriter::Add(const ViewFeatureRecord& r) {
       return Status::InvalidArgument("feature record id '" + *id + "' is empty or holds a '/' or newline");
   std::lock_guard<std::mutex> lock(Hdf5Lock());
   if (H5Lexists(file_, key.c_str(), H5P_DEFAULT) > 0) return Status::InvalidArgument(key + ": given twice");
-  Handle ds(H5Dcreate2(file_, key.c_str(), H5T_IEEE_F32LE, space_, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  H5Pset_obj_track_times(dcpl.get(), false);
+  Handle ds(H5Dcreate2(file_, key.c_str(), H5T_IEEE_F32LE, space_, H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
             H5Dclose);
   if (!ds.ok() || H5Dwrite(ds.get(), H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, r.values.data()) < 0)
     return Status::IoError("writing " + key + " to " + path_ + ".tmp failed");

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <thread>
 
 #include "common/core/base64.h"
 #include "tests/support/test_util.h"
@@ -220,6 +221,15 @@ TEST(ViewFeatures, Hdf5WrittenAndReadBackLazily) {
   ASSERT_TRUE(gz.ok()) << gz.message();
   ASSERT_TRUE((*gz)->Read("s", "a", &got).ok());
   EXPECT_EQ(got, Values(3, 2));
+  // The same records give the same bytes, whenever written: no creation times in the file (the
+  // embedded world's determinism test compares its files byte for byte).
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  ASSERT_TRUE(WriteViewFeaturesHdf5(dir.file("again.h5"), recs, dim).ok());
+  auto bytes_of = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  EXPECT_TRUE(bytes_of(path) == bytes_of(dir.file("again.h5"))) << "the HDF5 writer is not deterministic";
   // The writer refuses a key twice and values of the wrong size, and leaves no file behind.
   EXPECT_TRUE(Contains(WriteViewFeaturesHdf5(dir.file("w.h5"), {recs[0], recs[0]}, dim).message(), "twice"));
   EXPECT_FALSE(WriteViewFeaturesHdf5(dir.file("w.h5"), {recs[0]}, dim + 1).ok());
