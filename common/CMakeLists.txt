@@ -13,9 +13,12 @@ atena_add_lib(atena_world ROOT common DEPS atena_data GLOBS world/*.cc)
 atena_add_lib(atena_model ROOT common DEPS atena_core Eigen3::Eigen GLOBS model/*.cc model/layers/*.cc)
 # Test-time adaptation methods (ATENA, TENT, FSTTA): numerics only, like the model.
 atena_add_lib(atena_adapt ROOT common DEPS atena_model GLOBS adapt/*.cc)
+# The house memory: what agents observed per building, its bounded merge and the policy's memory
+# features. No I/O, no DDS (atena_world for the phrasing table instructions are matched with).
+atena_add_lib(atena_memory ROOT common DEPS atena_core atena_world Eigen3::Eigen GLOBS memory/*.cc)
 # Environment side of the policy: observations, rollouts, training loops, the role cores
 # (AgentCore, LearnerCore) and the in-process experiment.
-atena_add_lib(atena_nav ROOT common DEPS atena_adapt atena_model atena_data GLOBS nav/*.cc)
+atena_add_lib(atena_nav ROOT common DEPS atena_adapt atena_model atena_data atena_memory GLOBS nav/*.cc)
 
 # Protobuf formats (checkpoints, configuration, learner state). Generated code builds without our
 # warning flags, as <build>/gen/proto/*.pb.h: code includes "proto/x.pb.h".

@@ -8,55 +8,19 @@
 #include <set>
 
 #include "common/graph/geometry.h"
-#include "common/world/object_catalog.h"
+#include "common/world/phrasings.h"
 
 namespace atena::console {
 
 namespace {
 
-struct Word {
-  std::string stem;
-  size_t begin = 0, end = 0;
-};
-
-// Plural and singular name the same thing: "plants" highlights "plant".
-std::string Stem(std::string w) {
-  if (w.size() > 3 && w.back() == 's' && w[w.size() - 2] != 's') w.pop_back();
-  return w;
-}
-
-std::vector<Word> Words(const std::string& text) {
-  std::vector<Word> words;
-  size_t i = 0;
-  auto in_word = [&](size_t k) {
-    const unsigned char c = static_cast<unsigned char>(text[k]);
-    return std::isalnum(c) || c == '\'' || c == '-';
-  };
-  while (i < text.size()) {
-    while (i < text.size() && !in_word(i)) ++i;
-    const size_t b = i;
-    std::string w;
-    while (i < text.size() && in_word(i))
-      w += static_cast<char>(std::tolower(static_cast<unsigned char>(text[i++])));
-    if (!w.empty()) words.push_back({Stem(w), b, i});
-  }
-  return words;
-}
-
-// Where any phrasing of `name` occurs in the instruction's words.
-std::vector<Span> Occurrences(const std::vector<Word>& words, const std::string& name) {
+// Where any phrasing of `name` occurs in the instruction's words (a person knows every phrasing).
+std::vector<Span> Occurrences(const std::vector<world::TextWord>& words, const std::string& name) {
   std::vector<std::string> phrasings{name};
   for (const auto& s : Synonyms(name)) phrasings.push_back(s);
   std::vector<Span> found;
-  for (const auto& p : phrasings) {
-    const std::vector<Word> pw = Words(p);
-    if (pw.empty() || pw.size() > words.size()) continue;
-    for (size_t i = 0; i + pw.size() <= words.size(); ++i) {
-      bool match = true;
-      for (size_t j = 0; match && j < pw.size(); ++j) match = words[i + j].stem == pw[j].stem;
-      if (match) found.push_back({words[i].begin, words[i + pw.size() - 1].end});
-    }
-  }
+  for (const auto& p : phrasings)
+    for (const auto& m : world::FindPhrase(words, p)) found.push_back({words[m.first].begin, words[m.last - 1].end});
   return found;
 }
 
@@ -145,19 +109,7 @@ Direction DirectionOf(double heading, double agent_heading) {
 }
 
 const std::vector<std::string>& Synonyms(const std::string& object_name) {
-  static const std::map<std::string, std::vector<std::string>> table = [] {
-    std::map<std::string, std::vector<std::string>> t;
-    for (const auto& c : world::ObjectCategories()) {
-      auto& v = t[c.name];
-      for (const auto* list : {&c.words.seen, &c.words.unseen})
-        for (const auto& w : *list)
-          if (w != c.name) v.push_back(w);
-    }
-    return t;
-  }();
-  static const std::vector<std::string> none;
-  const auto it = table.find(object_name);
-  return it == table.end() ? none : it->second;
+  return world::ObjectPhrasings(object_name, /*include_unseen=*/true);
 }
 
 Evidence BuildEvidence(const LabelRequestMsg& r, const GraphSet* graphs, const ObjectIndex* objects) {
@@ -196,7 +148,7 @@ Evidence BuildEvidence(const LabelRequestMsg& r, const GraphSet* graphs, const O
   const auto& at_final = objects && !final_vp.empty() ? objects->objects_at(r.scan, final_vp) : no_objects;
 
   // Words of the instruction naming what is visible at the final viewpoint.
-  const std::vector<Word> words = Words(r.instruction);
+  const std::vector<world::TextWord> words = world::SplitWords(r.instruction);
   std::set<std::string> named;
   std::vector<Span> spans;
   for (const auto& o : at_final) {

@@ -64,8 +64,16 @@ Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& polic
 }
 
 Result<std::unique_ptr<ObservationEncoder>> MakeEncoder(const Dataset& ds, const LoadedPolicy& policy,
-                                                        const std::string& checkpoint) {
+                                                        const std::string& checkpoint, bool memory_on) {
   const CheckpointMeta& m = policy.meta;
+  if (m.memory_version != 0 && !memory_on)
+    return Status::InvalidArgument(checkpoint + " was trained with the house memory (layout " +
+                                   std::to_string(m.memory_version) +
+                                   "): run it with a memory, --memory local or shared (agent.memory)");
+  if (m.memory_version == 0 && memory_on)
+    return Status::InvalidArgument(checkpoint +
+                                   " was trained without the house memory: run it with --memory off, or use a "
+                                   "checkpoint made with atena-pretrain --memory");
   const ViewFeatureCache* images = ds.features_or_null();
   const std::string kind = std::string("'") + CandidateInputName(m.input) + "'";
   if (UsesImage(m.input) && images == nullptr)
@@ -82,6 +90,7 @@ Result<std::unique_ptr<ObservationEncoder>> MakeEncoder(const Dataset& ds, const
         checkpoint + " was trained on image features of D = " + std::to_string(m.image_dim) + "; " +
         images->file().path() + " has D = " + std::to_string(images->dim()));
   auto enc = std::make_unique<ObservationEncoder>(ds.objects_or_null(), m.visual_dim, m.input, images);
+  enc->set_memory_version(m.memory_version);
   ATENA_RETURN_IF_ERROR(CheckEncoderFits(*enc, policy).WithContext(checkpoint));
   return enc;
 }

@@ -44,7 +44,9 @@ Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& polic
 // Refused (InvalidArgument, naming `checkpoint` and what it needs): an image checkpoint without
 // --features, an object-bag checkpoint given --features, a feature file of another D, and what
 // CheckEncoderFits refuses.
+// `memory_on`: the run gives the policy a house memory (agent.memory local|shared, atena-bench
+// --memory). A memory checkpoint without one, and the reverse, is refused naming what to give.
 Result<std::unique_ptr<ObservationEncoder>> MakeEncoder(const Dataset& ds, const LoadedPolicy& policy,
-                                                        const std::string& checkpoint);
+                                                        const std::string& checkpoint, bool memory_on = false);
 
 }  // namespace atena::app

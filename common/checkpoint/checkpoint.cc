@@ -7,6 +7,7 @@
 
 #include "common/core/hash.h"
 #include "common/core/json_file.h"
+#include "common/memory/memory_features.h"
 #include "proto/checkpoint.pb.h"
 
 namespace atena {
@@ -45,6 +46,11 @@ uint64_t Checksum(const proto::Checkpoint& c) {
   if (!m.input().empty()) {
     f.Str(m.input());
     f.Int(m.image_dim());
+  }
+  // Likewise only with a memory block: files without one keep their checksums.
+  if (m.memory_version() != 0) {
+    f.Str("memory");
+    f.Int(m.memory_version());
   }
   for (const auto& w : c.vocabulary()) f.Str(w);
   for (const auto& t : c.tensors()) AddTensor(&f, t);
@@ -139,15 +145,21 @@ Status ValidateConfig(const proto::ModelConfig& m, const std::string& path) {
     return bad("input '" + m.input() + "' (expected \"\", \"image\" or \"image+objects\")");
   if (UsesImage(*input) != (m.image_dim() > 0) || m.image_dim() < 0 || m.image_dim() > (1 << 20))
     return bad("image_dim " + std::to_string(m.image_dim()) + " with input '" + m.input() + "'");
-  // The candidate row is [objects | image | 7 geometry columns] (common/nav/observation.h). Not
-  // checked for object bags: files from before this field did not have to agree.
-  if (m.input().empty()) return Status::Ok();
-  const int64_t want = (UsesObjects(*input) ? int64_t{m.visual_dim()} : 0) + m.image_dim() + 7;
+  if (m.memory_version() > memory::kMemoryLayoutVersion)
+    return bad("memory_version " + std::to_string(m.memory_version()) + " (this build reads up to " +
+               std::to_string(memory::kMemoryLayoutVersion) + ")");
+  // The candidate row is [objects | image | 7 geometry columns | memory block]
+  // (common/nav/observation.h). Not checked for object bags without memory: files from before
+  // these fields did not have to agree.
+  if (m.input().empty() && m.memory_version() == 0) return Status::Ok();
+  const int64_t object_cols = UsesObjects(*input) ? int64_t{m.visual_dim()} : 0;
+  const int64_t memory_cols = m.memory_version() == 0 ? 0 : memory::kMemoryScalarCols + object_cols + m.image_dim();
+  const int64_t want = object_cols + m.image_dim() + 7 + memory_cols;
   if (m.candidate_dim() != want)
     return bad("candidate_dim " + std::to_string(m.candidate_dim()) + " is not " + std::to_string(want) +
                " (input '" + (m.input().empty() ? "objects" : m.input()) + "', visual_dim " +
                std::to_string(m.visual_dim()) + ", image_dim " + std::to_string(m.image_dim()) +
-               ", 7 geometry)");
+               ", 7 geometry, " + std::to_string(memory_cols) + " memory)");
   return Status::Ok();
 }
 
@@ -210,6 +222,7 @@ Result<LoadedPolicy> FromCheckpointProto(const proto::Checkpoint& c, const std::
   out.meta.input =
       c.config().input().empty() ? CandidateInput::kObjects : *ParseCandidateInput(c.config().input());
   out.meta.image_dim = c.config().image_dim();
+  out.meta.memory_version = c.config().memory_version();
   out.meta.task = c.task();
   out.meta.notes = c.notes();
   if (c.self_head_size() > 0) {
@@ -282,8 +295,10 @@ Result<std::string> EncodeCheckpoint(const model::Policy<float>& policy, const T
   if (meta.input != CandidateInput::kObjects) {
     m->set_input(CandidateInputName(meta.input));
     m->set_image_dim(meta.image_dim);
-    if (Status st = ValidateConfig(*m, "checkpoint"); !st.ok()) return Status::InvalidArgument(st.message());
   }
+  m->set_memory_version(meta.memory_version);
+  if (meta.input != CandidateInput::kObjects || meta.memory_version != 0)
+    if (Status st = ValidateConfig(*m, "checkpoint"); !st.ok()) return Status::InvalidArgument(st.message());
   for (const auto& w : tokenizer.words()) c.add_vocabulary(w);
   const auto& params = policy.params();
   for (int i = 0; i < params.size(); ++i) AddTensorProto(params.at(i), c.add_tensors());

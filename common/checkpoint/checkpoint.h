@@ -27,6 +27,9 @@ struct CheckpointMeta {
   std::string notes;
   CandidateInput input = CandidateInput::kObjects;
   int image_dim = 0;  // the feature file's D when `input` uses images
+  // The house-memory layout its rows end with (0: none): it must be run with a memory, and a
+  // policy without one must not be.
+  uint32_t memory_version = 0;
 };
 
 struct LoadedPolicy {

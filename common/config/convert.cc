@@ -123,6 +123,43 @@ OracleConfig ToOracleConfig(const proto::Oracle& o, uint64_t seed) {
   return c;
 }
 
+memory::MemoryBounds ToMemoryBounds(const proto::MemoryBounds& b) {
+  memory::MemoryBounds m;
+  m.max_viewpoints = b.max_viewpoints();
+  m.max_buildings = b.max_buildings();
+  m.max_visit_ids = b.max_visit_ids();
+  m.max_objects = b.max_objects();
+  m.max_neighbours = b.max_neighbours();
+  m.max_image_dim = b.max_image_dim();
+  return m;
+}
+
+ExperimentMemory ToExperimentMemory(proto::Bench::Memory m) {
+  switch (m) {
+    case proto::Bench::OFF:
+      return ExperimentMemory::kOff;
+    case proto::Bench::EPISODE:
+      return ExperimentMemory::kEpisode;
+    case proto::Bench::LOCAL:
+      return ExperimentMemory::kLocal;
+    case proto::Bench::SHARED:
+      return ExperimentMemory::kShared;
+  }
+  return ExperimentMemory::kOff;
+}
+
+memory::MemoryMode ToMemoryMode(proto::Agent::Memory m) {
+  switch (m) {
+    case proto::Agent::OFF:
+      return memory::MemoryMode::kOff;
+    case proto::Agent::LOCAL:
+      return memory::MemoryMode::kLocal;
+    case proto::Agent::SHARED:
+      return memory::MemoryMode::kShared;
+  }
+  return memory::MemoryMode::kOff;
+}
+
 Result<DatasetSpec> ToDatasetSpec(const proto::Data& d) {
   const Task task = ToTask(d.task());
   DatasetSpec spec;

@@ -6,7 +6,9 @@
 
 #include "common/adapt/adapter.h"
 #include "common/adapt/feedback.h"
+#include "common/memory/memory_store.h"
 #include "common/nav/dataset.h"
+#include "common/nav/experiment.h"
 #include "common/nav/oracle.h"
 #include "proto/config.pb.h"
 
@@ -23,6 +25,10 @@ adapt::SamplingConfig ToSamplingConfig(const proto::Sampling& s, uint64_t seed);
 void ApplyRecipe(const proto::Learner& l, adapt::AdaptConfig* a, adapt::SamplingConfig* s);
 // `seed`: the deployment's experiment seed (the oracle's is derived from it).
 OracleConfig ToOracleConfig(const proto::Oracle& o, uint64_t seed);
+
+memory::MemoryBounds ToMemoryBounds(const proto::MemoryBounds& b);
+ExperimentMemory ToExperimentMemory(proto::Bench::Memory m);
+memory::MemoryMode ToMemoryMode(proto::Agent::Memory m);
 
 // Errors (InvalidArgument): both or neither of world and connectivity given.
 Result<DatasetSpec> ToDatasetSpec(const proto::Data& d);

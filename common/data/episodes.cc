@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "common/core/json_file.h"
 
@@ -128,6 +129,19 @@ nlohmann::json EpisodesToJson(const std::vector<PathEntry>& paths, Task task) {
       e["id"] = p.id.empty() ? std::to_string(p.path_id) + "_" + std::to_string(p.obj_id) : p.id;
     }
     out.push_back(std::move(e));
+  }
+  return out;
+}
+
+EpisodeSet FirstInstructionPerPath(const EpisodeSet& set) {
+  EpisodeSet out;
+  out.task = set.task;
+  out.paths = set.paths;
+  std::set<std::pair<std::string, int>> seen;
+  for (const auto& e : set.episodes) {
+    if (!seen.insert({e.scan, set.paths[e.path_index].path_id}).second) continue;
+    out.by_instr_id[e.instr_id] = static_cast<int>(out.episodes.size());
+    out.episodes.push_back(e);
   }
   return out;
 }

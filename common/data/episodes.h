@@ -50,6 +50,11 @@ struct EpisodeSet {
   const Episode* find(const std::string& instr_id) const;
 };
 
+// The first instruction of every path (file order): R2R has 3 instructions per path and REVERIE
+// several entries (target objects) and instructions per path; on a stream with a house memory the
+// later ones would find their own path remembered. Paths are told apart by (scan, path_id).
+EpisodeSet FirstInstructionPerPath(const EpisodeSet& set);
+
 // Reads an R2R_<split>.json or REVERIE_<split>.json file. Errors name the file, the entry index
 // and the field.
 Result<EpisodeSet> LoadEpisodes(const std::string& path, Task task);

@@ -24,6 +24,9 @@ struct StepRecord {
 struct Trajectory {
   std::string instr_id;
   uint64_t policy_version = 0;  // weights version the agent navigated with
+  // Version of the house memory the episode navigated with (0: none); its memory inputs are in
+  // each step's features (the memory block), so a learner's replay needs nothing else.
+  uint64_t memory_version = 0;
   std::string scan;
   std::vector<int> tokens;
   std::vector<StepRecord> steps;

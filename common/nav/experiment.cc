@@ -2,9 +2,12 @@
 
 #include <chrono>
 #include <iterator>
+#include <map>
+#include <memory>
 #include <numeric>
 #include <utility>
 
+#include "common/memory/memory_codec.h"
 #include "common/model/layers/rng.h"
 
 namespace atena {
@@ -17,6 +20,27 @@ void Count(Confusion* c, bool pred, bool truth) {
   (pred ? (truth ? c->tp : c->fp) : (truth ? c->fn : c->tn))++;
 }
 }  // namespace
+
+const char* ExperimentMemoryName(ExperimentMemory m) {
+  switch (m) {
+    case ExperimentMemory::kOff:
+      return "off";
+    case ExperimentMemory::kEpisode:
+      return "episode";
+    case ExperimentMemory::kLocal:
+      return "local";
+    case ExperimentMemory::kShared:
+      return "shared";
+  }
+  return "off";
+}
+
+std::optional<ExperimentMemory> ParseExperimentMemory(const std::string& s) {
+  for (auto m : {ExperimentMemory::kOff, ExperimentMemory::kEpisode, ExperimentMemory::kLocal,
+                 ExperimentMemory::kShared})
+    if (s == ExperimentMemoryName(m)) return m;
+  return std::nullopt;
+}
 
 std::vector<int> EpisodeOrder(size_t num_episodes, uint64_t order_seed, int max_episodes) {
   std::vector<int> order(num_episodes);
@@ -75,8 +99,26 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
   if (!learner.ok()) return learner.status();
   AgentCore agent(base, ctx, &ds.graphs, cfg.max_steps);
   ScriptedOracle oracle(&ds.graphs, &split, ds.objects_or_null(), cfg.oracle);
+  const bool memory_on = cfg.memory != ExperimentMemory::kOff;
+  if (memory_on != agent.uses_memory())
+    return Status::InvalidArgument(agent.uses_memory()
+                                       ? "experiment: the policy reads a house memory: choose a memory mode"
+                                       : "experiment: the policy has no memory block: memory must be off");
+  if (cfg.memory_agents < 1)
+    return Status::InvalidArgument("experiment: memory_agents must be >= 1, got " + std::to_string(cfg.memory_agents));
+  ATENA_RETURN_IF_ERROR(memory::ValidateBounds(cfg.memory_bounds));
+  const bool persistent = cfg.memory == ExperimentMemory::kLocal || cfg.memory == ExperimentMemory::kShared;
+  std::vector<std::unique_ptr<memory::MemoryStore>> stores;
+  auto reset_memory = [&] {
+    stores.clear();
+    const auto mode = cfg.memory == ExperimentMemory::kShared ? memory::MemoryMode::kShared : memory::MemoryMode::kLocal;
+    for (int k = 0; k < cfg.memory_agents; ++k)
+      stores.push_back(std::make_unique<memory::MemoryStore>("agent-" + std::to_string(k + 1), mode, cfg.memory_bounds));
+  };
+  std::map<std::string, int> building_runs;
 
   ExperimentResult res;
+  res.building_rank.reserve(total);
   res.success.reserve(total);
   res.self_prob.reserve(total);
   res.self_truth.reserve(total);
@@ -88,12 +130,25 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
   for (int pass = 0; pass < cfg.passes; ++pass) {
     PassResult pr;
     preds.clear();
+    reset_memory();  // a repeated stream starts with an empty memory: no pass sees its own past
+    building_runs.clear();
     for (int i = 0; i < n; ++i) {
       const int index = pass * n + i;
       const Episode& ep = split.episodes[order[i]];
+      const int rank = building_runs[ep.scan]++;
+      res.building_rank.push_back(rank);
+      memory::MemoryStore* store = stores[rank % cfg.memory_agents].get();
       auto t0 = std::chrono::steady_clock::now();
-      auto traj = agent.Navigate(ep);
+      auto traj = agent.Navigate(ep, persistent ? store->View(ep.scan) : nullptr);
       if (!traj.ok()) return traj.status();
+      if (persistent) {
+        auto seen = agent.Observe(*traj, (static_cast<uint64_t>(pass) << 32) | static_cast<uint64_t>(i + 1));
+        if (!seen.ok()) return seen.status();
+        const memory::BuildingMemory* changed = store->FeedOwn(*seen);
+        if (changed != nullptr && cfg.memory == ExperimentMemory::kShared)
+          for (auto& other : stores)
+            if (other.get() != store) other->PutPeer(store->writer_id(), *changed);
+      }
       nav_ms += MsSince(t0);
 
       auto t1 = std::chrono::steady_clock::now();
@@ -149,6 +204,21 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
     res.person_seconds += pr.person_seconds;
     res.passes.push_back(std::move(pr));
     pass_evals.push_back(std::move(eval).value());
+  }
+  if (persistent) {
+    int buildings = 0;
+    for (const auto& [scan, runs] : building_runs) {
+      const memory::BuildingMemory* m = stores.front()->View(scan);
+      if (m == nullptr) continue;
+      ++buildings;
+      res.memory_entries_mean += static_cast<double>(m->entries());
+      res.memory_entries_max = std::max(res.memory_entries_max, static_cast<double>(m->entries()));
+      res.memory_bytes_mean += static_cast<double>(memory::EncodeBuildingMemory(*m).size());
+    }
+    if (buildings > 0) {
+      res.memory_entries_mean /= buildings;
+      res.memory_bytes_mean /= buildings;
+    }
   }
   res.episodes = total;
   res.nav_ms = nav_ms / total;

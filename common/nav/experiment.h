@@ -6,15 +6,27 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "common/memory/memory_store.h"
 #include "common/metrics/evaluator.h"
 #include "common/nav/dataset.h"
 #include "common/nav/oracle.h"
 #include "common/nav/roles.h"
 
 namespace atena {
+
+// How the experiment gives a memory policy its house memory.
+enum class ExperimentMemory {
+  kOff,      // no memory (a policy without a memory block)
+  kEpisode,  // the standard protocol: every episode starts from an empty memory
+  kLocal,    // the persistent-environment protocol: each agent keeps its own memory per building
+  kShared,   // the same, and the agents of a building share their memories
+};
+const char* ExperimentMemoryName(ExperimentMemory m);
+std::optional<ExperimentMemory> ParseExperimentMemory(const std::string& s);
 
 struct ExperimentConfig {
   adapt::AdaptConfig adapt;
@@ -29,6 +41,12 @@ struct ExperimentConfig {
   // The checkpoint's trained self-prediction head for LearnerCore::Create (not owned; must
   // outlive the run), or null for the method's fresh head.
   const model::ParamSet<float>* pretrained_head = nullptr;
+  ExperimentMemory memory = ExperimentMemory::kOff;
+  memory::MemoryBounds memory_bounds;
+  // Agents that stream disjoint parts of each building: the k-th episode of a building in the
+  // stream goes to agent k mod memory_agents (one learner and one model for all, as in sync mode).
+  // With kLocal each keeps its own memory; with kShared each merges every agent's. >= 1.
+  int memory_agents = 1;
 };
 
 struct Confusion {
@@ -67,6 +85,12 @@ struct ExperimentResult {
   // episodes: the person time the run's labels cost. 0 when the oracle answers at once.
   double person_seconds = 0;
   std::vector<uint8_t> success;     // SR of each episode (0/1), in stream order over all passes
+  // Per streamed episode: how many episodes of its building the stream had run before it (in its
+  // pass: memory is reset between passes).
+  std::vector<int> building_rank;
+  // Memory size at the end of the last pass: viewpoint entries per building (mean, max) and the
+  // encoded bytes of a building's state (mean), over the buildings streamed; 0 without memory.
+  double memory_entries_mean = 0, memory_entries_max = 0, memory_bytes_mean = 0;
   double nav_ms = 0, adapt_ms = 0;  // means per episode
   double active_episodes_pct() const { return episodes ? 100.0 * human_episodes / episodes : 0.0; }
   double active_steps_pct() const { return total_steps ? 100.0 * human_steps / total_steps : 0.0; }

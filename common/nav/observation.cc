@@ -18,6 +18,15 @@ ObservationEncoder::ObservationEncoder(const ObjectIndex* objects, int visual_di
   ATENA_CHECK(!UsesImage(input) || images != nullptr);
   if (objects_ != nullptr)
     for (const auto& n : objects_->names()) table_.emplace(n, CategoryEmbedding(n));
+  embedder_ = [this](const std::string& name) -> Eigen::VectorXf { return Embed(name); };
+}
+
+void ObservationEncoder::set_memory_version(uint32_t version) {
+  memory_ = memory::MemoryLayout{};
+  if (version == 0) return;
+  memory_.version = version;
+  memory_.object_cols = object_cols();
+  memory_.image_cols = image_dim_;
 }
 
 const Eigen::VectorXf& ObservationEncoder::Embed(const std::string& name) const {

@@ -7,7 +7,9 @@
 //    panorama summary), image_dim wide (the feature file's D).
 // then 7 geometry columns: log(1 + object count), sin/cos of relative heading and of elevation,
 // the distance and the STOP flag. Row layout: [objects | image | geometry]; with objects only it
-// is the layout every checkpoint before image features was trained on.
+// is the layout every checkpoint before image features was trained on. A policy trained with the
+// house memory reads a memory block after the geometry (common/memory/memory_features.h): the
+// encoder leaves those columns zero and the rollout fills them.
 #pragma once
 
 #include <Eigen/Core>
@@ -20,6 +22,7 @@
 #include "common/data/objects.h"
 #include "common/data/view_feature_cache.h"
 #include "common/graph/nav_graph.h"
+#include "common/memory/memory_features.h"
 #include "common/model/trajectory.h"
 
 namespace atena {
@@ -43,11 +46,23 @@ class ObservationEncoder {
   explicit ObservationEncoder(const ObjectIndex* objects, int visual_dim = 32,
                               CandidateInput input = CandidateInput::kObjects,
                               const ViewFeatureCache* images = nullptr);
+  // The name embedder refers to this object: not copied or moved.
+  ObservationEncoder(const ObservationEncoder&) = delete;
+  ObservationEncoder& operator=(const ObservationEncoder&) = delete;
 
   CandidateInput input() const { return input_; }
   int visual_dim() const { return visual_dim_; }
   int image_dim() const { return image_dim_; }  // 0 when the input has no image part
-  int feature_dim() const { return object_cols() + image_dim_ + kGeomDims; }
+  int feature_dim() const { return base_dim() + memory_.cols(); }
+  // The row without the memory block: [objects | image | geometry].
+  int base_dim() const { return object_cols() + image_dim_ + kGeomDims; }
+  // Adds the memory block of layout `version` (0: none) to every row.
+  void set_memory_version(uint32_t version);
+  const memory::MemoryLayout& memory_layout() const { return memory_; }
+  // The frozen category embedding as the memory's lookahead columns use it.
+  const memory::NameEmbedder& name_embedder() const { return embedder_; }
+  const ObjectIndex* objects() const { return objects_; }
+  const ViewFeatureCache* images() const { return images_; }
   int object_feature_dim() const { return visual_dim_ + 1; }
 
   // `heading` is the agent's current heading (radians, Matterport convention). Errors: the
@@ -70,6 +85,8 @@ class ObservationEncoder {
   CandidateInput input_;
   const ViewFeatureCache* images_;
   int image_dim_;
+  memory::MemoryLayout memory_;
+  memory::NameEmbedder embedder_;
   std::unordered_map<std::string, Eigen::VectorXf> table_;  // read-only after construction
 };
 

@@ -1,7 +1,12 @@
 #include "common/nav/policy_eval.h"
 
 #include <atomic>
+#include <map>
+#include <optional>
 #include <thread>
+
+#include "common/nav/memory_observe.h"
+#include "common/world/phrasings.h"
 
 namespace atena {
 
@@ -31,20 +36,51 @@ Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavC
   const std::vector<const NavGraph*> g = std::move(graphs_of).value();
   std::vector<Prediction> preds(n);
   std::vector<Status> errors(n);
+  // Work units: single episodes, or (persistent memory) a building's episodes in file order.
+  std::vector<std::vector<int>> units;
+  const bool persistent = opt.persistent_memory && ctx.encoder->memory_layout().cols() > 0;
+  if (persistent) {
+    std::map<std::string, int> unit_of;
+    for (int i = 0; i < n; ++i) {
+      auto [it, fresh] = unit_of.try_emplace(episodes.episodes[i].scan, static_cast<int>(units.size()));
+      if (fresh) units.emplace_back();
+      units[it->second].push_back(i);
+    }
+  } else {
+    for (int i = 0; i < n; ++i) units.push_back({i});
+  }
   std::atomic<int> next{0};
   auto work = [&] {
     model::Policy<float>::EpisodeCache cache;
     Trajectory traj;
     RolloutOptions ro;
     ro.max_steps = opt.max_steps;
-    for (int i; (i = next.fetch_add(1)) < n;) {
-      errors[i] = Rollout(policy, ctx, *g[i], episodes.episodes[i], ro, nullptr, &cache, &traj);
-      if (!errors[i].ok()) continue;
-      Prediction& p = preds[i];
-      p.instr_id = traj.instr_id;
-      p.trajectory.clear();
-      for (int v : traj.path) p.trajectory.push_back(g[i]->id(v));
-      p.pred_obj_id = traj.pred_obj_id;
+    for (int u; (u = next.fetch_add(1)) < static_cast<int>(units.size());) {
+      memory::BuildingMemory house(episodes.episodes[units[u].front()].scan);
+      for (int i : units[u]) {
+        std::optional<memory::EpisodeMemory> em;
+        if (persistent) {
+          em.emplace(&house, episodes.episodes[i].instruction, ctx.encoder->memory_layout(),
+                     &ctx.encoder->name_embedder(), &world::CatalogObjectNames());
+          ro.memory = &*em;
+        }
+        errors[i] = Rollout(policy, ctx, *g[i], episodes.episodes[i], ro, nullptr, &cache, &traj);
+        ro.memory = nullptr;
+        if (!errors[i].ok()) continue;
+        if (persistent) {
+          auto seen = ObserveEpisode(*ctx.encoder, *g[i], traj, static_cast<uint64_t>(i) + 1);
+          if (!seen.ok()) {
+            errors[i] = seen.status();
+            continue;
+          }
+          house.Feed(*seen, memory::MemoryBounds{});
+        }
+        Prediction& p = preds[i];
+        p.instr_id = traj.instr_id;
+        p.trajectory.clear();
+        for (int v : traj.path) p.trajectory.push_back(g[i]->id(v));
+        p.pred_obj_id = traj.pred_obj_id;
+      }
     }
   };
   std::vector<std::thread> pool;

@@ -16,6 +16,10 @@ struct PolicyEvalOptions {
   int max_steps = kMaxEpisodeSteps;
   int threads = 1;       // rollouts in parallel (each thread its own episode cache)
   int max_episodes = 0;  // 0 = all; otherwise the first N (a fixed subset for quick validation)
+  // For a policy with a memory block: each building's episodes run in file order with the
+  // building's memory carried from one to the next (the persistent-environment protocol; threads
+  // take whole buildings). false: every episode starts with an empty memory.
+  bool persistent_memory = false;
 };
 
 // The graph of each of the first `n` episodes, checked before any rollout: an unknown scan or a

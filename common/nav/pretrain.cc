@@ -2,15 +2,22 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
 #include <numeric>
+#include <optional>
 #include <thread>
+
+#include "common/core/check.h"
+#include "common/core/hash.h"
+#include "common/nav/memory_observe.h"
+#include "common/world/phrasings.h"
 
 namespace atena {
 
 struct Pretrainer::Worker {
   std::unique_ptr<model::Policy<float>> policy;
   model::Policy<float>::EpisodeCache cache;
-  Trajectory traj;
+  Trajectory traj, greedy;
   std::vector<int> teacher;
   model::Policy<float>::StepGrads grads;
   double loss = 0;
@@ -35,19 +42,64 @@ Pretrainer::Pretrainer(model::Policy<float>* policy, const NavContext& ctx, cons
     w->policy = std::make_unique<model::Policy<float>>(policy_->config());
     workers_.push_back(std::move(w));
   }
-  const long per_epoch = (static_cast<long>(train->episodes.size()) + opt.batch_size - 1) / opt.batch_size;
+  const long per_epoch = (static_cast<long>(EpochEpisodes(0).size()) + opt.batch_size - 1) / opt.batch_size;
   total_steps_ = per_epoch * total_epochs_;
+  ATENA_CHECK(!opt.memory || ctx.encoder->memory_layout().cols() > 0);
 }
 
 Pretrainer::~Pretrainer() = default;
 
-double Pretrainer::TrainEpisode(Worker* w, int index, int epoch, double teacher_prob) {
+std::vector<int> Pretrainer::EpochEpisodes(int epoch) const {
+  const int n = static_cast<int>(train_->episodes.size());
+  std::vector<int> out;
+  if (!opt_.memory) {
+    out.resize(n);
+    std::iota(out.begin(), out.end(), 0);
+    return out;
+  }
+  // Instructions of each path, in file order; the j-th is used in epochs j, j + m, ...
+  std::map<std::pair<std::string, int>, std::vector<int>> by_path;
+  for (int i = 0; i < n; ++i) {
+    const Episode& e = train_->episodes[i];
+    // By path id: REVERIE has several entries (one per target object) on one path.
+    by_path[{e.scan, train_->paths[e.path_index].path_id}].push_back(i);
+  }
+  for (const auto& [key, eps] : by_path) {
+    const uint64_t h = SplitMix64(static_cast<uint64_t>(key.second) * 0x9e3779b97f4a7c15ULL ^ opt_.seed);
+    out.push_back(eps[(h + static_cast<uint64_t>(epoch)) % eps.size()]);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+double Pretrainer::TrainEpisode(Worker* w, int index, int epoch, double teacher_prob,
+                                const memory::BuildingMemory* house, memory::EpisodeObservations* seen) {
   const Episode& ep = train_->episodes[index];
   const NavGraph* g = graphs_->find(ep.scan);
   model::Rng rng(opt_.seed * 1000003ULL + static_cast<uint64_t>(epoch) * 7919ULL +
                  static_cast<uint64_t>(index));
   RolloutOptions ro;
   ro.max_steps = opt_.max_steps;
+  std::optional<memory::EpisodeMemory> em;
+  if (opt_.memory) {
+    em.emplace(house, ep.instruction, ctx_.encoder->memory_layout(), &ctx_.encoder->name_embedder(),
+               &world::CatalogObjectNames());
+    ro.memory = &*em;
+    // What the building will remember of this episode: where the policy itself goes (greedy).
+    RolloutOptions greedy = ro;
+    greedy.record = false;
+    greedy.ground = false;
+    if (Status st = Rollout(*w->policy, ctx_, *g, ep, greedy, nullptr, &w->cache, &w->greedy); !st.ok()) {
+      if (w->error.ok()) w->error = st;
+      return 0.0;
+    }
+    auto obs = ObserveEpisode(*ctx_.encoder, *g, w->greedy, static_cast<uint64_t>(index) + 1);
+    if (!obs.ok()) {
+      if (w->error.ok()) w->error = obs.status();
+      return 0.0;
+    }
+    *seen = std::move(obs).value();
+  }
   ro.mode = ActionMode::kTeacherMix;
   ro.teacher_prob = teacher_prob;
   if (Status st = Rollout(*w->policy, ctx_, *g, ep, ro, &rng, &w->cache, &w->traj, &w->teacher); !st.ok()) {
@@ -79,9 +131,8 @@ double Pretrainer::TrainEpisode(Worker* w, int index, int epoch, double teacher_
 
 Result<EpochStats> Pretrainer::RunEpoch(int epoch, const std::function<void(int, int)>& progress) {
   const auto start = std::chrono::steady_clock::now();
-  const int n = static_cast<int>(train_->episodes.size());
-  std::vector<int> order(n);
-  std::iota(order.begin(), order.end(), 0);
+  std::vector<int> order = EpochEpisodes(epoch);
+  const int n = static_cast<int>(order.size());
   model::Rng shuffle_rng(opt_.seed * 31ULL + static_cast<uint64_t>(epoch));
   for (int i = n - 1; i > 0; --i) std::swap(order[i], order[shuffle_rng.UniformInt(i + 1)]);
   const double frac = total_epochs_ > 1 ? static_cast<double>(epoch) / (total_epochs_ - 1) : 1.0;
@@ -93,6 +144,9 @@ Result<EpochStats> Pretrainer::RunEpoch(int epoch, const std::function<void(int,
   stats.teacher_prob = teacher_prob;
   double loss_sum = 0;
   const int nw = static_cast<int>(workers_.size());
+  std::map<std::string, memory::BuildingMemory> houses;  // this epoch's memories, by scan
+  std::vector<memory::EpisodeObservations> seen(opt_.memory ? opt_.batch_size : 0);
+  std::vector<const memory::BuildingMemory*> house_of(opt_.memory ? opt_.batch_size : 0);
   for (int b = 0; b < n; b += opt_.batch_size) {
     const int e = std::min(n, b + opt_.batch_size);
     for (auto& w : workers_) {
@@ -100,9 +154,16 @@ Result<EpochStats> Pretrainer::RunEpoch(int epoch, const std::function<void(int,
       w->policy->params().ZeroGrad();
       w->loss = 0;
     }
+    if (opt_.memory)
+      for (int i = b; i < e; ++i) {
+        const std::string& scan = train_->episodes[order[i]].scan;
+        house_of[i - b] = &houses.try_emplace(scan, memory::BuildingMemory(scan)).first->second;
+      }
     auto run = [&](int wi) {
       for (int i = b + wi; i < e; i += nw)
-        workers_[wi]->loss += TrainEpisode(workers_[wi].get(), order[i], epoch, teacher_prob);
+        workers_[wi]->loss +=
+            TrainEpisode(workers_[wi].get(), order[i], epoch, teacher_prob, opt_.memory ? house_of[i - b] : nullptr,
+                         opt_.memory ? &seen[i - b] : nullptr);
     };
     std::vector<std::thread> pool;
     for (int wi = 1; wi < nw; ++wi) pool.emplace_back(run, wi);
@@ -110,6 +171,10 @@ Result<EpochStats> Pretrainer::RunEpoch(int epoch, const std::function<void(int,
     for (auto& t : pool) t.join();
     for (auto& w : workers_)
       if (!w->error.ok()) return w->error.WithContext("epoch " + std::to_string(epoch));
+    // The batch's own paths enter the memories only now, in stream order: no episode of the
+    // batch saw another's (the memories are read-only while the workers run).
+    if (opt_.memory)
+      for (int i = b; i < e; ++i) houses[seen[i - b].scan].Feed(seen[i - b], opt_.memory_bounds);
     // Mean over the batch, summed in worker order so results do not depend on thread timing.
     auto& params = policy_->params();
     const float inv = 1.0f / static_cast<float>(e - b);

@@ -13,6 +13,7 @@
 #include "common/data/episodes.h"
 #include "common/data/objects.h"
 #include "common/graph/graph_set.h"
+#include "common/memory/house_memory.h"
 #include "common/model/optimizer.h"
 #include "common/nav/rollout.h"
 
@@ -29,6 +30,14 @@ struct PretrainOptions {
   int max_steps = kMaxEpisodeSteps;
   int threads = 2;
   uint64_t seed = 1;
+  // Train a policy that reads the house memory (its encoder must have the memory block). Each
+  // epoch then streams one instruction per path (rotating through a path's instructions over the
+  // epochs, so no episode meets a memory of its own path's other instructions) and every episode
+  // navigates with the memory of its building built from the greedy rollouts of the episodes of
+  // that building before it in the epoch's order — the policy's own paths, never the teacher's.
+  // The memories start empty each epoch.
+  bool memory = false;
+  memory::MemoryBounds memory_bounds;
 };
 
 struct EpochStats {
@@ -54,7 +63,12 @@ class Pretrainer {
 
  private:
   struct Worker;
-  double TrainEpisode(Worker* w, int index, int epoch, double teacher_prob);
+  // `house`: the episode's building memory (memory training only; read-only during a batch).
+  // `seen`: receives the greedy rollout's observations (memory training only).
+  double TrainEpisode(Worker* w, int index, int epoch, double teacher_prob, const memory::BuildingMemory* house,
+                      memory::EpisodeObservations* seen);
+  // The episodes of epoch `epoch`: all of them, or with memory one instruction per path.
+  std::vector<int> EpochEpisodes(int epoch) const;
 
   model::Policy<float>* policy_;
   NavContext ctx_;

@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+
+#include "common/nav/memory_observe.h"
+#include "common/world/phrasings.h"
 
 namespace atena {
 
@@ -15,7 +19,7 @@ AgentCore::AgentCore(const model::Policy<float>& initial, const NavContext& ctx,
                      int max_steps)
     : policy_(ClonePolicy(initial)), ctx_(ctx), graphs_(graphs), max_steps_(max_steps) {}
 
-Result<Trajectory> AgentCore::Navigate(const Episode& episode) {
+Result<Trajectory> AgentCore::Navigate(const Episode& episode, const memory::BuildingMemory* mem) {
   auto g = graphs_->get(episode.scan);
   if (!g.ok()) return g.status().WithContext("episode " + episode.instr_id);
   if ((*g)->index_of(episode.path.front()) < 0 || (*g)->index_of(episode.path.back()) < 0)
@@ -23,9 +27,22 @@ Result<Trajectory> AgentCore::Navigate(const Episode& episode) {
   Trajectory traj;
   RolloutOptions ro;
   ro.max_steps = max_steps_;
+  std::optional<memory::EpisodeMemory> em;
+  if (uses_memory()) {
+    em.emplace(mem, episode.instruction, ctx_.encoder->memory_layout(), &ctx_.encoder->name_embedder(),
+               &world::CatalogObjectNames());
+    ro.memory = &*em;
+  }
   ATENA_RETURN_IF_ERROR(Rollout(*policy_, ctx_, **g, episode, ro, nullptr, &cache_, &traj));
   traj.policy_version = version_;
+  traj.memory_version = uses_memory() && mem != nullptr ? mem->version() : 0;
   return traj;
+}
+
+Result<memory::EpisodeObservations> AgentCore::Observe(const Trajectory& traj, uint64_t episode_uid) const {
+  auto g = graphs_->get(traj.scan);
+  if (!g.ok()) return g.status();
+  return ObserveEpisode(*ctx_.encoder, **g, traj, episode_uid);
 }
 
 Status AgentCore::ApplyWeights(const WeightsUpdate& w) {

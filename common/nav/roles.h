@@ -15,6 +15,7 @@
 #include "common/adapt/feedback.h"
 #include "common/graph/graph_set.h"
 #include "common/model/policy.h"
+#include "common/memory/house_memory.h"
 #include "common/nav/rollout.h"
 
 namespace atena {
@@ -31,7 +32,12 @@ class AgentCore {
   AgentCore(const model::Policy<float>& initial, const NavContext& ctx, const GraphSet* graphs,
             int max_steps = kMaxEpisodeSteps);
   // Navigates one episode with the current weights. Errors: unknown scan or start viewpoint.
-  Result<Trajectory> Navigate(const Episode& episode);
+  // `memory`: the building's house memory as it is now (null: nothing remembered), read when the
+  // policy has a memory block.
+  Result<Trajectory> Navigate(const Episode& episode, const memory::BuildingMemory* memory = nullptr);
+  // What the agent observed on a navigated episode, for the house memory.
+  Result<memory::EpisodeObservations> Observe(const Trajectory& traj, uint64_t episode_uid) const;
+  bool uses_memory() const { return ctx_.encoder->memory_layout().cols() > 0; }
   // Applies every tensor or none (unknown name / wrong shape → error, nothing changed).
   Status ApplyWeights(const WeightsUpdate& w);
   uint64_t version() const { return version_; }

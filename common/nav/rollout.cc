@@ -1,5 +1,7 @@
 #include "common/nav/rollout.h"
 
+#include <optional>
+
 #include "common/core/check.h"
 #include "common/graph/geometry.h"
 
@@ -53,10 +55,26 @@ Status Rollout(const model::Policy<float>& policy, const NavContext& ctx, const 
   out->path.push_back(vp);
   policy.Begin(out->tokens, ep);
   const model::Mask all_valid;
+  const memory::MemoryLayout& layout = ctx.encoder->memory_layout();
+  std::optional<memory::EpisodeMemory> empty_memory;
+  const memory::EpisodeMemory* mem = opt.memory;
+  if (layout.cols() > 0 && mem == nullptr)
+    mem = &empty_memory.emplace(nullptr, episode.instruction, layout, &ctx.encoder->name_embedder());
+  std::vector<std::string> cand_ids;
+  std::vector<double> cand_lengths;
   for (int t = 0; t < opt.max_steps; ++t) {
     auto encoded = ctx.encoder->Encode(g, vp, heading);
     if (!encoded.ok()) return encoded.status().WithContext("episode " + episode.instr_id);
     Observation obs = std::move(encoded).value();
+    if (layout.cols() > 0) {
+      cand_ids.clear();
+      cand_lengths.clear();
+      for (int j = 0; j < obs.stop_index(); ++j) {
+        cand_ids.push_back(g.id(obs.cand_vp[j]));
+        cand_lengths.push_back(g.euclidean(vp, obs.cand_vp[j]));
+      }
+      mem->Fill(g.id(vp), cand_ids, cand_lengths, obs.features.rightCols(layout.cols()));
+    }
     const auto& step = policy.Step(obs.features, all_valid, ep);
     const int expert = TeacherAction(g, obs, vp, goal);
     if (teacher) teacher->push_back(expert);

@@ -26,6 +26,10 @@ struct RolloutOptions {
   // Keep per-step π, H(π), s_t and candidate features in the Trajectory (ATENA's bookkeeping).
   // false keeps only the path: what a non-adapting agent needs (used to measure the overhead).
   bool record = true;
+  // The house memory of the episode's building as it was when the episode began, for a policy
+  // that reads the memory block (ObservationEncoder::memory_layout). Not owned; null = nothing
+  // remembered yet (the block then says so: every candidate unknown).
+  const memory::EpisodeMemory* memory = nullptr;
 };
 
 // Immutable inputs shared by every rollout of a dataset (not owned).

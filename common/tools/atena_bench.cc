@@ -83,7 +83,23 @@ const FlagTable kBenchFlags = atena::config::Concat(
       {"--plots", "bench.plots", "Write PNG charts (gnuplot), their data and script into DIR"},
       {"--plot-window", "bench.plot_window",
        "Running-SR moving average in episodes (0 = 10 % of the stream)"},
-      {"--gnuplot", "bench.gnuplot", "The gnuplot program --plots runs"}}});
+      {"--gnuplot", "bench.gnuplot", "The gnuplot program --plots runs"},
+      {"--memory", "bench.memory",
+       "House memory: off, episode (empty at every episode: the standard protocol), local or shared "
+       "(carried over within a building: the persistent-environment protocol)"},
+      {"--memory-agents", "bench.memory_agents",
+       "Agents streaming disjoint parts of each building (k-th episode to agent k mod N)"},
+      {"--memory-max-viewpoints", "agent.memory_bounds.max_viewpoints", "Memory bound: viewpoints per building"},
+      {"--first-instruction", "bench.first_instruction",
+       "Stream only the first instruction of each path (the memory tables' headline)"}}});
+
+// Episodes already run in their building before them, in bins: the persistent-environment view.
+constexpr int kRankBins[] = {0, 10, 25, 50};
+std::string RankBinName(size_t b) {
+  const int lo = kRankBins[b];
+  if (b + 1 == std::size(kRankBins)) return "r" + std::to_string(lo) + "+";
+  return "r" + std::to_string(lo) + "-" + std::to_string(kRankBins[b + 1] - 1);
+}
 
 // Rates that have no value when nothing was counted (a method without a self head) are null,
 // not 0 %: the summary skips them.
@@ -134,6 +150,28 @@ json Row(const ExperimentResult& r) {
   }
   j["nav_ms"] = r.nav_ms;
   j["adapt_ms"] = r.adapt_ms;
+  j["memory_entries"] = r.memory_entries_mean;
+  j["memory_entries_max"] = r.memory_entries_max;
+  j["memory_kb"] = r.memory_bytes_mean / 1024.0;
+  // Metrics by the number of episodes of the building run before (every pass pooled).
+  const bool reverie = r.eval.task == atena::Task::kReverie;
+  for (size_t b = 0; b < std::size(kRankBins); ++b) {
+    const int lo = kRankBins[b], hi = b + 1 < std::size(kRankBins) ? kRankBins[b + 1] : 1 << 30;
+    double sr = 0, spl = 0, tl = 0, ne = 0, rgs = 0;
+    int n = 0;
+    for (size_t i = 0; i < r.eval.episodes.size() && i < r.building_rank.size(); ++i) {
+      if (r.building_rank[i] < lo || r.building_rank[i] >= hi) continue;
+      const auto& sc = r.eval.episodes[i].scores;
+      sr += sc.sr, spl += sc.spl, tl += sc.tl, ne += sc.ne, rgs += sc.rgs, ++n;
+    }
+    const std::string k = RankBinName(b);
+    j[k + "_episodes"] = n;
+    j["sr_" + k] = n ? json(100.0 * sr / n) : json(nullptr);
+    j["spl_" + k] = n ? json(100.0 * spl / n) : json(nullptr);
+    j["tl_" + k] = n ? json(tl / n) : json(nullptr);
+    j["ne_" + k] = n ? json(ne / n) : json(nullptr);
+    if (reverie) j["rgs_" + k] = n ? json(100.0 * rgs / n) : json(nullptr);
+  }
   j["episodes"] = r.episodes;
   j["passes"] = static_cast<int>(r.passes.size());
   json passes = json::array();
@@ -293,6 +331,13 @@ int main(int argc, char** argv) {
   base_cfg.max_episodes = bc.max_episodes();
   base_cfg.max_steps = cfg->agent().max_steps();
   base_cfg.passes = bc.passes();
+  base_cfg.memory = atena::config::ToExperimentMemory(bc.memory());
+  base_cfg.memory_agents = bc.memory_agents();
+  base_cfg.memory_bounds = atena::config::ToMemoryBounds(cfg->agent().memory_bounds());
+  if (base_cfg.memory_agents > 1 && base_cfg.memory != ExperimentConfig().memory &&
+      base_cfg.memory != atena::ExperimentMemory::kLocal && base_cfg.memory != atena::ExperimentMemory::kShared)
+    return Fail(atena::Status::InvalidArgument(flags.FlagFor("bench.memory_agents") +
+                                               " needs --memory local or shared"));
 
   // Row variants: methods × (λ sweep | δ sweep | budget sweep | single), then the ablations.
   atena::proto::Learner given = cfg->learner();
@@ -368,7 +413,14 @@ int main(int argc, char** argv) {
   auto ds = atena::config::LoadData(cfg->data());
   if (!ds.ok()) return Fail(ds.status());
   const atena::EpisodeSet* episodes = ds->split(cfg->data().split());
-  auto enc = atena::app::MakeEncoder(*ds, *loaded, checkpoint);
+  atena::EpisodeSet first_only;
+  if (bc.first_instruction()) {
+    first_only = atena::FirstInstructionPerPath(*episodes);
+    std::cerr << "atena-bench: " << first_only.episodes.size() << " of " << episodes->episodes.size()
+              << " episodes (the first instruction of each path)\n";
+    episodes = &first_only;
+  }
+  auto enc = atena::app::MakeEncoder(*ds, *loaded, checkpoint, bc.memory() != atena::proto::Bench::OFF);
   if (!enc.ok()) return Fail(enc.status());
   atena::NavContext ctx{enc->get(), &loaded->tokenizer};
   const int per_pass = bc.max_episodes() > 0
@@ -473,10 +525,21 @@ int main(int argc, char** argv) {
   for (const char* c : {"active_episodes_pct", "active_steps_pct", "steps_per_episode", "rollbacks",
                         "human_min", "self_acc_all", "self_acc_routed", "nav_ms", "adapt_ms"})
     cols.push_back(c);
+  const std::string last_bin = RankBinName(std::size(kRankBins) - 1);
+  if (bc.memory() != atena::proto::Bench::OFF)
+    for (const std::string& c : std::vector<std::string>{"sr_" + last_bin, "spl_" + last_bin, "memory_kb"})
+      cols.push_back(c);
   std::vector<std::string> extra_cols = cols;  // JSON summary and CSV carry these too
   for (const char* c : {"labels_per_person_hour", "person_seconds", "human_episodes", "self_labeled", "gated",
-                        "self_used", "updated", "self_auc", "self_brier", "self_ece"})
-    extra_cols.push_back(c);
+                        "self_used", "updated", "self_auc", "self_brier", "self_ece", "memory_entries",
+                        "memory_entries_max", "memory_kb"})
+    if (std::find(extra_cols.begin(), extra_cols.end(), c) == extra_cols.end()) extra_cols.push_back(c);
+  for (size_t b = 0; b < std::size(kRankBins); ++b) {
+    const std::string k = RankBinName(b);
+    for (const std::string& c : std::vector<std::string>{k + "_episodes", "sr_" + k, "spl_" + k, "tl_" + k, "ne_" + k})
+      if (std::find(extra_cols.begin(), extra_cols.end(), c) == extra_cols.end()) extra_cols.push_back(c);
+    if (task == atena::Task::kReverie) extra_cols.push_back("rgs_" + k);
+  }
   std::vector<std::string> pass_cols = atena::MetricNames(task);
   for (const char* c : {"active_episodes_pct", "rollbacks", "steps_per_episode", "person_seconds"})
     pass_cols.push_back(c);
@@ -486,6 +549,9 @@ int main(int argc, char** argv) {
     if (c == "steps_per_episode") return "steps/ep";
     if (c == "self_acc_all") return "self_acc%";
     if (c == "self_acc_routed") return "self_used%";
+    if (c.rfind("sr_r", 0) == 0) return "SR@" + c.substr(4);
+    if (c.rfind("spl_r", 0) == 0) return "SPL@" + c.substr(5);
+    if (c == "memory_kb") return "mem_KB";
     return c;
   };
   auto stat = [&](const std::vector<size_t>& idx, const std::function<const json&(size_t)>& at) {
@@ -545,6 +611,24 @@ int main(int argc, char** argv) {
     const Stat human = stat(idx, [&](size_t k) -> const json& { return rows[k]["active_episodes_pct"]; });
     pr.sr = sr.mean, pr.sr_sd = sr.sd, pr.spl = spl.mean, pr.spl_sd = spl.sd;
     pr.human_pct = human.mean, pr.human_pct_sd = human.sd;
+    // SR and SPL against the episodes already run in the building, in bins of 10, seeds pooled.
+    {
+      std::vector<std::array<double, 3>> bins;  // sr, spl, count
+      for (size_t k : idx) {
+        const auto& res = jobs[k].result;
+        for (size_t i = 0; i < res.building_rank.size() && i < res.eval.episodes.size(); ++i) {
+          const size_t b = static_cast<size_t>(res.building_rank[i] / 10);
+          if (bins.size() <= b) bins.resize(b + 1, {0, 0, 0});
+          bins[b][0] += res.eval.episodes[i].scores.sr;
+          bins[b][1] += res.eval.episodes[i].scores.spl;
+          bins[b][2] += 1;
+        }
+      }
+      for (size_t b = 0; b < bins.size(); ++b)
+        if (bins[b][2] > 0)
+          pr.by_rank.push_back({10.0 * b, 100.0 * bins[b][0] / bins[b][2], 100.0 * bins[b][1] / bins[b][2],
+                                bins[b][2]});
+    }
     pr.success.assign(jobs[idx.front()].result.success.size(), 0.0);
     for (size_t k : idx)
       for (size_t i = 0; i < pr.success.size() && i < jobs[k].result.success.size(); ++i)
@@ -594,6 +678,7 @@ int main(int argc, char** argv) {
       std::string seq;
       for (uint8_t x : jobs[k].result.success) seq += x ? '1' : '0';
       r["success"] = seq;
+      r["building_rank"] = jobs[k].result.building_rank;
       runs.push_back(r);
     }
     all["runs"] = runs;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "common/app/exit_codes.h"
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   int features_cache_mb = 512;
   int epochs = 8, dim = 128, heads = 4, ffn = 256, layers = 1, visual_dim = 32, min_count = 2, holdout = 0;
   int val_episodes = 0;
+  bool use_memory = false;
   atena::PretrainOptions opt;
   app.add_option("--world", world,
                  "Embedded-world directory written by atena-world (train/val_seen/val_unseen)");
@@ -86,6 +88,10 @@ int main(int argc, char** argv) {
   app.add_option("--seed", opt.seed, "Seed (initialisation, order, sampling)")->capture_default_str();
   app.add_option("--val-episodes", val_episodes, "Validate on the first N episodes only (0 = all)")
       ->capture_default_str();
+  app.add_flag("--memory", use_memory,
+               "Train a policy that reads the house memory: each epoch streams one instruction per path "
+               "and every episode navigates with its building's memory of the policy's own earlier greedy "
+               "paths; validation runs each building's first instructions with the memory carried over");
   if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
   if (dim % heads != 0)
     return Usage("--heads " + std::to_string(heads) + " does not divide --dim " + std::to_string(dim));
@@ -136,6 +142,8 @@ int main(int argc, char** argv) {
   for (const auto& e : train.episodes) texts.push_back(e.instruction);
   atena::Tokenizer tok = atena::Tokenizer::Build(texts, min_count);
   atena::ObservationEncoder enc(ds->objects_or_null(), visual_dim, *input, ds->features_or_null());
+  if (use_memory) enc.set_memory_version(atena::memory::kMemoryLayoutVersion);
+  opt.memory = use_memory;
 
   atena::model::PolicyConfig cfg;
   cfg.dim = dim;
@@ -162,6 +170,12 @@ int main(int argc, char** argv) {
   eo.threads = opt.threads;
   eo.max_steps = opt.max_steps;
   eo.max_episodes = val_episodes;
+  eo.persistent_memory = use_memory;
+  // With a memory, validation streams each path's first instruction only: later instructions of a
+  // path would find the path itself remembered.
+  std::map<std::string, atena::EpisodeSet> val_sets;
+  for (const auto& [name, set] : ds->splits)
+    if (name != "train") val_sets[name] = use_memory ? atena::FirstInstructionPerPath(set) : set;
   double best_sr = -1;
   nlohmann::json log = nlohmann::json::array();
   for (int e = 0; e < epochs; ++e) {
@@ -175,8 +189,7 @@ int main(int argc, char** argv) {
                           {"teacher_prob", st.teacher_prob},
                           {"train_seconds", st.seconds}};
     std::string line;
-    for (const auto& [name, set] : ds->splits) {
-      if (name == "train") continue;
+    for (const auto& [name, set] : val_sets) {
       auto r = atena::EvaluatePolicy(policy, ctx, ds->graphs, set, ds->objects_or_null(), eo);
       if (!r.ok()) return Fail(r.status());
       row[name] = {{"sr", r->mean.sr}, {"spl", r->mean.spl}, {"ne", r->mean.ne}, {"count", r->count}};
@@ -189,6 +202,7 @@ int main(int argc, char** argv) {
         meta.visual_dim = visual_dim;
         meta.input = *input;
         meta.image_dim = enc.image_dim();
+        meta.memory_version = enc.memory_layout().version;
         meta.task = task_name;
         meta.notes =
             "epoch " + std::to_string(e + 1) + ", " + val_split + " SR " + std::to_string(r->mean.sr);

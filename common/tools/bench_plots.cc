@@ -213,6 +213,32 @@ Chart ReliabilityChart(const std::vector<PlotRow>& rows) {
   return {"reliability.png", d.str(), s.str()};
 }
 
+Chart RankChart(const std::vector<PlotRow>& rows) {
+  std::ostringstream d;
+  d << "# columns: bin_start sr spl episodes (percent; episodes of the building run before, in bins of 10);"
+    << " one block per row\n";
+  for (const auto& r : rows) {
+    d << "# " << r.label << "\n";
+    for (const auto& b : r.by_rank)
+      d << Num(b[0]) << ' ' << Num(b[1]) << ' ' << Num(b[2]) << ' ' << Num(b[3]) << "\n";
+    d << "\n\n";
+  }
+  std::ostringstream s;
+  s << Terminal(1400, 500) << "set output 'by_building_rank.png'\n"
+    << "set multiplot layout 1,2 title 'SR and SPL against the episodes already run in the building "
+       "(persistent environment; seeds pooled)'\n"
+    << "set xlabel 'episodes of the building run before (bin start)'\nset grid\nset key bottom right\n";
+  for (auto [ylabel, col] : {std::pair{"SR (%)", 2}, {"SPL (%)", 3}}) {
+    s << "set ylabel " << Quote(ylabel) << "\nplot ";
+    for (size_t k = 0; k < rows.size(); ++k)
+      s << (k ? ", \\\n     " : "") << "'by_building_rank.dat' index " << k << " using 1:" << col
+        << " with linespoints lw 2 title " << Quote(rows[k].label);
+    s << "\n";
+  }
+  s << "unset multiplot\n";
+  return {"by_building_rank.png", d.str(), s.str()};
+}
+
 Status WriteText(const fs::path& p, const std::string& text) {
   std::ofstream out(p, std::ios::trunc);
   out << text;
@@ -302,12 +328,15 @@ Result<std::vector<std::string>> WritePlots(const std::vector<PlotRow>& rows, co
     charts.push_back(PassChart(rows));
   if (std::any_of(rows.begin(), rows.end(), [](const PlotRow& r) { return !r.reliability.empty(); }))
     charts.push_back(ReliabilityChart(rows));
+  if (std::all_of(rows.begin(), rows.end(), [](const PlotRow& r) { return !r.by_rank.empty(); }))
+    charts.push_back(RankChart(rows));
 
   // Charts of an earlier run into the same directory must not pass for this run's.
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
     const bool ours = name.rfind("running_sr.", 0) == 0 || name.rfind("sweep_", 0) == 0 ||
-                      name.rfind("per_pass.", 0) == 0 || name.rfind("reliability.", 0) == 0;
+                      name.rfind("per_pass.", 0) == 0 || name.rfind("reliability.", 0) == 0 ||
+                      name.rfind("by_building_rank.", 0) == 0;
     if (ours && (e.path().extension() == ".png" || e.path().extension() == ".dat")) fs::remove(e.path(), ec);
   }
   std::string script =

@@ -24,6 +24,9 @@ struct PlotRow {
   // The self head's reliability diagram over the seeds' episodes, per bin of σ(head): mean
   // prediction, observed success rate (both 0..1) and episode count; empty without a head.
   std::vector<std::array<double, 3>> reliability;
+  // SR and SPL (percent) against the episodes of the building run before, in bins: bin start,
+  // SR, SPL, episodes (seeds pooled).
+  std::vector<std::array<double, 4>> by_rank;
 };
 
 struct PlotOptions {
@@ -43,7 +46,8 @@ int RunningWindow(int requested, int length);
 // Writes into options.dir: running_sr.png (every row's running SR over the stream position),
 // sweep_<kind>.png for each sweep kind the rows hold (SR, SPL and, for δ and the budget, the
 // human share against the swept value, one line per series), per_pass.png when a row has more
-// than one pass, reliability.png when a row has self-head predictions; each with its .dat file,
+// than one pass, reliability.png when a row has self-head predictions, by_building_rank.png (SR and
+// SPL against the episodes already run in the building); each with its .dat file,
 // and plots.gp. Returns the PNG paths. Errors: I/O,
 // gnuplot failing (its output is in DIR/gnuplot.log and quoted in the message), a PNG missing
 // or empty afterwards.

@@ -396,6 +396,17 @@ TEST(ConfigDefaults, SchemaDefaultsEqualTheOptionStructs) {
   EXPECT_EQ(d.agent().max_steps(), ex.max_steps);
   EXPECT_EQ(d.agent().max_steps(), kMaxEpisodeSteps);
   EXPECT_EQ(d.bench().max_episodes(), ex.max_episodes);
+  EXPECT_EQ(d.bench().memory_agents(), ex.memory_agents);
+  EXPECT_EQ(ToExperimentMemory(d.bench().memory()), ex.memory);
+
+  const memory::MemoryBounds mb = ToMemoryBounds(d.agent().memory_bounds()), emb;
+  EXPECT_EQ(mb.max_viewpoints, emb.max_viewpoints);
+  EXPECT_EQ(mb.max_buildings, emb.max_buildings);
+  EXPECT_EQ(mb.max_visit_ids, emb.max_visit_ids);
+  EXPECT_EQ(mb.max_objects, emb.max_objects);
+  EXPECT_EQ(mb.max_neighbours, emb.max_neighbours);
+  EXPECT_EQ(mb.max_image_dim, emb.max_image_dim);
+  EXPECT_EQ(ToMemoryMode(d.agent().memory()), memory::MemoryMode::kOff);
 
   d.mutable_data()->set_world("/w");
   auto spec = ToDatasetSpec(d.data());
@@ -424,6 +435,14 @@ TEST(ConfigDefaults, EveryEnumValueConverts) {
     a.set_group(static_cast<proto::Adaptation::Group>(groups->value(i)->number()));
     EXPECT_TRUE(adapt::ValidateAdaptConfig(ToAdaptConfig(a)).ok()) << ToAdaptConfig(a).group;
   }
+  const auto* bench_memory = proto::Bench::Memory_descriptor();
+  for (int i = 0; i < bench_memory->value_count(); ++i)
+    EXPECT_STREQ(ExperimentMemoryName(ToExperimentMemory(static_cast<proto::Bench::Memory>(bench_memory->value(i)->number()))),
+                 FlagName(bench_memory->value(i)).c_str());
+  const auto* agent_memory = proto::Agent::Memory_descriptor();
+  for (int i = 0; i < agent_memory->value_count(); ++i)
+    EXPECT_STREQ(memory::MemoryModeName(ToMemoryMode(static_cast<proto::Agent::Memory>(agent_memory->value(i)->number()))),
+                 FlagName(agent_memory->value(i)).c_str());
   EXPECT_STREQ(TaskName(ToTask(proto::Data::REVERIE)), "reverie");
   EXPECT_STREQ(TaskName(ToTask(proto::Data::R2R)), "r2r");
 }
