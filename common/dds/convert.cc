@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "common/core/utf8.h"
+#include "common/memory/memory_codec.h"
 
 namespace atena::dds {
 
@@ -20,6 +21,8 @@ constexpr size_t kMaxCounters = 1024;
 constexpr size_t kMaxId = 256;
 constexpr size_t kMaxText = 16 << 10;
 constexpr size_t kMaxDetail = 4 << 10;
+// A house memory state: the sample's own decode limit (WireOf<HouseMemoryMsg>).
+constexpr size_t kMaxMemoryState = WireOf<HouseMemoryMsg>::PubSub::kMaxSerializedBytes;
 
 bool AllFinite(const std::vector<float>& v) {
   float acc = 0;
@@ -86,6 +89,7 @@ void ToWire(const TrajectoryMsg& m, wire::Trajectory* out) {
   out->scan(t.scan);
   out->instruction(m.instruction);
   out->policy_version(t.policy_version);
+  out->memory_version(t.memory_version);
   out->tokens().assign(t.tokens.begin(), t.tokens.end());
   out->steps().resize(t.steps.size());
   for (size_t i = 0; i < t.steps.size(); ++i) {
@@ -150,6 +154,7 @@ Result<TrajectoryMsg> FromWire(const wire::Trajectory& w, Reject* why) {
   t.instr_id = w.instr_id();
   t.scan = w.scan();
   t.policy_version = w.policy_version();
+  t.memory_version = w.memory_version();
   t.tokens.assign(w.tokens().begin(), w.tokens().end());
   t.stopped = w.stopped();
   t.start_heading = w.start_heading();
@@ -402,6 +407,41 @@ Result<StatusMsg> FromWire(const wire::Status& w, Reject* why) {
   return m;
 }
 
+void ToWire(const HouseMemoryMsg& m, wire::HouseMemory* out) {
+  out->schema_version(kWireSchemaVersion);
+  out->scan(m.scan);
+  out->writer_id(m.writer_id);
+  out->version(m.version);
+  out->state().assign(m.state.begin(), m.state.end());
+}
+
+Result<HouseMemoryMsg> FromWire(const wire::HouseMemory& w, Reject* why) {
+  ATENA_RETURN_IF_ERROR(CheckSchema(w.schema_version(), "HouseMemory", why));
+  const Refusal bad(why, "HouseMemory of '" + Printable(w.scan()) + "' from '" + Printable(w.writer_id()) +
+                             "' version " + std::to_string(w.version()));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.scan(), "scan", kMaxId, true));
+  ATENA_RETURN_IF_ERROR(bad.Text(w.writer_id(), "writer_id", kMaxId, true));
+  if (w.state().empty()) return bad(Reject::kMissingField, "empty state");
+  if (w.state().size() > kMaxMemoryState)
+    return bad(Reject::kTooLarge, "state of " + std::to_string(w.state().size()) + " bytes (max " +
+                                      std::to_string(kMaxMemoryState) + ")");
+  const std::string_view bytes(reinterpret_cast<const char*>(w.state().data()), w.state().size());
+  // The codec's refusals (truncated, a count over its bound, unsorted lists, non-finite positions,
+  // trailing bytes, ...) are all "a state this build cannot take".
+  const Result<memory::BuildingMemory> state = memory::DecodeBuildingMemory(bytes, memory::MemoryBounds{});
+  if (!state.ok()) return bad(Reject::kBadValue, "state: " + state.message());
+  if (state->scan() != w.scan())
+    return bad(Reject::kBadValue, "state is of building '" + Printable(state->scan()) + "', not the key's");
+  if (state->version() != w.version())
+    return bad(Reject::kBadValue, "state has version " + std::to_string(state->version()) + ", the sample " +
+                                      std::to_string(w.version()));
+  HouseMemoryMsg m;
+  KeyFromWire(w, &m);
+  m.version = w.version();
+  m.state.assign(bytes);
+  return m;
+}
+
 std::optional<TrajectoryMsg> RejectedIdentity(const wire::Trajectory& w) {
   if (!CheckSchema(w.schema_version(), "Trajectory", nullptr).ok() || w.agent_id().empty() ||
       w.agent_id().size() > kMaxId || !IsValidUtf8(w.agent_id()) || w.model_id().size() > kMaxId ||
@@ -426,5 +466,9 @@ void KeyFromWire(const wire::Weights& w, WeightsMsg* m) { m->model_id = w.model_
 void KeyFromWire(const wire::EpisodeAck& w, AckMsg* m) { m->agent_id = w.agent_id(); }
 void KeyFromWire(const wire::Status& w, StatusMsg* m) { m->id = w.id(); }
 void KeyFromWire(const wire::LabelAck& w, LabelAckMsg* m) { m->labeler_id = w.labeler_id(); }
+void KeyFromWire(const wire::HouseMemory& w, HouseMemoryMsg* m) {
+  m->scan = w.scan();
+  m->writer_id = w.writer_id();
+}
 
 }  // namespace atena::dds

@@ -79,6 +79,21 @@ struct WireOf<StatusMsg> {
   static constexpr const char* kProfile = "atena_status";
   static constexpr bool kDeliverRejected = false;
 };
+// 16 MiB: the codec's bounds (default MemoryBounds) allow a state of ~371 MiB in theory (4096
+// viewpoints, each with 256 objects of 256-byte names, 32 edges, 32 visits and a 4096-float image
+// summary), far beyond any building and beyond what a reader should be made to decode. The largest
+// Matterport3D scan has 348 viewpoints with at most 15 navigable neighbours and REVERIE annotates
+// at most 61 objects at one viewpoint: every viewpoint visited, with a 4096-wide image summary, is
+// ~7.2 MB (~4.4 MB with 2048-wide ResNet features). A writer's state above the limit cannot be
+// published (the writer must check kMaxSerializedBytes).
+template <>
+struct WireOf<HouseMemoryMsg> {
+  using Type = wire::HouseMemory;
+  using PubSub = KeyLocked<wire::HouseMemoryPubSubType, (16 << 20)>;
+  static constexpr const char* kTopic = "atena/house_memory";
+  static constexpr const char* kProfile = "atena_house_memory";
+  static constexpr bool kDeliverRejected = false;
+};
 
 // ToWire reuses `out`'s buffers (sequences keep their capacity across calls).
 void ToWire(const TrajectoryMsg& m, wire::Trajectory* out);
@@ -87,6 +102,7 @@ void ToWire(const LabelMsg& m, wire::Label* out);
 void ToWire(const AckMsg& m, wire::EpisodeAck* out);
 void ToWire(const StatusMsg& m, wire::Status* out);
 void ToWire(const LabelAckMsg& m, wire::LabelAck* out);
+void ToWire(const HouseMemoryMsg& m, wire::HouseMemory* out);
 
 // An error names the sample and its first problem; `why`, when given, is set to its kind.
 Result<TrajectoryMsg> FromWire(const wire::Trajectory& w, Reject* why = nullptr);
@@ -95,6 +111,10 @@ Result<LabelMsg> FromWire(const wire::Label& w, Reject* why = nullptr);
 Result<AckMsg> FromWire(const wire::EpisodeAck& w, Reject* why = nullptr);
 Result<StatusMsg> FromWire(const wire::Status& w, Reject* why = nullptr);
 Result<LabelAckMsg> FromWire(const wire::LabelAck& w, Reject* why = nullptr);
+// The state must decode (memory::DecodeBuildingMemory with the default MemoryBounds) to the key's
+// building at the sample's version. What the agent checks against its own graph (every viewpoint
+// in the building: BuildingMemory::Validate) is the role's.
+Result<HouseMemoryMsg> FromWire(const wire::HouseMemory& w, Reject* why = nullptr);
 
 // A sample that failed FromWire, for a topic with kDeliverRejected: its identity when it has a
 // current schema and a sender to answer (else nothing: an error is all the reader can say).
@@ -108,5 +128,6 @@ void KeyFromWire(const wire::Weights& w, WeightsMsg* m);
 void KeyFromWire(const wire::EpisodeAck& w, AckMsg* m);
 void KeyFromWire(const wire::Status& w, StatusMsg* m);
 void KeyFromWire(const wire::LabelAck& w, LabelAckMsg* m);
+void KeyFromWire(const wire::HouseMemory& w, HouseMemoryMsg* m);
 
 }  // namespace atena::dds

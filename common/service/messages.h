@@ -15,7 +15,8 @@
 namespace atena {
 
 // Wire schema version carried by every sample (see idl/atena.idl).
-inline constexpr uint32_t kWireSchemaVersion = 3;
+// 4: Trajectory.memory_version and the HouseMemory topic (every process upgrades together).
+inline constexpr uint32_t kWireSchemaVersion = 4;
 
 // StatusMsg::role of each process kind: peers filter heartbeats by it (the learner re-sends
 // weights to lagging agents, the console shows the learners it hears).
@@ -145,6 +146,17 @@ struct StatusMsg {
       if (n == name) return v;
     return fallback;
   }
+};
+
+// One writer's house memory of one building (agent → agents, atena/house_memory): the whole
+// bounded state that writer observed there, so a late joiner gets everything from the durable
+// instance (TRANSIENT_LOCAL, KEEP_LAST 1 per instance). Keyed by (scan, writer): a writer's
+// instance holds only its own observations, so dropping it retracts exactly what it said.
+struct HouseMemoryMsg {
+  std::string scan;       // key
+  std::string writer_id;  // key: the publishing agent's id
+  uint64_t version = 0;   // the writer's state version (newer replaces older)
+  std::string state;      // memory::EncodeBuildingMemory bytes (common/memory/memory_codec.h)
 };
 
 // Checksum of a weights update: names, shapes and values (order-sensitive).

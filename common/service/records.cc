@@ -33,6 +33,7 @@ std::string EncodeTrajectory(const TrajectoryMsg& m) {
   for (const auto& id : m.path_ids) r.add_path_ids(id);
   r.set_instr_id(t.instr_id);
   r.set_policy_version(t.policy_version);
+  r.set_memory_version(t.memory_version);
   r.set_scan(t.scan);
   r.mutable_tokens()->Add(t.tokens.begin(), t.tokens.end());
   for (size_t i = 0; i < t.steps.size(); ++i) {
@@ -86,6 +87,7 @@ Result<TrajectoryMsg> DecodeTrajectory(std::string_view bytes) {
   Trajectory& t = m.traj;
   t.instr_id = r.instr_id();
   t.policy_version = r.policy_version();
+  t.memory_version = r.memory_version();
   t.scan = r.scan();
   t.tokens.assign(r.tokens().begin(), r.tokens().end());
   t.steps.resize(static_cast<size_t>(r.steps_size()));

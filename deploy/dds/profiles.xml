@@ -100,6 +100,14 @@
                              that starts late sees the pending queue. Slots are reused, so instances
                              are bounded by the peak number of requests open at once.
     status                   RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per process.
+    house_memory             RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per (scan, writer): each writer's
+                             whole state of each building, so an agent that joins late gets all of
+                             them from the writers' histories. An agent's writer holds one instance
+                             per building it has seen (MemoryBounds.max_buildings, 256 by default,
+                             4096 here for room); a reader one per (building, writer) up to 4096,
+                             beyond which the history refuses (rejected/house_memory/resource_limit)
+                             and the writer sends it again. A state is at most 16 MiB (see
+                             common/dds/convert.h; a real building's ~0.1-7 MB).
   Every writer heartbeats every 20 ms (default 3 s). A reader asks for what it misses only when a
   heartbeat comes, so at 3 s each lost datagram stalls its sample for seconds, and a KEEP_ALL
   history fills with samples delivered but not yet acknowledged. Fast DDS sends periodic
@@ -515,6 +523,43 @@
           <max_instances>256</max_instances>
           <max_samples_per_instance>1</max_samples_per_instance>
           <allocated_samples>8</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- house_memory: agent → agents (one instance per building and writer) -->
+    <data_writer profile_name="atena_house_memory_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>4096</max_samples>
+          <max_instances>4096</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+          <allocated_samples>1</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="atena_house_memory_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>4096</max_samples>
+          <max_instances>4096</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+          <allocated_samples>1</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>

@@ -30,6 +30,7 @@ TrajectoryMsg Episode(uint32_t run, uint64_t i) {
   m.path_ids = {"v" + std::to_string(i), "w"};
   m.traj.instr_id = "e" + std::to_string(i);
   m.traj.scan = "s";
+  m.traj.memory_version = 100 + i;
   StepRecord s;
   s.features = RowMatrixXf::Constant(2, 3, 0.5f);
   s.cand_vp = {1, -1};
@@ -72,6 +73,7 @@ TEST(AgentOutbox, AKilledRunResumesWithItsIdsPredictionsAndUnacknowledgedTraject
   auto t = (*o)->FindDurable(EpisodeUid(run, 3));
   ASSERT_NE(t, nullptr);
   EXPECT_EQ(t->traj.instr_id, "e3");
+  EXPECT_EQ(t->traj.memory_version, 103u);  // the house memory it navigated with
   EXPECT_EQ(t->candidate_ids, (std::vector<std::vector<std::string>>{{"w", ""}}));
 
   auto other = AgentOutbox::Open(d, "agent-1", 43, 10, OutboxStart::kResume);

@@ -253,6 +253,7 @@ class HostilePublisher {
   }
   static void Rekey(wire::EpisodeAck*, uint8_t) {}  // always the victim's id: that is the point
   static void Rekey(wire::Status* w, uint8_t k) { w->id("intruder-" + std::to_string(k)); }
+  static void Rekey(wire::HouseMemory* w, uint8_t k) { w->writer_id("intruder-" + std::to_string(k)); }
 
   std::unique_ptr<dds::Node> typed_, raw_;
   std::vector<std::pair<dds::Node*, eprosima::fastdds::dds::DataWriter*>> writers_;

@@ -3,7 +3,7 @@
 // "Role" reasons (kShape for a width no model has, kUnknownId for an episode nobody sent) pass
 // the wire checks (FromWire) and are the receiving role's to refuse. Used by the live flood
 // (tests/system/hostile_process_test.cc) and by the checks of each kind alone
-// (tests/common/wire_reject_test.cc).
+// (tests/system/wire_reject_test.cc).
 #pragma once
 
 #include <cmath>
@@ -14,6 +14,7 @@
 
 #include "common/dds/convert.h"
 #include "common/dds/weights_parts.h"
+#include "common/memory/memory_codec.h"
 #include "common/service/reject.h"
 
 namespace atena::testing {
@@ -177,7 +178,7 @@ inline HostileSet<wire::LabelAck> HostileLabelAcks() {
   m.learner_id = "intruder-learner";
   using W = wire::LabelAck;
   return {ToWireSample<LabelAckMsg, W>(m),
-          {{"schema", Reject::kSchemaVersion, [](W* w) { w->schema_version(4); }},
+          {{"schema", Reject::kSchemaVersion, [](W* w) { w->schema_version(3); }},
            {"no labeler", Reject::kMissingField, [](W* w) { w->labeler_id(""); }},
            {"bad UTF-8", Reject::kBadUtf8, [](W* w) { w->agent_id(BadUtf8()); }},
            {"outcome", Reject::kBadValue, [](W* w) { w->outcome(9); }}},
@@ -200,6 +201,46 @@ inline HostileSet<wire::Status> HostileStatuses() {
            {"NaN counter", Reject::kNonFinite, [](W* w) { w->counters()[0].value(std::nan("")); }},
            {"2000 counters", Reject::kTooLarge, [](W* w) { w->counters().resize(2000); }}},
           [](W* w) { w->detail(HugeText()); }};
+}
+
+// A well-formed house memory of `scan` at `version`: two visited viewpoints and a frontier one.
+inline memory::BuildingMemory HostileBuilding(const std::string& scan, uint64_t version) {
+  memory::EpisodeObservations ep;
+  ep.episode_uid = 0xbad0000000000006ull;
+  ep.scan = scan;
+  ep.steps = {{"v0", {0, 0, 0}, {{"v1", {1, 0, 0}}, {"v2", {0, 1, 0}}}, {{3, "door", 0x5}}, {}, "v1"},
+              {"v1", {1, 0, 0}, {{"v0", {0, 0, 0}}}, {}, {}, ""}};
+  memory::BuildingMemory m(scan);
+  m.Feed(ep, memory::MemoryBounds{});
+  m.set_version(version);
+  return m;
+}
+
+inline void SetState(wire::HouseMemory* w, const std::string& bytes) { w->state().assign(bytes.begin(), bytes.end()); }
+
+// HouseMemory (to the agents): a writer nobody knows, of a building no agent has (its viewpoints
+// are the receiving agent's to refuse: BuildingMemory::Validate against its graph).
+inline HostileSet<wire::HouseMemory> HostileHouseMemories() {
+  HouseMemoryMsg m;
+  m.scan = "no-such-scan";
+  m.writer_id = "intruder";
+  m.version = 7;
+  m.state = memory::EncodeBuildingMemory(HostileBuilding(m.scan, m.version));
+  const std::string state = m.state;
+  using W = wire::HouseMemory;
+  return {ToWireSample<HouseMemoryMsg, W>(m),
+          {{"schema", Reject::kSchemaVersion, [](W* w) { w->schema_version(3); }},
+           {"no scan", Reject::kMissingField, [](W* w) { w->scan(""); }},
+           {"no writer", Reject::kMissingField, [](W* w) { w->writer_id(""); }},
+           {"bad UTF-8", Reject::kBadUtf8, [](W* w) { w->writer_id(BadUtf8()); }},
+           {"long id", Reject::kTooLarge, [](W* w) { w->scan(std::string(300, 's')); }},
+           {"no state", Reject::kMissingField, [](W* w) { w->state().clear(); }},
+           {"truncated state", Reject::kBadValue, [](W* w) { w->state().resize(w->state().size() - 3); }},
+           {"another building's state", Reject::kBadValue,
+            [](W* w) { SetState(w, memory::EncodeBuildingMemory(HostileBuilding("other-scan", 7))); }},
+           {"another version's state", Reject::kBadValue, [](W* w) { w->version(8); }},
+           {"viewpoints not in the building", Reject::kUnknownId, [](W*) {}, true}},
+          [](W* w) { w->state().assign(size_t{50} << 20, 0x41); }};
 }
 
 }  // namespace atena::testing

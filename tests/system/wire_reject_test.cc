@@ -62,6 +62,17 @@ TEST(WireReject, EveryLabelAckRequestAndStatusMalformationHasItsReason) {
   ExpectEveryKindRefusedForItsReason<StatusMsg>(testing::HostileStatuses());
 }
 
+TEST(WireReject, EveryHouseMemoryMalformationHasItsReason) {
+  const auto set = testing::HostileHouseMemories();
+  ExpectEveryKindRefusedForItsReason<HouseMemoryMsg>(set);
+  // The role's kind: viewpoints the receiving agent's graph of the building does not have.
+  auto m = dds::FromWire(set.base);
+  ASSERT_TRUE(m.ok()) << m.message();
+  auto state = memory::DecodeBuildingMemory(m->state, memory::MemoryBounds{});
+  ASSERT_TRUE(state.ok()) << state.message();
+  EXPECT_FALSE(state->Validate(memory::MemoryBounds{}, [](const std::string&) { return false; }).ok());
+}
+
 TEST(WireReject, EveryWeightsMalformationHasItsReason) {
   const auto set = testing::HostileWeights();
   for (const auto& k : set.kinds) {
