@@ -2,11 +2,14 @@
 // serialised by the generated type supports from real messages, a learner journal and an agent
 // outbox written by their classes, a console journal written by a LabelDesk, checkpoints and a
 // learner state encoded by the checkpoint code, a tiny synthetic world from the world generator,
-// and the deployment configurations (the shipped files and every field at its default).
+// the house memory an agent would keep of that world's episodes (its observations, its building
+// state, and the HouseMemory sample it publishes), and the deployment configurations (the
+// shipped files and every field at its default).
 //   fuzz_make_seeds OUT_DIR SOURCE_DIR  →  OUT_DIR/<harness>/<name>
 // The committed corpora are these seeds merged with what the fuzzer found (deploy/fuzz.sh).
 #include <fastdds/rtps/common/SerializedPayload.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -22,9 +25,14 @@
 #include "common/config/config_file.h"
 #include "common/core/hash.h"
 #include "common/core/record_log.h"
+#include "common/data/objects.h"
 #include "common/data/view_features.h"
 #include "common/dds/convert.h"
 #include "common/dds/weights_parts.h"
+#include "common/graph/nav_graph.h"
+#include "common/memory/memory_codec.h"
+#include "common/nav/memory_observe.h"
+#include "common/nav/observation.h"
 #include "common/service/records.h"
 #include "common/world/dataset_writer.h"
 #include "common/world/world_generator.h"
@@ -82,6 +90,7 @@ struct Model {
     Trajectory& t = m.traj;
     t.instr_id = "7_" + std::to_string(index);
     t.scan = "scan";
+    t.memory_version = index;  // 0 (no memory) for the first episode of a run
     t.tokens = {2, 4, 6, 8};
     model::Rng rng(9 + index);
     const int ks[] = {3, 4, 2};
@@ -464,6 +473,63 @@ void JsonSeeds(const fs::path& scratch) {
            fuzz::JoinParts({scan, full, nlohmann::json::array({r2r[0]}).dump(), preds.dump()}));
 }
 
+// The house memory of the world JsonSeeds wrote (scratch/world): what an agent observes on the
+// REVERIE and R2R episodes of one scan (common/nav/memory_observe.h, the BBox objects included),
+// the building it feeds them to, and the HouseMemory sample that publishes it.
+void MemorySeeds(const fs::path& scratch) {
+  const fs::path dir = scratch / "world";
+  auto rev = nlohmann::json::parse(Slurp(dir / "REVERIE_val_unseen.json"));
+  auto r2r = nlohmann::json::parse(Slurp(dir / "R2R_val_unseen.json"));
+  const std::string scan = rev[0]["scan"];
+  auto g = LoadConnectivityFile((dir / "connectivity" / (scan + "_connectivity.json")).string(), scan);
+  Check(g.status(), "memory seeds: connectivity of " + scan);
+  auto objects = ObjectIndex::Load((dir / "BBox").string(), {scan});
+  Check(objects.status(), "memory seeds: BBox of " + scan);
+  if (!g.ok() || !objects.ok()) return;
+  ObservationEncoder enc(&*objects);
+  std::vector<memory::EpisodeObservations> eps;
+  uint64_t index = 0;
+  for (const auto* file : {&rev, &r2r})
+    for (const auto& e : *file) {
+      if (e["scan"] != scan) continue;
+      Trajectory t;
+      t.scan = scan;
+      t.instr_id = "memory_" + std::to_string(index);
+      for (const auto& vp : e["path"]) t.path.push_back(g->index_of(vp.get<std::string>()));
+      if (std::find(t.path.begin(), t.path.end(), -1) != t.path.end()) {
+        Check(false, "memory seeds: a path viewpoint not in the graph of " + scan);
+        continue;
+      }
+      auto ep = ObserveEpisode(enc, *g, t, EpisodeUid(3, index++));
+      Check(ep.status(), "memory seeds: observing " + t.instr_id);
+      if (ep.ok()) eps.push_back(std::move(ep).value());
+    }
+  Check(!eps.empty(), "memory seeds: no episode in " + scan);
+  if (eps.empty()) return;
+  const memory::MemoryBounds bounds;
+  memory::BuildingMemory m(scan);
+  for (const auto& ep : eps) m.Feed(ep, bounds);
+  Check(m.ValidateStructure(bounds), "memory seeds: the building");
+  Seed("memory", "building", std::string(1, '\0') + memory::EncodeBuildingMemory(m));
+  Seed("memory", "building_empty",
+       std::string(1, '\0') + memory::EncodeBuildingMemory(memory::BuildingMemory(scan)));
+  Seed("memory", "episode", std::string(1, '\1') + memory::EncodeEpisodeObservations(eps[0]));
+  // With image summaries, as an encoder reading a feature file of width 4 observes them.
+  memory::EpisodeObservations with_images = eps[0];
+  for (size_t i = 0; i < with_images.steps.size(); ++i)
+    with_images.steps[i].image_summary = {0.25f * static_cast<float>(i), -1.5f, 3.0f, 0.0f};
+  Seed("memory", "episode_images", std::string(1, '\1') + memory::EncodeEpisodeObservations(with_images));
+  memory::BuildingMemory mi = m;
+  mi.Feed(with_images, bounds);
+  Seed("memory", "building_images", std::string(1, '\0') + memory::EncodeBuildingMemory(mi));
+  HouseMemoryMsg h;
+  h.scan = scan;
+  h.writer_id = "agent-1";
+  h.version = m.version();
+  h.state = memory::EncodeBuildingMemory(m);
+  Seed("memory", "house_memory", std::string(1, '\2') + Serialized(h));
+}
+
 void ConfigSeeds(const fs::path& source) {
   for (const char* f : {"r2r.textproto", "reverie.textproto"})
     Seed("config", f, Slurp(source / "deploy" / "config" / f));
@@ -490,6 +556,7 @@ int main(int argc, char** argv) {
   ConsoleJournalSeeds(scratch);
   CheckpointSeeds(model);
   JsonSeeds(scratch);
+  MemorySeeds(scratch);  // reads the world JsonSeeds wrote
   FeaturesSeeds(scratch);
   ConfigSeeds(argv[2]);
   fs::remove_all(scratch);

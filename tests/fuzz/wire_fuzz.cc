@@ -1,8 +1,9 @@
-// Every wire type but Weights (weights_fuzz.cc) as a reader receives it: the first byte picks the
-// type, the rest is the serialized payload (CDR with its encapsulation header) that Fast DDS hands
-// to the type support. Then what common/dds/dds_channel.h does with a sample: the key (the
-// reader's history computes it), FromWire, RejectedIdentity for a rejected Trajectory, KeyFromWire;
-// and what the learner does with an accepted Trajectory (ValidateTrajectoryFor).
+// Every wire type but Weights (weights_fuzz.cc) and HouseMemory (memory_fuzz.cc, with the memory
+// codec its state is in) as a reader receives it: the first byte picks the type, the rest is the
+// serialized payload (CDR with its encapsulation header) that Fast DDS hands to the type support.
+// Then what common/dds/dds_channel.h does with a sample: the key (the reader's history computes
+// it), FromWire, RejectedIdentity for a rejected Trajectory, KeyFromWire; and what the learner
+// does with an accepted Trajectory (ValidateTrajectoryFor).
 // Invariant checked: whatever FromWire accepts, ToWire writes back as a sample FromWire accepts.
 #include <fastdds/rtps/common/SerializedPayload.h>
 
