@@ -28,7 +28,8 @@
 # oracle's "oracle"), or what --security-identity names.
 #
 # Roles (topics from common/dds/convert.h):
-#   agent     publish atena/trajectory, atena/status; subscribe atena/weights, atena/ack, atena/status
+#   agent     publish atena/trajectory, atena/house_memory, atena/status;
+#             subscribe atena/weights, atena/ack, atena/house_memory, atena/status
 #   learner   publish atena/weights, atena/ack, atena/label_request, atena/label_ack, atena/status;
 #             subscribe atena/trajectory, atena/label, atena/status
 #   console   (oracle or console) publish atena/label, atena/status;
@@ -40,11 +41,14 @@
 #
 # Idempotent: an existing CA is reused (never replaced without --force), an identity whose
 # certificate the CA verifies is kept, and the governance and every permissions document are
-# signed again (cheap; their content follows this script). --force makes everything anew.
+# written and signed again (cheap; their content follows this script) — those of the NAMEs given
+# and of every identity already in DIR (by the role recorded in DIR/NAME/role), so that running
+# the script again on an older PKI gives every participant the topics this version grants (an
+# agent's atena/house_memory came with wire schema 4). --force makes everything anew.
 set -euo pipefail
 
 usage() {
-  sed -n '2,42p' "$0" | sed 's/^# \{0,1\}//' >&2
+  sed -n '2,46p' "$0" | sed 's/^# \{0,1\}//' >&2
   exit 2
 }
 
@@ -112,6 +116,28 @@ done
 
 umask 077
 mkdir -p "$dir/ca"
+
+# Identities already in DIR that were not named: their permissions are written and signed again
+# too, under the role they were made with (DIR/NAME/role; else the role in the permissions
+# document's first comment). Their certificates and keys stay as they are (unless --force).
+declare -a kept=()
+for d in "$dir"/*/; do
+  name="$(basename "$d")"
+  [ "$name" != ca ] && [ -f "$d/cert.pem" ] || continue
+  for n in "${ids[@]}"; do [ "$n" = "$name" ] && continue 2; done
+  role=""
+  if [ -f "$d/role" ]; then role="$(head -n1 "$d/role")"
+  elif [ -f "$d/permissions.xml" ]; then
+    role="$(sed -n 's/^<!-- .*, role \([a-z]*\) (deploy\/security\/make-pki.sh) -->$/\1/p' "$d/permissions.xml" | head -n1)"
+  fi
+  if ! rn="$(role_of "$role:$name" 2>/dev/null)"; then
+    echo "make-pki.sh: $dir/$name: unknown role '${role:-none recorded}'; its permissions are left as they are" \
+      "(name it as ROLE:$name to renew them)" >&2
+    continue
+  fi
+  roles+=("${rn% *}"); ids+=("${rn#* }"); kept+=("$name")
+done
+
 ca_cert="$dir/ca/cert.pem"; ca_key="$dir/ca/key.pem"
 if [ -f "$ca_cert" ] || [ -f "$ca_key" ]; then
   if [ "$force" = 1 ]; then
@@ -179,7 +205,8 @@ topics_xml() {  # topic names -> <topics> element
 rules_of() {  # ROLE -> the allow_rule's publish/subscribe elements
   local pub=() sub=()
   case "$1" in
-    agent) pub=(atena/trajectory atena/status); sub=(atena/weights atena/ack atena/status) ;;
+    agent) pub=(atena/trajectory atena/house_memory atena/status)
+           sub=(atena/weights atena/ack atena/house_memory atena/status) ;;
     learner) pub=(atena/weights atena/ack atena/label_request atena/label_ack atena/status)
              sub=(atena/trajectory atena/label atena/status) ;;
     console) pub=(atena/label atena/status); sub=(atena/label_request atena/label_ack atena/status) ;;
@@ -229,4 +256,5 @@ EOF
   chmod 755 "$d"
 done
 chmod 755 "$dir" "$dir/ca"
+[ ${#kept[@]} -eq 0 ] || echo "make-pki.sh: permissions renewed for the identities already there: ${kept[*]}"
 echo "make-pki.sh: $dir ready (${#ids[@]} identities: ${ids[*]})"

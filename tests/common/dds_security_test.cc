@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
+#include "common/dds/dds_channel.h"
 #include "common/dds/node.h"
 #include "common/dds/security.h"
 #include "tests/support/test_util.h"
@@ -99,6 +102,90 @@ TEST_F(DdsSecurityTest, NodeRefusesWhatCannotWork) {
   auto bad_key = Node::Create(s);
   ASSERT_FALSE(bad_key.ok());
   EXPECT_NE(bad_key.message().find("secured DDS participant"), std::string::npos) << bad_key.message();
+}
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// The <publish> or <subscribe> element of a permissions document.
+std::string Element(const std::string& xml, const std::string& tag) {
+  const size_t a = xml.find("<" + tag + ">"), b = xml.find("</" + tag + ">");
+  return a == std::string::npos || b == std::string::npos ? std::string() : xml.substr(a, b - a);
+}
+
+TEST_F(DdsSecurityTest, AnAgentPublishesAndReadsTheHouseMemoryAndTheLearnerDoesNot) {
+  const std::string agent = Slurp(Pki() + "/agent-1/permissions.xml");
+  EXPECT_NE(Element(agent, "publish").find("<topic>atena/house_memory</topic>"), std::string::npos) << agent;
+  EXPECT_NE(Element(agent, "subscribe").find("<topic>atena/house_memory</topic>"), std::string::npos) << agent;
+  // The signed document (clear-text S/MIME) is what Fast DDS reads.
+  EXPECT_NE(Slurp(Pki() + "/agent-1/permissions.p7s").find("atena/house_memory"), std::string::npos);
+  EXPECT_EQ(Slurp(Pki() + "/learner/permissions.xml").find("atena/house_memory"), std::string::npos);
+  // Fast DDS's access control agrees: an agent creates both endpoints, the learner neither.
+  NodeOptions o;
+  o.domain_id = 219;
+  o.security_dir = Pki();
+  o.security_identity = "agent-1";
+  auto a = Node::Create(o);
+  ASSERT_TRUE(a.ok()) << a.message();
+  auto w = DdsWriter<HouseMemoryMsg>::Create(a->get());
+  EXPECT_TRUE(w.ok()) << w.message();
+  auto r = DdsReader<HouseMemoryMsg>::Create(a->get());
+  EXPECT_TRUE(r.ok()) << r.message();
+  o.security_identity = "learner";
+  auto l = Node::Create(o);
+  ASSERT_TRUE(l.ok()) << l.message();
+  EXPECT_FALSE(DdsWriter<HouseMemoryMsg>::Create(l->get()).ok());
+  EXPECT_FALSE(DdsReader<HouseMemoryMsg>::Create(l->get()).ok());
+}
+
+// A PKI made before a topic was granted (its agents' permissions without atena/house_memory, an
+// identity not in the default set, one without a recorded role) gets the new grants when the
+// script runs on it again without names, keeping every CA, certificate and key; a second run
+// changes nothing of them either.
+TEST_F(DdsSecurityTest, RunningTheScriptAgainRenewsOldPermissionsAndKeepsIdentities) {
+  const std::string old = dir_->file("pki-old");
+  const std::string script = std::string(ATENA_SOURCE_DIR) + "/deploy/security/make-pki.sh ";
+  const std::string log = " >>" + dir_->file("make-pki-old.log") + " 2>&1";
+  ASSERT_EQ(std::system((script + old + " agent-7 console:ann" + log).c_str()), 0);
+  // As an older script left them: grants without the house memory (and a signature of them).
+  for (const char* n : {"agent-7", "ann"}) {
+    std::ofstream(old + "/" + n + "/permissions.xml")
+        << "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<!-- " << n << ", role "
+        << (n == std::string("ann") ? "console" : "agent") << " (deploy/security/make-pki.sh) -->\n"
+        << "<publish><topics><topic>atena/status</topic></topics></publish>\n";
+    std::ofstream(old + "/" + n + "/permissions.p7s") << "a stale signature\n";
+  }
+  std::filesystem::remove(old + "/ann/role");  // older layouts: the role only in permissions.xml
+  auto files = [&] {
+    std::string all;
+    for (const char* f : {"ca/cert.pem", "ca/key.pem", "agent-7/cert.pem", "agent-7/key.pem", "ann/cert.pem",
+                          "ann/key.pem"})
+      all += Slurp(old + "/" + f);
+    return all;
+  };
+  const std::string identities = files();
+  for (int run = 0; run < 2; ++run) {
+    ASSERT_EQ(std::system((script + old + log).c_str()), 0) << Slurp(dir_->file("make-pki-old.log"));
+    EXPECT_EQ(files(), identities) << "run " << run << ": the CA, a certificate or a key changed";
+    const std::string a7 = Slurp(old + "/agent-7/permissions.xml");
+    EXPECT_NE(Element(a7, "publish").find("atena/house_memory"), std::string::npos) << run << a7;
+    EXPECT_NE(Element(a7, "subscribe").find("atena/house_memory"), std::string::npos) << run << a7;
+    EXPECT_NE(Slurp(old + "/agent-7/permissions.p7s").find("atena/house_memory"), std::string::npos) << run;
+    const std::string ann = Slurp(old + "/ann/permissions.xml");
+    EXPECT_NE(ann.find("<topic>atena/label</topic>"), std::string::npos) << run << ann;
+    EXPECT_EQ(ann.find("atena/house_memory"), std::string::npos) << run << ann;
+    EXPECT_EQ(Slurp(old + "/ann/role"), "console\n");
+  }
+  // The renewed documents verify: a secured agent-7 joins and may write the house memory.
+  NodeOptions o;
+  o.domain_id = 219;
+  o.security_dir = old;
+  o.security_identity = "agent-7";
+  auto n = Node::Create(o);
+  ASSERT_TRUE(n.ok()) << n.message();
+  EXPECT_TRUE(DdsWriter<HouseMemoryMsg>::Create(n->get()).ok());
 }
 
 }  // namespace

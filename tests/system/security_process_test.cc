@@ -246,6 +246,10 @@ TEST_F(SecurityProcessTest, AgentCertificateCannotPublishWeightsOrLabels) {
     EXPECT_FALSE(lrr.ok());
     auto tw = dds::DdsWriter<TrajectoryMsg>::Create(rogue->get());  // what an agent may do, it can
     EXPECT_TRUE(tw.ok()) << tw.message();
+    auto hw = dds::DdsWriter<HouseMemoryMsg>::Create(rogue->get());  // the agents' shared house memory
+    EXPECT_TRUE(hw.ok()) << hw.message();
+    auto hr = dds::DdsReader<HouseMemoryMsg>::Create(rogue->get());
+    EXPECT_TRUE(hr.ok()) << hr.message();
   }
   // Borrowing the learner's permissions: they name another subject, so the participant is refused.
   const std::string borrowed = File("pki-borrowed");
