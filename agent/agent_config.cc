@@ -16,6 +16,10 @@ AgentOptions ToAgentOptions(const proto::Agent& a, const proto::Data& data) {
   o.max_backlog = a.max_backlog();
   o.drain_timeout_s = a.drain_timeout_s();
   o.resend_s = a.resend_s();
+  o.memory = config::ToMemoryMode(a.memory());
+  o.memory_bounds = config::ToMemoryBounds(a.memory_bounds());
+  o.max_peer_writers = a.memory_bounds().max_peer_writers();
+  o.memory_ignore_writers.assign(a.memory_ignore_writers().begin(), a.memory_ignore_writers().end());
   return o;
 }
 

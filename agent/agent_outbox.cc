@@ -14,6 +14,8 @@
 
 #include "common/core/hash.h"
 #include "common/core/json_file.h"
+#include "common/memory/memory_codec.h"
+#include "common/memory/memory_store.h"
 #include "common/service/records.h"
 #include "common/service/wakeup.h"
 
@@ -23,6 +25,10 @@ namespace {
 
 constexpr uint8_t kRecTrajectory = 1;
 constexpr uint8_t kRecAcked = 2;
+constexpr uint8_t kRecObservations = 3;  // one episode's observations (memory_codec 'E')
+constexpr uint8_t kRecMemoryState = 4;   // one building's own memory at a compaction ('B')
+// Observation records (each a few KB) a log may hold before it is compacted into states.
+constexpr long kCompactObservations = 1024;
 
 std::string U64(uint64_t v) {
   std::string s(8, '\0');
@@ -78,9 +84,13 @@ AgentOutbox::~AgentOutbox() {
 
 Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, const std::string& agent_id,
                                                        uint64_t stream_fingerprint, long total_episodes,
-                                                       OutboxStart start) {
+                                                       OutboxStart start, const memory::MemoryBounds* memory) {
   std::unique_ptr<AgentOutbox> o(new AgentOutbox());
   o->dir_ = dir;
+  if (memory != nullptr) {
+    o->has_memory_ = true;
+    o->memory_bounds_ = *memory;
+  }
   std::random_device rd;
   o->run_id_ = static_cast<uint32_t>(rd());
   if (dir.empty()) return o;
@@ -178,6 +188,21 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
     } else if (r.type == kRecAcked) {
       o->unacked_.erase(GetU64(r.payload));
       ++o->acked_records_;
+    } else if (r.type == kRecObservations || r.type == kRecMemoryState) {
+      if (!o->has_memory_)
+        return Status::FailedPrecondition(dir + "/outbox.log: the run kept a house memory; resume it with one "
+                                                "(agent.memory local or shared)");
+      if (r.type == kRecObservations) {
+        auto e = memory::DecodeEpisodeObservations(r.payload, o->memory_bounds_);
+        if (!e.ok()) return e.status().WithContext(dir + "/outbox.log");
+        o->FeedMemory(*e);
+        ++o->memory_records_;
+      } else {
+        auto m = memory::DecodeBuildingMemory(r.payload, o->memory_bounds_);
+        if (!m.ok()) return m.status().WithContext(dir + "/outbox.log");
+        std::string scan = m->scan();
+        o->memory_.insert_or_assign(std::move(scan), std::move(m).value());
+      }
     } else {
       return Status::Corruption(dir + "/outbox.log: unknown record type " + std::to_string(r.type));
     }
@@ -194,6 +219,7 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
   // A kill -9 between an append and its sync leaves records that the page cache kept but no sync
   // covered; they are about to be published (for the first time), so they must be durable first.
   ATENA_RETURN_IF_ERROR(o->log_->Sync());
+  o->recovered_memory_ = o->memory_;
   o->writer_ = std::thread([p = o.get()] { p->WriterLoop(); });
   return o;
 }
@@ -247,7 +273,8 @@ void AgentOutbox::WriterLoop() {
         durable.push_back(b.m->episode_uid);
       }
       // Not yet durable ones are not in the log yet: they are appended after the rewrite.
-      compact = acked_records_ >= 256 && acked_records_ > 4 * static_cast<long>(unacked_.size());
+      compact = (acked_records_ >= 256 && acked_records_ > 4 * static_cast<long>(unacked_.size())) ||
+                memory_records_ >= kCompactObservations;
       if (compact)
         for (const auto& [uid, e] : unacked_)
           if (e.durable) keep.push_back(e.m);
@@ -270,7 +297,15 @@ void AgentOutbox::WriterLoop() {
 Status AgentOutbox::WriteBatch(const std::vector<Pending>& batch, const std::vector<uint64_t>& acks) {
   // Trajectories first: an acknowledgement taken with this batch may name one of them (it cannot
   // have been published yet, but the log must not read "acked, then sent" either way).
-  for (const auto& b : batch) ATENA_RETURN_IF_ERROR(log_->Append(kRecTrajectory, EncodeTrajectory(*b.m)));
+  // An episode's observations go just before its trajectory, under the same sync below: after a
+  // crash both are there or neither (RecordLog recovers a prefix, and the trajectory is last).
+  for (const auto& b : batch) {
+    if (b.seen != nullptr) {
+      ATENA_RETURN_IF_ERROR(log_->Append(kRecObservations, memory::EncodeEpisodeObservations(*b.seen)));
+      ++memory_records_;
+    }
+    ATENA_RETURN_IF_ERROR(log_->Append(kRecTrajectory, EncodeTrajectory(*b.m)));
+  }
   for (uint64_t uid : acks) {
     ATENA_RETURN_IF_ERROR(log_->Append(kRecAcked, U64(uid)));
     ++acked_records_;
@@ -283,6 +318,8 @@ Status AgentOutbox::WriteBatch(const std::vector<Pending>& batch, const std::vec
   }
   if (hook) hook();
   ATENA_RETURN_IF_ERROR(log_->Sync());
+  for (const auto& b : batch)
+    if (b.seen != nullptr) FeedMemory(*b.seen);
   // Not synced: until the outbox is compacted the trajectories above are the durable copies, and
   // a start rebuilds a lost line from them (one fsync per batch instead of two).
   std::string lines;
@@ -290,14 +327,15 @@ Status AgentOutbox::WriteBatch(const std::vector<Pending>& batch, const std::vec
   return WriteAll(preds_fd_, lines, dir_ + "/predictions.jsonl");
 }
 
-Status AgentOutbox::Add(TrajectoryMsg m, const Prediction& p) {
+Status AgentOutbox::Add(TrajectoryMsg m, const Prediction& p,
+                        std::shared_ptr<const memory::EpisodeObservations> seen) {
   auto shared = std::make_shared<const TrajectoryMsg>(std::move(m));
   const uint64_t uid = shared->episode_uid;
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (!failed_.ok()) return failed_;
     unacked_[uid] = Entry{shared, dir_.empty()};
-    if (!dir_.empty()) pending_.push_back(Pending{shared, p});
+    if (!dir_.empty()) pending_.push_back(Pending{shared, p, has_memory_ ? std::move(seen) : nullptr});
   }
   preds_.push_back(p);
   if (!dir_.empty()) {
@@ -343,11 +381,19 @@ Status AgentOutbox::Compact(const std::vector<std::shared_ptr<const TrajectoryMs
   if (::fdatasync(preds_fd_) != 0)
     return Status::IoError(dir_ + "/predictions.jsonl: sync failed: " + std::strerror(errno));
   std::vector<LogRecord> records;
-  records.reserve(keep.size());
+  records.reserve(keep.size() + memory_.size());
+  // The memory first: the observations of the kept trajectories are already in these states.
+  for (const auto& [scan, m] : memory_) records.push_back(LogRecord{kRecMemoryState, memory::EncodeBuildingMemory(m)});
   for (const auto& m : keep) records.push_back(LogRecord{kRecTrajectory, EncodeTrajectory(*m)});
   ATENA_RETURN_IF_ERROR(log_->Rewrite(records));
   acked_records_ = 0;
+  memory_records_ = 0;
   return Status::Ok();
+}
+
+void AgentOutbox::FeedMemory(const memory::EpisodeObservations& e) {
+  // The same rule as the agent's MemoryStore, so the recovered state is the one it had.
+  memory::OwnBuildingFor(&memory_, e.scan, memory_bounds_.max_buildings).Feed(e, memory_bounds_);
 }
 
 Status AgentOutbox::MarkFinished() {

@@ -4,7 +4,10 @@
 //                      fingerprint (a resumed run must stream the same episodes), episode count
 //   outbox.log         common/core/record_log.h: each finished trajectory (synced before it is
 //                      published), then an "acknowledged" record once the learner has it durably;
-//                      compacted when acknowledged records dominate
+//                      with a house memory, the episode's observations just before its trajectory
+//                      (one fdatasync covers both: the memory and the outbox never disagree on
+//                      which episodes happened); compacted when acknowledged records dominate or
+//                      observations pile up, the memory then kept as one state per building
 //   predictions.jsonl  one prediction per durable episode, in order (atena-eval's entries)
 // Without a directory the outbox lives in memory only (in-process runs, tests).
 //
@@ -30,6 +33,7 @@
 #include "common/core/record_log.h"
 #include "common/core/status.h"
 #include "common/data/predictions.h"
+#include "common/memory/house_memory.h"
 #include "common/service/messages.h"
 
 namespace atena {
@@ -43,9 +47,16 @@ enum class OutboxStart {
 class AgentOutbox {
  public:
   // `dir` "" = in memory. `stream_fingerprint` identifies the episode stream (order included).
+  // `memory`: the house memory's bounds when the agent keeps one (its observations are then
+  // journaled with each episode), null otherwise. A log holding memory records opened without
+  // bounds is refused (the run kept a memory: resume it with one).
   static Result<std::unique_ptr<AgentOutbox>> Open(const std::string& dir, const std::string& agent_id,
                                                    uint64_t stream_fingerprint, long total_episodes,
-                                                   OutboxStart start);
+                                                   OutboxStart start,
+                                                   const memory::MemoryBounds* memory = nullptr);
+  // The agent's own house memory as the durable episodes left it (per building), recovered on
+  // Open; empty without a memory or a previous run.
+  const std::map<std::string, memory::BuildingMemory>& recovered_memory() const { return recovered_memory_; }
   uint32_t run_id() const { return run_id_; }
   bool resumed() const { return resumed_; }
   // Episodes handed over so far, durable or not (the next one to navigate is
@@ -54,7 +65,10 @@ class AgentOutbox {
   // Hands a finished episode over; returns at once (no I/O). The writer thread makes it durable
   // (the trajectory, then its prediction line) and then reports it to OnDurable. Fails only with
   // the writer's sticky error (then nothing handed over since is durable: the run must stop).
-  Status Add(TrajectoryMsg m, const Prediction& p);
+  // `seen`: the episode's observations for the house memory (null without one), journaled in the
+  // same durable step as the trajectory.
+  Status Add(TrajectoryMsg m, const Prediction& p,
+             std::shared_ptr<const memory::EpisodeObservations> seen = nullptr);
   // Called with the uids that just became durable, in episode order, on the writer thread (in
   // memory: at once, on the caller's). Replaced (or cleared with {}) safely at any time: a call in
   // progress finishes first.
@@ -89,12 +103,15 @@ class AgentOutbox {
   struct Pending {
     std::shared_ptr<const TrajectoryMsg> m;
     Prediction p;
+    std::shared_ptr<const memory::EpisodeObservations> seen;
   };
   AgentOutbox() = default;
   void WriterLoop();
   // Writer thread, no lock held: one batch made durable (acks, trajectories, sync, lines).
   Status WriteBatch(const std::vector<Pending>& batch, const std::vector<uint64_t>& acks);
   Status Compact(const std::vector<std::shared_ptr<const TrajectoryMsg>>& keep);
+  // Feeds one durable episode's observations into memory_ (the store's bounds on buildings too).
+  void FeedMemory(const memory::EpisodeObservations& e);
 
   std::string dir_;
   uint32_t run_id_ = 0;
@@ -105,6 +122,13 @@ class AgentOutbox {
   std::unique_ptr<RecordLog> log_;
   int preds_fd_ = -1;
   long acked_records_ = 0;  // in the log since the last compaction
+  // The house memory (writer thread once Open has returned): its bounds, the own state the
+  // durable records amount to (what a compaction writes), observation records since then.
+  bool has_memory_ = false;
+  memory::MemoryBounds memory_bounds_;
+  std::map<std::string, memory::BuildingMemory> memory_;
+  long memory_records_ = 0;
+  std::map<std::string, memory::BuildingMemory> recovered_memory_;
 
   mutable std::mutex mu_;  // guards what follows; never held during I/O
   std::condition_variable writer_cv_, idle_cv_;

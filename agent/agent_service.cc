@@ -8,6 +8,7 @@
 #include <optional>
 #include <thread>
 
+#include "common/memory/memory_codec.h"
 #include "common/service/retry.h"
 #include "common/service/wakeup.h"
 
@@ -44,6 +45,8 @@ Status ValidateAgentOptions(const AgentOptions& o) {
   if (!(o.drain_timeout_s >= 0)) return Status::InvalidArgument("drain timeout must be >= 0 seconds");
   if (!(o.resend_s > 0)) return Status::InvalidArgument("resend interval must be > 0 seconds");
   if (!(o.unique_check_s >= 0)) return Status::InvalidArgument("unique-id check must be >= 0 seconds");
+  if (o.memory != memory::MemoryMode::kOff) ATENA_RETURN_IF_ERROR(memory::ValidateBounds(o.memory_bounds));
+  if (o.max_peer_writers < 1) return Status::InvalidArgument("max peer writers must be >= 1");
   return Status::Ok();
 }
 
@@ -104,6 +107,12 @@ AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentP
   ports_.weights = weights_pump_.get();
   ports_.weights->SetNotify([this] { wake_.Poke(); });
   ports_.acks->SetNotify([this] { wake_.Poke(); });
+  if (options_.memory != memory::MemoryMode::kOff) {
+    memory_ = std::make_unique<memory::MemoryStore>(options_.agent_id, options_.memory, options_.memory_bounds,
+                                                    options_.max_peer_writers);
+    for (const auto& [scan, m] : outbox_->recovered_memory()) memory_->RestoreOwn(m);
+    memory_ignored_.insert(options_.memory_ignore_writers.begin(), options_.memory_ignore_writers.end());
+  }
   // Quiet is counted from the start: before the first ack nothing has had time to be answered.
   last_ack_ns_ = Clock::now().time_since_epoch().count();
   sender_ = std::thread([this] { SenderLoop(); });
@@ -148,6 +157,9 @@ void AgentService::SenderLoop() {
       if (sender_stop_) return;
       const uint64_t uid = send_q_.front();
       send_q_.pop_front();
+      lock.unlock();
+      PublishMemoryFor(uid);  // its episode is durable now: the state that includes it may go out
+      lock.lock();
       // Null when acknowledged meanwhile, or not yet durable (then OnDurable queues it again).
       found = outbox_->FindDurable(uid);
       if (found == nullptr) continue;
@@ -376,9 +388,73 @@ StatusCounters AgentService::rejected_counters() const {
   StatusCounters c;
   ports_.weights->AppendRejected(&c);
   ports_.acks->AppendRejected(&c);
+  if (ports_.memory_in != nullptr) ports_.memory_in->AppendRejected(&c);
   weights_rejects_.AppendTo(RejectPrefix("atena/weights"), &c);
   ack_rejects_.AppendTo(RejectPrefix("atena/ack"), &c);
+  memory_rejects_.AppendTo(RejectPrefix("atena/house_memory"), &c);
   return c;
+}
+
+void AgentService::PublishMemoryFor(uint64_t uid) {
+  HouseMemoryMsg m;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = memory_pending_.find(uid);
+    if (it == memory_pending_.end()) return;
+    m = std::move(it->second);
+    memory_pending_.erase(it);
+  }
+  if (ports_.memory_out == nullptr) return;
+  // KEEP_LAST 1 per (building, writer): a write replaces the instance's previous state and never
+  // waits for a slow reader.
+  if (Status st = ports_.memory_out->Write(m); st.ok())
+    stats_published_memory_.fetch_add(1, std::memory_order_relaxed);
+  else
+    spdlog::warn("{}: house memory of {} v{} not published: {}", options_.agent_id, m.scan, m.version,
+                 st.message());
+}
+
+void AgentService::DrainMemory() {
+  if (memory_ == nullptr || ports_.memory_in == nullptr) return;
+  auto refuse = [&](Reject why, const HouseMemoryMsg& m, const std::string& what) {
+    memory_rejects_.Add(why);
+    ++stats_.memory_refused;
+    if (RejectLogDue(memory_rejects_.Get(why)))
+      spdlog::warn("{}: refused the house memory of {} from {}: {}", options_.agent_id, m.scan, m.writer_id, what);
+  };
+  while (auto r = ports_.memory_in->TryTake()) {
+    if (!r->ok()) {  // the reader counted its reason
+      ++stats_.memory_refused;
+      continue;
+    }
+    if (r->value().disposed) continue;
+    const HouseMemoryMsg& m = r->value().value;
+    if (m.writer_id == options_.agent_id) continue;  // this agent's own samples come back to it
+    if (memory_ignored_.count(m.writer_id) > 0) {
+      ++stats_.memory_ignored;
+      continue;
+    }
+    const NavGraph* g = graphs_->find(m.scan);
+    if (g == nullptr) {
+      refuse(Reject::kUnknownId, m, "a building this agent's data does not have");
+      continue;
+    }
+    auto state = memory::DecodeBuildingMemory(m.state, options_.memory_bounds);
+    if (!state.ok()) {
+      refuse(Reject::kUndecodable, m, state.message());
+      continue;
+    }
+    if (state->scan() != m.scan || state->version() != m.version) {
+      refuse(Reject::kBadValue, m, "its state is of another building or version than its key");
+      continue;
+    }
+    if (Status st = state->Validate(options_.memory_bounds, [g](const std::string& vp) { return g->index_of(vp) >= 0; });
+        !st.ok()) {
+      refuse(Reject::kUnknownId, m, st.message());
+      continue;
+    }
+    if (memory_->PutPeer(m.writer_id, std::move(state).value())) ++stats_.memory_peer_states;
+  }
 }
 
 void AgentService::PublishStatus(const std::string& health, bool force) {
@@ -390,7 +466,10 @@ void AgentService::PublishStatus(const std::string& health, bool force) {
                           {"weights_rejected", static_cast<double>(stats().weights_rejected)},
                           {"sync_timeouts", static_cast<double>(stats_.sync_timeouts)},
                           {"unacknowledged", static_cast<double>(outbox_->unacked())},
-                          {"resent", static_cast<double>(stats_.resent)}},
+                          {"resent", static_cast<double>(stats_.resent)},
+                          {"memory_published", static_cast<double>(stats_published_memory_.load())},
+                          {"memory_peer_states", static_cast<double>(stats_.memory_peer_states)},
+                          {"memory_refused", static_cast<double>(stats_.memory_refused)}},
                          rejected_counters()),
                   force);
 }
@@ -475,6 +554,13 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
         if (!AwaitUpdate(uid, stop) && !stop.load()) ++stats_.sync_timeouts;
     }
   }
+  // Shared memory: what this agent remembers from before (a resumed run's state directory) goes
+  // out at once, so peers that joined meanwhile have it.
+  if (memory_ != nullptr && options_.memory == memory::MemoryMode::kShared && ports_.memory_out != nullptr)
+    for (const auto& [scan, own] : memory_->own_all()) {
+      HouseMemoryMsg m{scan, options_.agent_id, own.version(), memory::EncodeBuildingMemory(own)};
+      if (ports_.memory_out->Write(m).ok()) stats_published_memory_.fetch_add(1, std::memory_order_relaxed);
+    }
   // The gap after an episode is closed when the next navigation starts (or the loop ends); what
   // explains part of it (a backlog pause, the sync wait) is subtracted to give the stall.
   std::optional<Clock::time_point> gap_from;
@@ -511,10 +597,24 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
       stats_.backlog_ms.push_back(MsBetween(t_pause, Clock::now()));
       gap_explained_ms += stats_.backlog_ms.back();
     }
+    DrainMemory();
     const auto t0 = Clock::now();
     close_gap(t0);
-    auto traj = core_->Navigate(ep);
+    auto traj = core_->Navigate(ep, memory_ != nullptr ? memory_->View(ep.scan) : nullptr);
     if (!traj.ok()) return traj.status();
+    const uint64_t uid = EpisodeUid(outbox_->run_id(), static_cast<uint64_t>(i));
+    std::shared_ptr<const memory::EpisodeObservations> seen;
+    if (memory_ != nullptr) {
+      auto obs = core_->Observe(*traj, uid);
+      if (!obs.ok()) return obs.status().WithContext("episode " + ep.instr_id);
+      seen = std::make_shared<const memory::EpisodeObservations>(std::move(obs).value());
+      const memory::BuildingMemory* changed = memory_->FeedOwn(*seen);
+      if (changed != nullptr && options_.memory == memory::MemoryMode::kShared) {
+        std::lock_guard<std::mutex> lock(mu_);
+        memory_pending_[uid] = HouseMemoryMsg{changed->scan(), options_.agent_id, changed->version(),
+                                              memory::EncodeBuildingMemory(*changed)};
+      }
+    }
     const auto t1 = Clock::now();
     gap_from = t1;
     sched_from = ThreadSched();
@@ -525,7 +625,7 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     TrajectoryMsg msg;
     msg.agent_id = options_.agent_id;
     msg.model_id = options_.model_id;
-    msg.episode_uid = EpisodeUid(outbox_->run_id(), static_cast<uint64_t>(i));
+    msg.episode_uid = uid;
     msg.episode_index = static_cast<uint64_t>(i);
     msg.dataset = options_.dataset;
     msg.instruction = ep.instruction;
@@ -543,9 +643,8 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
     p.trajectory = msg.path_ids;
     p.pred_obj_id = msg.traj.pred_obj_id;
     const auto t_pub = Clock::now();
-    const uint64_t uid = msg.episode_uid;
     // A hand-off, no I/O: the outbox's writer makes it durable, then the sender publishes it.
-    if (Status st = outbox_->Add(std::move(msg), p); !st.ok())
+    if (Status st = outbox_->Add(std::move(msg), p, std::move(seen)); !st.ok())
       return st.WithContext("recording episode " + ep.instr_id);
     stats_.handoff_ms.push_back(MsBetween(t_pub, Clock::now()));
     ++stats_.episodes;
@@ -607,6 +706,7 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
                  options_.agent_id, stats_.backlog_left,
                  outbox_->dir().empty() ? "memory (lost: no state directory)" : outbox_->dir());
   stats_.version = core_->version();
+  stats_.memory_published = stats_published_memory_.load();
   PublishStatus("stopping", true);
   return outbox_->predictions();
 }

@@ -11,6 +11,13 @@
 // waits on a full writer or an absent learner; when a learner of a new epoch appears (a restart
 // or a replacement) every unacknowledged trajectory is sent again, and the learner answers the
 // ones it already had as duplicates. Weights are ordered by (learner epoch, version).
+//
+// With a house memory (options.memory local or shared; the policy must read one), each episode
+// navigates with its building's memory as it is then and adds what it observed, journaled with
+// the trajectory in the outbox (so a resumed run starts from exactly the memory the interrupted
+// one had). Shared: once an episode is durable the building's own state is published on
+// atena/house_memory, every peer's state is merged before each episode, and a peer's state that
+// names a building or viewpoints this agent's graphs do not have is refused and counted.
 #pragma once
 
 #include <atomic>
@@ -27,6 +34,7 @@
 
 #include "agent/agent_outbox.h"
 #include "common/data/predictions.h"
+#include "common/memory/memory_store.h"
 #include "common/nav/roles.h"
 #include "common/service/channel.h"
 #include "common/service/heartbeat.h"
@@ -45,6 +53,9 @@ struct AgentPorts {
   Reader<AckMsg>* acks = nullptr;
   Writer<StatusMsg>* status = nullptr;
   Reader<StatusMsg>* peers = nullptr;  // heartbeats: another live agent with this id is refused
+  // The shared house memory (memory kShared only; both null otherwise).
+  Writer<HouseMemoryMsg>* memory_out = nullptr;
+  Reader<HouseMemoryMsg>* memory_in = nullptr;
 };
 
 struct AgentOptions {
@@ -72,6 +83,10 @@ struct AgentOptions {
   // participant lease) is never delivered, and the learner answers a resend without applying it
   // twice. A sync agent waiting for a person's label also asks again at this interval.
   double resend_s = 10;
+  memory::MemoryMode memory = memory::MemoryMode::kOff;
+  memory::MemoryBounds memory_bounds;
+  int max_peer_writers = 256;
+  std::vector<std::string> memory_ignore_writers;  // peer writers dropped and ignored (an operator's call)
 };
 Status ValidateAgentOptions(const AgentOptions& o);
 
@@ -87,6 +102,9 @@ struct AgentStats {
   long outbox_full_waits = 0;  // episodes that waited for room in the outbox
   long backlog_left = 0;       // unacknowledged at exit (kept in the outbox for --resume)
   long resumed_at = 0;         // first episode navigated by this process
+  // House memory: own states published, peer states merged, refused (unknown building or
+  // viewpoint, undecodable: also in rejected_counters), ignored (memory_ignore_writers).
+  long memory_published = 0, memory_peer_states = 0, memory_refused = 0, memory_ignored = 0;
   // The longest `stall_ms` (kept for the summaries that read it).
   double max_stall_ms = 0;
   uint64_t initial_version = 0;  // weights version of the first episode
@@ -131,14 +149,21 @@ class AgentService {
   AgentStats stats() const {
     AgentStats s = stats_;
     s.weights_rejected += weights_misfit_.load(std::memory_order_relaxed);
+    s.memory_published = stats_published_memory_.load(std::memory_order_relaxed);
     return s;
   }
   // Refused samples by topic and reason (rejected/<topic>/<reason>): the readers' and the
   // agent's own (weights that do not fit the model, acks for episodes it never sent).
   StatusCounters rejected_counters() const;
   const std::string& model_id() const { return options_.model_id; }
+  // The house memory (null when off). The navigation thread's: read it after Run returns.
+  const memory::MemoryStore* memory() const { return memory_.get(); }
 
  private:
+  // Shared memory: merges the peer states that arrived (validated against the graphs).
+  void DrainMemory();
+  // Publishes the own state queued for `uid` (once it is durable), if any.
+  void PublishMemoryFor(uint64_t uid);
   void DrainWeights();
   void DrainAcks();
   void PublishStatus(const std::string& health, bool force);
@@ -176,14 +201,19 @@ class AgentService {
   uint64_t next_index_ = 0;              // episodes of this run published so far (indices below it are known)
   std::atomic<long> weights_misfit_{0};  // sets that do not fit the network (the pump's thread counts)
   RejectCounts weights_rejects_, ack_rejects_;  // the agent's own refusals (the readers count theirs)
+  std::unique_ptr<memory::MemoryStore> memory_;
+  RejectCounts memory_rejects_;
+  std::set<std::string> memory_ignored_;
   // The sender thread: writes queued trajectories (durable ones, read from the outbox).
   std::mutex mu_;
   std::condition_variable cv_;
   std::deque<uint64_t> send_q_;
   std::set<uint64_t> unsent_;  // given up while no learner was matched
+  // Own memory states to publish once their episode is durable (uid → the building's state then).
+  std::map<uint64_t, HouseMemoryMsg> memory_pending_;
   bool sender_stop_ = false;
   std::atomic<bool> sender_abort_{false};
-  std::atomic<long> sent_{0}, publish_retries_{0}, probed_{0};
+  std::atomic<long> sent_{0}, publish_retries_{0}, probed_{0}, stats_published_memory_{0};
   // Steady-clock time of the last ack for this agent (any kind), read by the sender's probe.
   std::atomic<int64_t> last_ack_ns_{0};
   std::chrono::steady_clock::time_point last_probe_{};

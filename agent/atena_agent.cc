@@ -21,6 +21,7 @@
 #include "common/config/state_dir.h"
 #include "common/core/json_file.h"
 #include "common/dds/dds_channel.h"
+#include "common/memory/memory_codec.h"
 #include "common/metrics/evaluator.h"
 #include "common/nav/experiment.h"
 
@@ -53,6 +54,16 @@ const FlagTable kAgentFlags = atena::config::Concat(
       {"--resend", "agent.resend_s",
        "Seconds without any ack before the oldest unacknowledged trajectories are sent again"},
       {"--predictions", "agent.predictions", "Write the predictions (atena-eval format)"},
+      {"--memory", "agent.memory",
+       "House memory: off, local (this agent's observations) or shared (and its peers', over DDS); the "
+       "checkpoint must have been trained with it (atena-pretrain --memory)"},
+      {"--memory-max-viewpoints", "agent.memory_bounds.max_viewpoints", "Memory bound: viewpoints per building"},
+      {"--memory-ignore-writer", "agent.memory_ignore_writers",
+       "Drop and ignore this peer writer's house memory (repeatable)"},
+      {"--partition-index", "agent.partition_index",
+       "This agent's part: of each building's episodes in stream order, the k-th with k mod count = index"},
+      {"--partition-count", "agent.partition_count", "Agents the stream is split between (1 = no split)"},
+      {"--first-instruction", "agent.first_instruction", "Stream only the first instruction of each path"},
       {"--summary", "agent.summary",
        "Write metrics, counters and latencies as JSON (empty: <state-dir>/atena-agent-<id>.summary.json)"}},
      atena::config::DdsFlagRows(),
@@ -98,13 +109,22 @@ int main(int argc, char** argv) {
   auto ds = atena::config::LoadData(cfg->data());
   if (!ds.ok()) return Fail(ds.status());
   const atena::EpisodeSet& split = *ds->split(split_name);
-  auto enc = atena::app::MakeEncoder(*ds, *loaded, checkpoint);
+  const bool memory_on = ao.memory != atena::memory::MemoryMode::kOff;
+  auto enc = atena::app::MakeEncoder(*ds, *loaded, checkpoint, memory_on);
   if (!enc.ok()) return Fail(enc.status());
   atena::NavContext ctx{enc->get(), &loaded->tokenizer};
+  if (ac.partition_index() >= ac.partition_count())
+    return Fail(atena::Status::InvalidArgument("--partition-index " + std::to_string(ac.partition_index()) +
+                                               " must be below --partition-count " +
+                                               std::to_string(ac.partition_count())));
+  const atena::EpisodeSet first_only = ac.first_instruction() ? atena::FirstInstructionPerPath(split) : split;
+  const atena::EpisodeSet& streamed = first_only;
   std::vector<const atena::Episode*> episodes;
-  for (int i :
-       atena::EpisodeOrder(split.episodes.size(), atena::SeedsFor(cfg->seed()).order, ac.max_episodes()))
-    episodes.push_back(&split.episodes[i]);
+  for (int i : atena::BuildingPartition(
+           streamed,
+           atena::EpisodeOrder(streamed.episodes.size(), atena::SeedsFor(cfg->seed()).order, ac.max_episodes()),
+           ac.partition_index(), ac.partition_count()))
+    episodes.push_back(&streamed.episodes[i]);
   if (episodes.empty()) return Fail(atena::Status::NotFound("split '" + split_name + "' has no episodes"));
   std::vector<std::string> stream_ids;
   for (const auto* e : episodes) stream_ids.push_back(e->instr_id);
@@ -112,7 +132,8 @@ int main(int argc, char** argv) {
       outbox_dir, ao.agent_id, atena::StreamFingerprint(stream_ids, atena::TaskName(ao.dataset), split_name),
       static_cast<long>(episodes.size()),
       ac.resume() ? atena::OutboxStart::kResume
-                  : (ac.fresh() ? atena::OutboxStart::kFresh : atena::OutboxStart::kRefuseExisting));
+                  : (ac.fresh() ? atena::OutboxStart::kFresh : atena::OutboxStart::kRefuseExisting),
+      memory_on ? &ao.memory_bounds : nullptr);
   if (!outbox.ok()) return Fail(outbox.status());
   if ((*outbox)->resumed())
     spdlog::info("{}: resuming run {:08x} at episode {} of {} ({} unacknowledged)", ao.agent_id,
@@ -129,6 +150,17 @@ int main(int argc, char** argv) {
   auto pr = atena::dds::DdsReader<atena::StatusMsg>::Create(node->get());
   for (const atena::Status& s : {tw.status(), wr.status(), ar.status(), sw.status(), pr.status()})
     if (!s.ok()) return Fail(s);
+  // The shared house memory's topic: only agents that share one create its endpoints.
+  atena::Writer<atena::HouseMemoryMsg>* memory_out = nullptr;
+  atena::Reader<atena::HouseMemoryMsg>* memory_in = nullptr;
+  if (ao.memory == atena::memory::MemoryMode::kShared) {
+    auto mw = atena::dds::DdsWriter<atena::HouseMemoryMsg>::Create(node->get());
+    auto mr = atena::dds::DdsReader<atena::HouseMemoryMsg>::Create(node->get());
+    for (const atena::Status& s : {mw.status(), mr.status()})
+      if (!s.ok()) return Fail(s);
+    memory_out = *mw;
+    memory_in = *mr;
+  }
 
   // A learner is there when it reads our trajectories and its acks reach us.
   const auto t_wait = std::chrono::steady_clock::now();
@@ -146,7 +178,7 @@ int main(int argc, char** argv) {
   }
 
   atena::AgentCore core(*loaded->policy, ctx, &ds->graphs, ac.max_steps());
-  atena::AgentPorts ports{*tw, *wr, *ar, *sw, *pr};
+  atena::AgentPorts ports{*tw, *wr, *ar, *sw, *pr, memory_out, memory_in};
   atena::AgentService agent(&core, &ds->graphs, ports, ao, outbox->get());
   if ((*tw)->matched() > 0) agent.AwaitInitialWeights(2.0, signals.flag());
   spdlog::info("{}: {} episodes of {} ({}), starting at weights v{}", ao.agent_id, episodes.size(),
@@ -195,6 +227,21 @@ int main(int argc, char** argv) {
   out["initial_version"] = s.initial_version;
   out["unacknowledged"] = s.unacknowledged;
   out["wall_s"] = wall_s;
+  if (const atena::memory::MemoryStore* mem = agent.memory(); mem != nullptr) {
+    nlohmann::json buildings = nlohmann::json::object();
+    for (const auto& [scan, own] : mem->own_all())
+      buildings[scan] = {{"version", own.version()},
+                         {"visited", own.visited().size()},
+                         {"frontier", own.frontier().size()},
+                         {"bytes", atena::memory::EncodeBuildingMemory(own).size()}};
+    out["memory"] = {{"mode", atena::memory::MemoryModeName(ao.memory)},
+                     {"own", buildings},
+                     {"published", s.memory_published},
+                     {"peer_states", s.memory_peer_states},
+                     {"refused", s.memory_refused},
+                     {"ignored", s.memory_ignored},
+                     {"peer_writers", mem->peer_writers()}};
+  }
   out["nav_ms"] = atena::app::LatencyJson(s.nav_ms);
   out["wait_ms"] = atena::app::LatencyJson(s.wait_ms);
   out["update_ms"] = atena::app::LatencyJson(s.update_ms);

@@ -16,27 +16,34 @@ const char* MemoryModeName(MemoryMode m) {
   return "off";
 }
 
+BuildingMemory& OwnBuildingFor(std::map<std::string, BuildingMemory>* own, const std::string& scan,
+                               int max_buildings, std::string* evicted) {
+  if (evicted != nullptr) evicted->clear();
+  auto it = own->find(scan);
+  if (it != own->end()) return it->second;
+  if (own->size() >= static_cast<size_t>(max_buildings) && !own->empty()) {
+    auto victim = own->begin();
+    for (auto j = own->begin(); j != own->end(); ++j)
+      if (j->second.entries() < victim->second.entries() ||
+          (j->second.entries() == victim->second.entries() && j->first > victim->first))
+        victim = j;
+    if (evicted != nullptr) *evicted = victim->first;
+    own->erase(victim);
+  }
+  return own->emplace(scan, BuildingMemory(scan)).first->second;
+}
+
 MemoryStore::MemoryStore(std::string writer_id, MemoryMode mode, MemoryBounds bounds, int max_peer_writers)
     : writer_id_(std::move(writer_id)), mode_(mode), bounds_(bounds), max_peer_writers_(max_peer_writers) {}
 
 const BuildingMemory* MemoryStore::FeedOwn(const EpisodeObservations& ep) {
   if (mode_ == MemoryMode::kOff || ep.scan.empty()) return nullptr;
-  auto it = own_.find(ep.scan);
-  if (it == own_.end()) {
-    if (own_.size() >= static_cast<size_t>(bounds_.max_buildings)) {
-      auto victim = own_.begin();
-      for (auto j = own_.begin(); j != own_.end(); ++j)
-        if (j->second.entries() < victim->second.entries() ||
-            (j->second.entries() == victim->second.entries() && j->first > victim->first))
-          victim = j;
-      Invalidate(victim->first);
-      own_.erase(victim);
-    }
-    it = own_.emplace(ep.scan, BuildingMemory(ep.scan)).first;
-  }
-  if (!it->second.Feed(ep, bounds_)) return nullptr;
+  std::string evicted;
+  BuildingMemory& m = OwnBuildingFor(&own_, ep.scan, bounds_.max_buildings, &evicted);
+  if (!evicted.empty()) Invalidate(evicted);
+  if (!m.Feed(ep, bounds_)) return nullptr;
   Invalidate(ep.scan);
-  return &it->second;
+  return &m;
 }
 
 const BuildingMemory* MemoryStore::own(const std::string& scan) const {

@@ -20,6 +20,12 @@
 namespace atena::memory {
 
 enum class MemoryMode { kOff, kLocal, kShared };
+
+// A writer's own state of `scan` among its buildings, made when absent; beyond `max_buildings`
+// the building with the fewest entries (then the largest scan id) goes first (its scan in
+// `evicted`, else ""). One rule for the live store and for the state directory's replay.
+BuildingMemory& OwnBuildingFor(std::map<std::string, BuildingMemory>* own, const std::string& scan,
+                               int max_buildings, std::string* evicted = nullptr);
 const char* MemoryModeName(MemoryMode m);
 
 struct StoreCounters {

@@ -52,6 +52,14 @@ std::vector<int> EpisodeOrder(size_t num_episodes, uint64_t order_seed, int max_
   return order;
 }
 
+std::vector<int> BuildingPartition(const EpisodeSet& split, const std::vector<int>& order, int index, int count) {
+  std::vector<int> out;
+  std::map<std::string, int> seen;
+  for (int i : order)
+    if (seen[split.episodes[i].scan]++ % count == index) out.push_back(i);
+  return out;
+}
+
 namespace {
 // The passes' scores as one result: per-episode scores in stream order, and the mean of the
 // pass means (exact up to rounding, since every pass scores the same number of episodes).

@@ -112,6 +112,11 @@ inline ExperimentSeeds SeedsFor(uint64_t s) { return {s, s * 7 + 1, s * 13 + 5};
 // `max_episodes` when > 0.
 std::vector<int> EpisodeOrder(size_t num_episodes, uint64_t order_seed, int max_episodes);
 
+// The part of `order` (indices into `split`'s episodes) that agent `index` of `count` streams:
+// of each building's episodes in that order, the k-th goes to agent k mod count. Agents sharing a
+// house memory stream disjoint parts this way (atena-bench --memory-agents uses the same rule).
+std::vector<int> BuildingPartition(const EpisodeSet& split, const std::vector<int>& order, int index, int count);
+
 // `progress(done, total)` after each episode (total: over all passes). Errors: passes < 1, an
 // empty split, bad oracle or learner options, an episode the agent cannot navigate.
 Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const NavContext& ctx,

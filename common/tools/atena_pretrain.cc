@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 
@@ -32,6 +33,7 @@ int main(int argc, char** argv) {
   int epochs = 8, dim = 128, heads = 4, ffn = 256, layers = 1, visual_dim = 32, min_count = 2, holdout = 0;
   int val_episodes = 0;
   bool use_memory = false;
+  int64_t holdout_seed = -1;
   atena::PretrainOptions opt;
   app.add_option("--world", world,
                  "Embedded-world directory written by atena-world (train/val_seen/val_unseen)");
@@ -55,6 +57,10 @@ int main(int argc, char** argv) {
   app.add_option("--holdout-scans", holdout,
                  "Hold out this many train scans as an unseen split (never trained on)")
       ->capture_default_str();
+  app.add_option("--holdout-seed", holdout_seed,
+                 "Seed choosing the held-out scans (default: --seed); atena-bench holds out with seed 1, so "
+                 "policies of other --seed values compared on one held-out set need --holdout-seed 1")
+      ->check(CLI::Range(int64_t{0}, std::numeric_limits<int64_t>::max()));
   app.add_option("--task", task_name, "r2r | reverie")->capture_default_str();
   app.add_option("--out", out, "Checkpoint to write (the best epoch)")->capture_default_str();
   app.add_option("--epochs", epochs, "Epochs")->capture_default_str()->check(CLI::Range(1, 1000));
@@ -134,7 +140,7 @@ int main(int argc, char** argv) {
   spec.features = features;
   spec.features_cache_bytes = static_cast<size_t>(features_cache_mb) << 20;
   spec.holdout_scans = holdout;
-  spec.holdout_seed = opt.seed;
+  spec.holdout_seed = holdout_seed >= 0 ? static_cast<uint64_t>(holdout_seed) : opt.seed;
   auto ds = atena::LoadDataset(spec);
   if (!ds.ok()) return Fail(ds.status());
   const atena::EpisodeSet& train = *ds->split("train");

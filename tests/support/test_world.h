@@ -112,24 +112,28 @@ inline Status WriteAndLoadWorld(const std::string& dir, const WorldSize& w, cons
 }
 
 // An untrained policy of size `p` whose vocabulary is that of `ds`'s train instructions, saved
-// to `ckpt`. REQUIRES: `ds` holds the train split.
-inline void WriteCheckpoint(const Dataset& ds, const std::string& ckpt, const PolicySize& p = {}) {
+// to `ckpt`; `memory`: one that reads the house memory block. REQUIRES: `ds` holds the train split.
+inline void WriteCheckpoint(const Dataset& ds, const std::string& ckpt, const PolicySize& p = {},
+                            bool memory = false) {
   const EpisodeSet* train = ds.split("train");
   ASSERT_NE(train, nullptr);
   const Tokenizer tok = TokenizerOf(*train);
-  const ObservationEncoder enc(ds.objects_or_null(), kVisualDim);
+  ObservationEncoder enc(ds.objects_or_null(), kVisualDim);
+  if (memory) enc.set_memory_version(memory::kMemoryLayoutVersion);
   const model::Policy<float> policy(MakePolicyConfig(p, tok, enc));
   CheckpointMeta meta;
   meta.visual_dim = kVisualDim;
+  meta.memory_version = enc.memory_layout().version;
   const Status saved = SaveCheckpoint(ckpt, policy, tok, meta);
   ASSERT_TRUE(saved.ok()) << saved.message();
 }
 
 // The same for the world written in `world_dir`.
-inline void WriteCheckpoint(const std::string& world_dir, const std::string& ckpt, const PolicySize& p = {}) {
+inline void WriteCheckpoint(const std::string& world_dir, const std::string& ckpt, const PolicySize& p = {},
+                            bool memory = false) {
   auto ds = LoadDataset(WorldSpec(world_dir, Task::kR2R, {"train"}));
   ASSERT_TRUE(ds.ok()) << ds.message();
-  WriteCheckpoint(*ds, ckpt, p);
+  WriteCheckpoint(*ds, ckpt, p, memory);
 }
 
 // Writes a world of size `w` to `world_dir` and a policy of size `p` for it to `ckpt`; checks
