@@ -2,10 +2,16 @@
 // cost does not depend on their values), with and without ATENA's per-step bookkeeping (keeping
 // π, H(π), s_t and the candidate features for the learner), and the learner's adaptation cost per
 // episode (replay + MEO/SAL backward + AdamW step + weight export/apply), for the overhead targets.
+// With a house memory: what an agent with --memory local pays per episode (the building's view,
+// the episode's memory features, navigation with the memory block, observing and feeding what it
+// saw), against a memory of a stated size (counters: viewpoints, KB).
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
 
+#include "common/memory/memory_codec.h"
+#include "common/memory/memory_features.h"
+#include "common/memory/memory_store.h"
 #include "common/nav/dataset.h"
 #include "common/nav/roles.h"
 #include "common/world/dataset_writer.h"
@@ -70,6 +76,47 @@ void BM_NavigateNoBookkeeping(benchmark::State& s) { Navigate(s, false); }
 void BM_NavigateWithBookkeeping(benchmark::State& s) { Navigate(s, true); }
 BENCHMARK(BM_NavigateNoBookkeeping)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_NavigateWithBookkeeping)->Unit(benchmark::kMicrosecond);
+
+// A policy of the same size that reads the memory block, and a store filled by `warm` episodes of
+// the stream first (the memory a building has after that many), then timed on the same stream.
+void NavigateWithMemory(benchmark::State& state) {
+  Env& env = TheEnv();
+  const int warm = static_cast<int>(state.range(0));
+  ObservationEncoder enc(env.ds.objects_or_null(), 32);
+  enc.set_memory_version(memory::kMemoryLayoutVersion);
+  model::PolicyConfig c;
+  c.vocab_size = env.tok.vocab_size();
+  c.candidate_dim = enc.feature_dim();
+  const model::Policy<float> policy(c);
+  AgentCore agent(policy, NavContext{&enc, &env.tok}, &env.ds.graphs);
+  memory::MemoryStore store("bench", memory::MemoryMode::kLocal, memory::MemoryBounds{});
+  const auto& eps = env.ds.split("val_unseen")->episodes;
+  uint64_t uid = 0;
+  auto one = [&](const Episode& ep) {
+    auto t = agent.Navigate(ep, store.View(ep.scan));
+    if (!t.ok()) std::abort();
+    auto o = agent.Observe(*t, ++uid);
+    if (!o.ok()) std::abort();
+    store.FeedOwn(*o);
+    return t->path.size();
+  };
+  for (int i = 0; i < warm; ++i) one(eps[i % eps.size()]);
+  size_t vps = 0, bytes = 0;
+  for (const auto& [scan, m] : store.own_all()) {
+    vps += m.visited().size();
+    bytes += memory::EncodeBuildingMemory(m).size();
+  }
+  size_t i = static_cast<size_t>(warm);
+  long steps = 0;
+  for (auto _ : state) steps += static_cast<long>(one(eps[i++ % eps.size()]));
+  state.counters["steps/episode"] = static_cast<double>(steps) / state.iterations();
+  state.counters["visited/building"] = static_cast<double>(vps) / std::max<size_t>(1, store.own_all().size());
+  state.counters["KB/building"] = bytes / 1024.0 / std::max<size_t>(1, store.own_all().size());
+}
+void BM_NavigateWithMemory(benchmark::State& s) { NavigateWithMemory(s); }
+// The memory starts from what 0 and 200 earlier episodes of the stream left (it keeps growing as
+// the timed episodes feed it; the counters give its size when the warm-up ended).
+BENCHMARK(BM_NavigateWithMemory)->Arg(0)->Arg(200)->Unit(benchmark::kMicrosecond);
 
 void BM_AtenaAdaptEpisode(benchmark::State& state) {
   Env& env = TheEnv();

@@ -40,17 +40,19 @@ namespace {
 using testing::Process;
 using Clock = std::chrono::steady_clock;
 
-// Enough episodes that the stream is still running when the cut lands (the fixture's 50 on a
-// D=32 policy are navigated within the ~20 ms an iptables call takes), few enough that the
-// learner catches up within the test's time.
-constexpr int kEpisodes = 150;
+// Enough episodes that the stream is still running when the cut lands, few enough that the
+// learner catches up within the test's time. The predictions file grows a batch of episodes per
+// fsync (group commit), so it can show 10 lines when ~100 are navigated: at 150 episodes the
+// whole stream was sometimes done before the cut (navigated 150 before it, on a fast disk); at
+// 600, 64-107 were before it and the rest during it.
+constexpr int kEpisodes = 600;
 // The cut comes once the agent has navigated this many.
 constexpr int kCutAfter = 10;
 
-// A small generated world whose val_unseen split has kEpisodes episodes (2 houses x 25 paths x 3
+// A small generated world whose val_unseen split has kEpisodes episodes (2 houses x 100 paths x 3
 // instructions), and an untrained policy of the deployment's size (the Weights that cross the
 // cut are the ~1.8 MB of a real run, not a toy's).
-constexpr testing::WorldSize kWorld{2, 2, {4, 1, 25}, {2, 1, 2}};
+constexpr testing::WorldSize kWorld{2, 2, {4, 1, 100}, {2, 1, 2}};
 static_assert(kWorld.r2r_unseen_episodes() == static_cast<size_t>(kEpisodes));
 
 bool Run(const std::string& cmd) { return std::system((cmd + " >/dev/null 2>&1").c_str()) == 0; }
