@@ -2,19 +2,20 @@
 // cost does not depend on their values), with and without ATENA's per-step bookkeeping (keeping
 // π, H(π), s_t and the candidate features for the learner), and the learner's adaptation cost per
 // episode (replay + MEO/SAL backward + AdamW step + weight export/apply), for the overhead targets.
-// With a house memory: what an agent with --memory local pays per episode (the building's view,
-// the episode's memory features, navigation with the memory block, observing and feeding what it
-// saw), against a memory of a stated size (counters: viewpoints, KB).
+// With a house memory: the same at equal paths, with a memory of a stated size (below).
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
+#include <optional>
 
 #include "common/memory/memory_codec.h"
 #include "common/memory/memory_features.h"
 #include "common/memory/memory_store.h"
 #include "common/nav/dataset.h"
+#include "common/nav/memory_observe.h"
 #include "common/nav/roles.h"
 #include "common/world/dataset_writer.h"
+#include "common/world/phrasings.h"
 #include "common/world/world_generator.h"
 
 namespace atena {
@@ -77,46 +78,66 @@ void BM_NavigateWithBookkeeping(benchmark::State& s) { Navigate(s, true); }
 BENCHMARK(BM_NavigateNoBookkeeping)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_NavigateWithBookkeeping)->Unit(benchmark::kMicrosecond);
 
-// A policy of the same size that reads the memory block, and a store filled by `warm` episodes of
-// the stream first (the memory a building has after that many), then timed on the same stream.
-void NavigateWithMemory(benchmark::State& state) {
+// What an agent with --memory local pays per episode: the building's view, the episode's memory
+// features (EpisodeMemory), navigation with the memory block, observing what it saw and feeding
+// it to the store; against the same navigation without a memory. Both follow the teacher's path
+// (an untrained policy's own choice of STOP would make the two walk different lengths), so the
+// difference is the memory's cost at equal steps. `warm` episodes of the stream fill the store
+// first: the memory a building has after that many (counters: its size when the warm-up ended;
+// it keeps growing as the timed episodes feed it).
+void NavigateTeacherPath(benchmark::State& state, bool with_memory) {
   Env& env = TheEnv();
   const int warm = static_cast<int>(state.range(0));
   ObservationEncoder enc(env.ds.objects_or_null(), 32);
-  enc.set_memory_version(memory::kMemoryLayoutVersion);
+  if (with_memory) enc.set_memory_version(memory::kMemoryLayoutVersion);
   model::PolicyConfig c;
   c.vocab_size = env.tok.vocab_size();
   c.candidate_dim = enc.feature_dim();
   const model::Policy<float> policy(c);
-  AgentCore agent(policy, NavContext{&enc, &env.tok}, &env.ds.graphs);
+  const NavContext ctx{&enc, &env.tok};
   memory::MemoryStore store("bench", memory::MemoryMode::kLocal, memory::MemoryBounds{});
   const auto& eps = env.ds.split("val_unseen")->episodes;
+  model::Policy<float>::EpisodeCache cache;
+  model::Rng rng(1);
+  Trajectory traj;
+  RolloutOptions ro;
+  ro.mode = ActionMode::kTeacherMix;
+  ro.teacher_prob = 1.0;
   uint64_t uid = 0;
   auto one = [&](const Episode& ep) {
-    auto t = agent.Navigate(ep, store.View(ep.scan));
-    if (!t.ok()) std::abort();
-    auto o = agent.Observe(*t, ++uid);
-    if (!o.ok()) std::abort();
-    store.FeedOwn(*o);
-    return t->path.size();
+    const NavGraph& g = *env.ds.graphs.find(ep.scan);
+    std::optional<memory::EpisodeMemory> em;
+    if (with_memory) {
+      em.emplace(store.View(ep.scan), ep.instruction, enc.memory_layout(), &enc.name_embedder(),
+                 &world::CatalogObjectNames());
+      ro.memory = &*em;
+    }
+    if (!Rollout(policy, ctx, g, ep, ro, &rng, &cache, &traj).ok()) std::abort();
+    if (with_memory) {
+      auto o = ObserveEpisode(enc, g, traj, ++uid);
+      if (!o.ok()) std::abort();
+      store.FeedOwn(*o);
+    }
+    return traj.path.size();
   };
   for (int i = 0; i < warm; ++i) one(eps[i % eps.size()]);
   size_t vps = 0, bytes = 0;
   for (const auto& [scan, m] : store.own_all()) {
-    vps += m.visited().size();
+    vps += m.visited().size() + m.frontier().size();
     bytes += memory::EncodeBuildingMemory(m).size();
   }
+  const double buildings = static_cast<double>(std::max<size_t>(1, store.own_all().size()));
   size_t i = static_cast<size_t>(warm);
   long steps = 0;
   for (auto _ : state) steps += static_cast<long>(one(eps[i++ % eps.size()]));
   state.counters["steps/episode"] = static_cast<double>(steps) / state.iterations();
-  state.counters["visited/building"] = static_cast<double>(vps) / std::max<size_t>(1, store.own_all().size());
-  state.counters["KB/building"] = bytes / 1024.0 / std::max<size_t>(1, store.own_all().size());
+  state.counters["viewpoints/building"] = static_cast<double>(vps) / buildings;
+  state.counters["KB/building"] = static_cast<double>(bytes) / 1024.0 / buildings;
 }
-void BM_NavigateWithMemory(benchmark::State& s) { NavigateWithMemory(s); }
-// The memory starts from what 0 and 200 earlier episodes of the stream left (it keeps growing as
-// the timed episodes feed it; the counters give its size when the warm-up ended).
-BENCHMARK(BM_NavigateWithMemory)->Arg(0)->Arg(200)->Unit(benchmark::kMicrosecond);
+void BM_NavigateTeacherPath(benchmark::State& s) { NavigateTeacherPath(s, false); }
+void BM_NavigateTeacherPathWithMemory(benchmark::State& s) { NavigateTeacherPath(s, true); }
+BENCHMARK(BM_NavigateTeacherPath)->Arg(0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NavigateTeacherPathWithMemory)->Arg(0)->Arg(200)->Arg(2000)->Unit(benchmark::kMicrosecond);
 
 void BM_AtenaAdaptEpisode(benchmark::State& state) {
   Env& env = TheEnv();
