@@ -159,7 +159,8 @@ int main(int argc, char** argv) {
   const auto t_load = std::chrono::steady_clock::now();
   auto ds = atena::LoadDataset(*spec);
   if (!ds.ok()) return Fail(ds.status());
-  auto enc = atena::app::MakeEncoder(*ds, *loaded, checkpoint);
+  // A memory policy's rollouts carry each building's memory over (CollectHeadRollouts).
+  auto enc = atena::app::MakeEncoder(*ds, *loaded, checkpoint, loaded->meta.memory_version != 0);
   if (!enc.ok()) return Fail(enc.status());
   const double load_s = Seconds(t_load);
   atena::NavContext ctx{enc->get(), &loaded->tokenizer};

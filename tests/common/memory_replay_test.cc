@@ -7,11 +7,13 @@
 
 #include <map>
 
+#include "common/adapt/replay.h"
 #include "common/app/process_flags.h"
 #include "common/checkpoint/checkpoint.h"
 #include "common/memory/memory_store.h"
 #include "common/nav/experiment.h"
 #include "common/nav/memory_observe.h"
+#include "common/nav/self_head_data.h"
 #include "common/world/phrasings.h"
 #include "tests/support/test_util.h"
 #include "tests/support/test_world.h"
@@ -202,6 +204,52 @@ TEST(MemoryCheckpoint, RecordsTheLayoutAndToolsRefuseAMismatch) {
   auto refused = app::MakeEncoder(w->ds, *plain_loaded, "plain.ckpt", true);
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.message().find("--memory off"), std::string::npos) << refused.message();
+}
+
+
+// The self head's training data for a memory policy: each building's episodes in the seeded stream
+// order with the memory carried over, as an agent streaming them would meet it — the same mean
+// states as rolling them out by hand that way, with one thread or two, and not those of episodes
+// that each start from nothing.
+TEST(MemoryHeadData, RolloutsCarryEachBuildingsMemoryInTheStreamOrder) {
+  auto w = LoadMemoryWorld();
+  const EpisodeSet& eps = w->unseen();
+  const NavContext ctx{w->enc.get(), &w->tok};
+  HeadRolloutOptions ho;
+  ho.seed = 4;
+  ho.threads = 2;
+  auto two = CollectHeadRollouts(*w->policy, ctx, w->ds.graphs, eps, nullptr, ho);
+  ASSERT_TRUE(two.ok()) << two.message();
+  ho.threads = 1;
+  auto one = CollectHeadRollouts(*w->policy, ctx, w->ds.graphs, eps, nullptr, ho);
+  ASSERT_TRUE(one.ok()) << one.message();
+  EXPECT_EQ(one->data.states, two->data.states);
+  EXPECT_EQ(one->data.success, two->data.success);
+
+  memory::MemoryStore store("hand", memory::MemoryMode::kLocal, memory::MemoryBounds{});
+  model::Policy<float>::EpisodeCache cache;
+  Trajectory traj;
+  int differs = 0;
+  for (int i : EpisodeOrder(eps.episodes.size(), ho.seed, 0)) {
+    const Episode& ep = eps.episodes[i];
+    const NavGraph& g = *w->ds.graphs.find(ep.scan);
+    RolloutOptions ro;
+    memory::EpisodeMemory blank(nullptr, ep.instruction, w->enc->memory_layout(), &w->enc->name_embedder(),
+                                &world::CatalogObjectNames());
+    ro.memory = &blank;
+    ASSERT_TRUE(Rollout(*w->policy, ctx, g, ep, ro, nullptr, &cache, &traj).ok());
+    const model::Mat<float> alone = adapt::MeanState(cache);
+    memory::EpisodeMemory em(store.View(ep.scan), ep.instruction, w->enc->memory_layout(),
+                             &w->enc->name_embedder(), &world::CatalogObjectNames());
+    ro.memory = &em;
+    ASSERT_TRUE(Rollout(*w->policy, ctx, g, ep, ro, nullptr, &cache, &traj).ok());
+    EXPECT_EQ(adapt::MeanState(cache), one->data.states.row(i)) << ep.instr_id;
+    differs += adapt::MeanState(cache) != alone;
+    auto seen = ObserveEpisode(*w->enc, g, traj, static_cast<uint64_t>(i) + 1);
+    ASSERT_TRUE(seen.ok()) << seen.message();
+    store.FeedOwn(*seen);
+  }
+  EXPECT_GT(differs, 0) << "no episode's state depended on what its building remembered";
 }
 
 }  // namespace
