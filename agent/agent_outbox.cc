@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
@@ -178,11 +179,20 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
   if (!log.ok()) return log.status();
   o->log_ = std::move(log).value();
   std::map<uint64_t, Prediction> logged;  // episode index → prediction, for every trajectory in the log
+  // An episode's observations count only with its trajectory, the record after them: a kill
+  // between the two appends leaves observations of an episode that is not in the outbox, which
+  // the resumed run navigates again — with a memory that must not already hold it.
+  std::optional<memory::EpisodeObservations> observed;
   for (const auto& r : records) {
     if (r.type == kRecTrajectory) {
       auto m = DecodeTrajectory(r.payload);
       if (!m.ok()) return m.status().WithContext(dir + "/outbox.log");
       const uint64_t uid = m->episode_uid;
+      if (observed.has_value() && observed->episode_uid == uid) {
+        o->FeedMemory(*observed);
+        ++o->memory_records_;
+      }
+      observed.reset();
       logged[m->episode_index] = PredictionOf(*m);
       o->unacked_[uid] = Entry{std::make_shared<const TrajectoryMsg>(std::move(m).value()), true};
     } else if (r.type == kRecAcked) {
@@ -195,8 +205,7 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
       if (r.type == kRecObservations) {
         auto e = memory::DecodeEpisodeObservations(r.payload, o->memory_bounds_);
         if (!e.ok()) return e.status().WithContext(dir + "/outbox.log");
-        o->FeedMemory(*e);
-        ++o->memory_records_;
+        observed = std::move(e).value();
       } else {
         auto m = memory::DecodeBuildingMemory(r.payload, o->memory_bounds_);
         if (!m.ok()) return m.status().WithContext(dir + "/outbox.log");

@@ -110,7 +110,10 @@ AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentP
   if (options_.memory != memory::MemoryMode::kOff) {
     memory_ = std::make_unique<memory::MemoryStore>(options_.agent_id, options_.memory, options_.memory_bounds,
                                                     options_.max_peer_writers);
-    for (const auto& [scan, m] : outbox_->recovered_memory()) memory_->RestoreOwn(m);
+    for (const auto& [scan, m] : outbox_->recovered_memory()) {
+      stats_.memory_restored_viewpoints += static_cast<long>(m.visited().size());
+      memory_->RestoreOwn(m);
+    }
     memory_ignored_.insert(options_.memory_ignore_writers.begin(), options_.memory_ignore_writers.end());
   }
   // Quiet is counted from the start: before the first ack nothing has had time to be answered.

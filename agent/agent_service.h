@@ -105,6 +105,7 @@ struct AgentStats {
   // House memory: own states published, peer states merged, refused (unknown building or
   // viewpoint, undecodable: also in rejected_counters), ignored (memory_ignore_writers).
   long memory_published = 0, memory_peer_states = 0, memory_refused = 0, memory_ignored = 0;
+  long memory_restored_viewpoints = 0;  // visited viewpoints of the own states the state directory gave back
   // The longest `stall_ms` (kept for the summaries that read it).
   double max_stall_ms = 0;
   uint64_t initial_version = 0;  // weights version of the first episode

@@ -240,6 +240,7 @@ int main(int argc, char** argv) {
                      {"peer_states", s.memory_peer_states},
                      {"refused", s.memory_refused},
                      {"ignored", s.memory_ignored},
+                     {"restored_viewpoints", s.memory_restored_viewpoints},
                      {"peer_writers", mem->peer_writers()}};
   }
   out["nav_ms"] = atena::app::LatencyJson(s.nav_ms);

@@ -139,6 +139,48 @@ TEST(AgentMemory, AResumedRunNavigatesWithTheMemoryTheUninterruptedOneHad) {
   EXPECT_EQ(rest.stats.resumed_at, 13);
 }
 
+// A kill between an episode's observations and its trajectory (two appends under one sync) leaves
+// observations of an episode the outbox does not have: the resumed run navigates it again, so the
+// memory it starts from must not hold them, and it still ends as the uninterrupted run did.
+TEST(AgentMemory, ObservationsWithoutTheirTrajectoryAreNotRemembered) {
+  MemoryRun run;
+  const Outcome whole = RunAgent(&run, "whole", OutboxStart::kFresh);
+  const Outcome first = RunAgent(&run, "torn", OutboxStart::kFresh, 13);
+  ASSERT_EQ(first.preds.size(), 13u);
+  const memory::MemoryBounds bounds;
+  uint32_t run_id = 0;
+  {
+    auto o = run.Outbox("torn", OutboxStart::kResume, &bounds);
+    ASSERT_TRUE(o.ok()) << o.message();
+    run_id = (*o)->run_id();
+  }
+  {
+    // What episode 13 would have observed, appended without its trajectory.
+    const Episode& ep = *run.stream[13];
+    memory::EpisodeObservations e;
+    e.scan = ep.scan;
+    e.episode_uid = EpisodeUid(run_id, 13);
+    memory::ViewpointObservation v;
+    v.vp = ep.path.back();
+    e.steps.push_back(v);
+    std::vector<LogRecord> records;
+    auto log = RecordLog::Open(run.dir.file("torn") + "/outbox.log", &records);
+    ASSERT_TRUE(log.ok()) << log.message();
+    ASSERT_TRUE((*log)->Append(3, memory::EncodeEpisodeObservations(e)).ok());
+    ASSERT_TRUE((*log)->Sync().ok());
+  }
+  {
+    auto o = run.Outbox("torn", OutboxStart::kResume, &bounds);
+    ASSERT_TRUE(o.ok()) << o.message();
+    EXPECT_EQ((*o)->recovered_memory(), first.own);
+  }
+  const Outcome rest = RunAgent(&run, "torn", OutboxStart::kResume);
+  ASSERT_EQ(rest.preds.size(), whole.preds.size());
+  for (size_t i = 0; i < whole.preds.size(); ++i)
+    EXPECT_EQ(rest.preds[i].trajectory, whole.preds[i].trajectory) << "episode " << i;
+  EXPECT_EQ(ByIndex(rest.own), ByIndex(whole.own));
+}
+
 TEST(AgentMemory, CompactionKeepsTheMemoryAsStates) {
   MemoryRun run(35);  // about 1,260 episodes: past the compaction threshold of observations
   ASSERT_GT(run.stream.size(), 1100u);
