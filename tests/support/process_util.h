@@ -99,6 +99,13 @@ class Process {
     }
   }
 
+  // Still running (not exited; an exit is not reaped here, so Wait still reports it).
+  bool Running() const {
+    if (pid_ <= 0 || exited_) return false;
+    siginfo_t info{};
+    return ::waitid(P_PID, static_cast<id_t>(pid_), &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == 0;
+  }
+
   // SIGINT, then wait.
   int Stop(double seconds = 20) {
     Signal(SIGINT);

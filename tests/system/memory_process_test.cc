@@ -6,7 +6,8 @@
 //     memory its durable episodes left, so its predictions are those of the uninterrupted run, and
 //     the learner received every episode once (nothing lost, nothing done twice);
 //   - two agents with --memory shared on disjoint parts of the split each merge the other's
-//     memory over the atena/house_memory topic;
+//     memory over the atena/house_memory topic, and one killed and restarted gets its own back
+//     from its state directory and its peer's from the peer;
 //   - a memory checkpoint run without a memory, and a plain one with, are refused naming the fix.
 #include <gtest/gtest.h>
 
@@ -184,6 +185,66 @@ TEST_F(MemoryProcessTest, SharedAgentsMergeEachOthersMemoryOverDds) {
   EXPECT_EQ(jb["memory"]["refused"], 0);
   // Disjoint parts: together they streamed the 60 episodes once.
   EXPECT_EQ(ja["episodes"].get<long>() + jb["episodes"].get<long>(), 60);
+}
+
+// A shared agent killed mid-stream gets its memory back from both sources: its own from its state
+// directory, its peer's from the peer's durable instance on atena/house_memory (the peer is still
+// running: a person answers every episode, 0.1 s on average, so both sync agents are slow). The
+// learner receives every episode of both once.
+TEST_F(MemoryProcessTest, AKilledSharedAgentGetsItsPeersMemoryBack) {
+  const int domain = 175;
+  const int n = 72;  // every val_unseen episode of the world: 36 per agent
+  Process learner, oracle, a;
+  ASSERT_TRUE(learner.Start("atena-learner",
+                            {"--checkpoint", Ckpt(), "--summary", File("ks_l.json"), "--log-level", "warn",
+                             "--sampling", "all"},
+                            File("ks_l.log"), Env(domain)));
+  ASSERT_TRUE(oracle.Start("atena-oracle", Concat(OracleArgs(File("ks_o.json")), {"--latency-mean", "0.1"}),
+                           File("ks_o.log"), Env(domain)));
+  auto part = [&](const std::string& id, const std::string& index, const std::vector<std::string>& more) {
+    return Concat(Concat(AgentArgs(id, n, File("ks_" + id + ".json"), "shared"),
+                         {"--partition-index", index, "--partition-count", "2"}),
+                  more);
+  };
+  ASSERT_TRUE(a.Start("atena-agent", part("agent-a", "0", {}), File("ks_a.log"), Env(domain)));
+  const std::vector<std::string> b_args = part("agent-b", "1", {"--resume"});
+  const std::string lines = File("state-" + std::to_string(domain) + "/agent-agent-b/predictions.jsonl");
+  {
+    Process b;
+    ASSERT_TRUE(b.Start("atena-agent", b_args, File("ks_b1.log"), Env(domain)));
+    for (int i = 0; i < 2400; ++i) {
+      const std::string s = ReadAll(lines);
+      if (std::count(s.begin(), s.end(), '\n') >= 8) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    b.Signal(SIGKILL);
+    b.Wait(10);
+  }
+  const std::string partial = ReadAll(lines);
+  const long at_kill = std::count(partial.begin(), partial.end(), '\n');
+  ASSERT_GE(at_kill, 8);
+  ASSERT_LT(at_kill, n / 2) << "agent-b finished before the kill";
+  Process b2;
+  ASSERT_TRUE(b2.Start("atena-agent", b_args, File("ks_b2.log"), Env(domain)));
+  // The peer still runs as agent-b comes back (a writer that left takes its instances with it).
+  const bool ja_alive = a.Running();
+  ASSERT_EQ(b2.Wait(240), 0) << b2.Output();
+  ASSERT_EQ(a.Wait(240), 0) << a.Output();
+  EXPECT_EQ(learner.Stop(), 0) << learner.Output();
+  EXPECT_EQ(oracle.Stop(), 0);
+  const auto jb = Json(File("ks_agent-b.json")), ja = Json(File("ks_agent-a.json"));
+  EXPECT_EQ(jb["resumed_at"].get<long>(), at_kill);
+  // Its own memory came from the state directory (then grew), its peer's over DDS after the restart.
+  ASSERT_TRUE(jb.contains("memory")) << jb.dump();
+  EXPECT_GT(jb["memory"]["restored_viewpoints"].get<long>(), 0) << jb["memory"].dump();
+  EXPECT_GT(jb["memory"]["peer_states"].get<long>(), 0) << jb["memory"].dump();
+  EXPECT_EQ(jb["memory"]["refused"], 0);
+  EXPECT_TRUE(ja_alive) << "agent-a ended before agent-b restarted: the test cannot show the restart hears it";
+  // Every episode of both agents reached the learner and was applied once.
+  const auto l = Json(File("ks_l.json"));
+  EXPECT_EQ(l["received"].get<long>(), n);
+  EXPECT_EQ(l["updates"].get<long>(), n);
+  EXPECT_EQ(ja["episodes"].get<long>() + jb["episodes"].get<long>() + at_kill, n) << ja.dump() << jb.dump();
 }
 
 TEST_F(MemoryProcessTest, AMismatchOfCheckpointAndMemoryIsRefusedNamingTheFix) {
