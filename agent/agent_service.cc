@@ -410,8 +410,10 @@ void AgentService::PublishMemoryFor(uint64_t uid) {
   if (ports_.memory_out == nullptr) return;
   // KEEP_LAST 1 per (building, writer): a write replaces the instance's previous state and never
   // waits for a slow reader.
-  if (Status st = ports_.memory_out->Write(m); st.ok())
+  if (Status st = ports_.memory_out->Write(m); st.ok()) {
     stats_published_memory_.fetch_add(1, std::memory_order_relaxed);
+    published_memory_bytes_.fetch_add(static_cast<long>(m.state.size()), std::memory_order_relaxed);
+  }
   else
     spdlog::warn("{}: house memory of {} v{} not published: {}", options_.agent_id, m.scan, m.version,
                  st.message());
@@ -562,7 +564,10 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
   if (memory_ != nullptr && options_.memory == memory::MemoryMode::kShared && ports_.memory_out != nullptr)
     for (const auto& [scan, own] : memory_->own_all()) {
       HouseMemoryMsg m{scan, options_.agent_id, own.version(), memory::EncodeBuildingMemory(own)};
-      if (ports_.memory_out->Write(m).ok()) stats_published_memory_.fetch_add(1, std::memory_order_relaxed);
+      if (ports_.memory_out->Write(m).ok()) {
+        stats_published_memory_.fetch_add(1, std::memory_order_relaxed);
+        published_memory_bytes_.fetch_add(static_cast<long>(m.state.size()), std::memory_order_relaxed);
+      }
     }
   // The gap after an episode is closed when the next navigation starts (or the loop ends); what
   // explains part of it (a backlog pause, the sync wait) is subtracted to give the stall.
@@ -613,9 +618,13 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
       seen = std::make_shared<const memory::EpisodeObservations>(std::move(obs).value());
       const memory::BuildingMemory* changed = memory_->FeedOwn(*seen);
       if (changed != nullptr && options_.memory == memory::MemoryMode::kShared) {
+        HouseMemoryMsg m{changed->scan(), options_.agent_id, changed->version(), memory::EncodeBuildingMemory(*changed)};
         std::lock_guard<std::mutex> lock(mu_);
-        memory_pending_[uid] = HouseMemoryMsg{changed->scan(), options_.agent_id, changed->version(),
-                                              memory::EncodeBuildingMemory(*changed)};
+        // An unpublished older state of the building is contained in this one, which goes out once
+        // its own (later) episode is durable: the older one need not go out at all.
+        for (auto it = memory_pending_.begin(); it != memory_pending_.end();)
+          it = it->second.scan == m.scan ? memory_pending_.erase(it) : std::next(it);
+        memory_pending_[uid] = std::move(m);
       }
     }
     const auto t1 = Clock::now();

@@ -105,7 +105,8 @@ struct AgentStats {
   // House memory: own states published, peer states merged, refused (unknown building or
   // viewpoint, undecodable: also in rejected_counters), ignored (memory_ignore_writers).
   long memory_published = 0, memory_peer_states = 0, memory_refused = 0, memory_ignored = 0;
-  long memory_restored_viewpoints = 0;  // visited viewpoints of the own states the state directory gave back
+  long memory_restored_viewpoints = 0;
+  long memory_published_bytes = 0;  // the states' bytes (memory_codec) of every sample published  // visited viewpoints of the own states the state directory gave back
   // The longest `stall_ms` (kept for the summaries that read it).
   double max_stall_ms = 0;
   uint64_t initial_version = 0;  // weights version of the first episode
@@ -151,6 +152,7 @@ class AgentService {
     AgentStats s = stats_;
     s.weights_rejected += weights_misfit_.load(std::memory_order_relaxed);
     s.memory_published = stats_published_memory_.load(std::memory_order_relaxed);
+    s.memory_published_bytes = published_memory_bytes_.load(std::memory_order_relaxed);
     return s;
   }
   // Refused samples by topic and reason (rejected/<topic>/<reason>): the readers' and the
@@ -215,6 +217,7 @@ class AgentService {
   bool sender_stop_ = false;
   std::atomic<bool> sender_abort_{false};
   std::atomic<long> sent_{0}, publish_retries_{0}, probed_{0}, stats_published_memory_{0};
+  std::atomic<long> published_memory_bytes_{0};
   // Steady-clock time of the last ack for this agent (any kind), read by the sender's probe.
   std::atomic<int64_t> last_ack_ns_{0};
   std::chrono::steady_clock::time_point last_probe_{};

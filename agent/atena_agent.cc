@@ -237,6 +237,7 @@ int main(int argc, char** argv) {
     out["memory"] = {{"mode", atena::memory::MemoryModeName(ao.memory)},
                      {"own", buildings},
                      {"published", s.memory_published},
+                     {"published_bytes", s.memory_published_bytes},
                      {"peer_states", s.memory_peer_states},
                      {"refused", s.memory_refused},
                      {"ignored", s.memory_ignored},

@@ -185,6 +185,15 @@ TEST_F(MemoryProcessTest, SharedAgentsMergeEachOthersMemoryOverDds) {
   EXPECT_EQ(jb["memory"]["refused"], 0);
   // Disjoint parts: together they streamed the 60 episodes once.
   EXPECT_EQ(ja["episodes"].get<long>() + jb["episodes"].get<long>(), 60);
+  // What the topic carried: whole states, at most one per episode (an older one not yet out is
+  // replaced by the newer state that contains it).
+  for (const auto* j : {&ja, &jb}) {
+    EXPECT_LE((*j)["memory"]["published"].get<long>(), (*j)["episodes"].get<long>());
+    EXPECT_GT((*j)["memory"]["published_bytes"].get<long>(), 0);
+  }
+  std::printf("[ memory ] HouseMemory bytes per episode: %.0f (agent-a), %.0f (agent-b)\n",
+              ja["memory"]["published_bytes"].get<double>() / ja["episodes"].get<double>(),
+              jb["memory"]["published_bytes"].get<double>() / jb["episodes"].get<double>());
 }
 
 // A shared agent killed mid-stream gets its memory back from both sources: its own from its state
