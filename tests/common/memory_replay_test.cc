@@ -13,6 +13,7 @@
 #include "common/memory/memory_store.h"
 #include "common/nav/experiment.h"
 #include "common/nav/memory_observe.h"
+#include "common/nav/roles.h"
 #include "common/nav/self_head_data.h"
 #include "common/world/phrasings.h"
 #include "tests/support/test_util.h"
@@ -132,6 +133,45 @@ TEST(MemoryReplay, ObservationsAloneRebuildTheMemoryAndEveryFeature) {
   // The comparison had something to compare: remembered candidates and reachable goal phrases.
   EXPECT_GT(visited_cands, steps / 2);
   EXPECT_GT(nonzero_goal, 10);
+}
+
+// The learner replays an episode from its Trajectory alone: the memory inputs each step used are
+// in the recorded features (the block after the geometry), so its forward pass is the agent's to
+// the bit, and without them it is not (the memory mattered to π on this stream).
+TEST(MemoryReplay, TheLearnersReplayIsTheAgentsForwardPass) {
+  auto w = LoadMemoryWorld();
+  const EpisodeSet& eps = w->unseen();
+  const NavContext ctx{w->enc.get(), &w->tok};
+  const int cols = w->enc->memory_layout().cols();
+  ASSERT_GT(cols, 0);
+  memory::MemoryStore store("agent", memory::MemoryMode::kLocal, memory::MemoryBounds{});
+  AgentCore agent(*w->policy, ctx, &w->ds.graphs);
+  model::Policy<float>::EpisodeCache replayed;
+  int steps = 0, changed = 0;
+  uint64_t uid = 0;
+  for (int i : EpisodeOrder(eps.episodes.size(), 2, 0)) {
+    const Episode& ep = eps.episodes[i];
+    const memory::BuildingMemory* view = store.View(ep.scan);
+    auto traj = agent.Navigate(ep, view);
+    ASSERT_TRUE(traj.ok()) << traj.message();
+    EXPECT_EQ(traj->memory_version, view != nullptr ? view->version() : 0u);
+    adapt::Replay(*w->policy, *traj, &replayed);
+    ASSERT_EQ(replayed.num_steps, static_cast<int>(traj->steps.size()));
+    for (size_t t = 0; t < traj->steps.size(); ++t) {
+      EXPECT_EQ(replayed.steps[t].softmax.probs, traj->steps[t].probs) << ep.instr_id << " step " << t;
+      EXPECT_EQ(replayed.steps[t].entropy, traj->steps[t].entropy) << ep.instr_id << " step " << t;
+      ++steps;
+    }
+    Trajectory blind = *traj;
+    for (auto& st : blind.steps) st.features.rightCols(cols).setZero();
+    adapt::Replay(*w->policy, blind, &replayed);
+    for (size_t t = 0; t < traj->steps.size(); ++t) changed += replayed.steps[t].softmax.probs != traj->steps[t].probs;
+    auto seen = agent.Observe(*traj, ++uid);
+    ASSERT_TRUE(seen.ok()) << seen.message();
+    store.FeedOwn(*seen);
+  }
+  EXPECT_GT(steps, 100);
+  EXPECT_GT(changed, 0) << "no step's π depended on its memory inputs";
 }
 
 TEST(MemoryExperiment, PassesStartEmptyAndOneAgentSharesWithItself) {
