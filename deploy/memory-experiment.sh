@@ -7,6 +7,9 @@
 # on every instruction; prints a Markdown summary and draws SR against the episodes already run
 # in the building.
 #
+# Each policy gets a trained self head (atena-train-head; a memory policy's head data is rolled
+# out with each training building's memory carried over), and every run reads the task's shipped
+# configuration (deploy/config/<T>.textproto), as deploy/adapt-experiment.sh does.
 # Rows (each over the stream seeds, for each pre-training seed):
 #   base               the plain policy, no memory: base, tent, atena+
 #   memory/episode     the memory policy, memory emptied before every episode (standard protocol)
@@ -33,7 +36,9 @@
 #   -h, --help          this text
 # A step is skipped when its output exists and it finished with the same command before
 # (OUT/logs/<step>.done). Outputs: OUT/<T>_{base,mem}_p<P>.ckpt, OUT/<T>/p<P>/<row>[.first].json
-# (atena-bench --json), OUT/logs/, OUT/summary.md, OUT/by_building_rank_<T>.png.
+# (atena-bench --json), OUT/by_building_rank_gain_<T>.png (each memory row's SR minus base's on the
+# same episodes), OUT/<T>_{base,mem}_p<P>.head.ckpt and .head.json (the self heads and their
+# reports), OUT/logs/, OUT/summary.md, OUT/by_building_rank_<T>.png.
 # Exit codes: 0 done, 1 a step failed (its log named), 2 usage error.
 set -euo pipefail
 me=memory-experiment
@@ -98,7 +103,7 @@ out="$(realpath -m -- "$out")"
 [ -z "$bin" ] || bin="$(realpath -m -- "$bin")"
 cd "$(dirname "$0")/.."
 bin="${bin:-$PWD/build/bin}"
-for tool in atena-world atena-pretrain atena-bench; do
+for tool in atena-world atena-pretrain atena-train-head atena-bench; do
   [ -x "$bin/$tool" ] || usage_error "$bin/$tool is missing: build first (./deploy/build.sh)"
 done
 if [ "$mode" = vln ]; then
@@ -155,10 +160,20 @@ for t in "${tasks[@]}"; do
       --epochs $base_epochs --threads "$threads" --out "$b"
     step "${t}_pretrain_mem_p$p" "$m" -- "$bin/atena-pretrain" "${train_data[@]}" --task "$t" --seed "$p" \
       --epochs $mem_epochs --memory --threads "$threads" --out "$m"
+    head_data=("${train_data[@]}")
+    [ "$mode" = embedded ] || head_data=("${common[@]}" --train "$train" --val "$val")  # holds out with seed 1
+    for kind in base mem; do
+      c="$out/${t}_${kind}_p$p.ckpt"
+      th=("$bin/atena-train-head" "${head_data[@]}" --task "$t" --checkpoint "$c" --out "${c%.ckpt}.head.ckpt"
+        --report "${c%.ckpt}.head.json" --threads "$threads")
+      [ $quick = 0 ] || th+=(--epochs 2 --sampled-rollouts 0 --max-episodes 600)
+      step "${t}_head_${kind}_p$p" "${c%.ckpt}.head.ckpt" -- "${th[@]}"
+    done
+    b="${b%.ckpt}.head.ckpt" m="${m%.ckpt}.head.ckpt"
     dir="$out/$t/p$p"
     mkdir -p "$dir"
-    bench=("$bin/atena-bench" "${data[@]}" --task "$t" --split "$split" --seeds "$seeds" --threads "$threads"
-      "${max_eps[@]}")
+    bench=("$bin/atena-bench" --config "$PWD/deploy/config/$t.textproto" "${data[@]}" --task "$t" --split "$split"
+      --seeds "$seeds" --threads "$threads" "${max_eps[@]}")
     for first in "" .first; do
       ff=()
       [ -z "$first" ] || ff=(--first-instruction)
@@ -220,6 +235,21 @@ for t in tasks:
                     chart[name] = sorted((10 * k, 100.0 * a[0] / a[1], a[1]) for k, a in acc.items())
         lines.append(f"\n({len(glob.glob(f'{out}/{t}/p*/base{first}.json'))} pre-training seed(s); mean ± sd over "
                      "every run: pre-training seeds × stream seeds)")
+        if first and plots and chart and "base" in chart:
+            # The same episodes in every row (one stream order per seed), so the gain over base in a
+            # bin is free of which buildings still have episodes that far into their stream.
+            base_pts = {x: (y, n) for x, y, n in chart["base"]}
+            gdat = f"{out}/by_building_rank_gain_{t}.dat"
+            gains = [(n, [(x, y - base_pts[x][0], c) for x, y, c in pts if x in base_pts]) for n, pts in chart.items() if n != "base"]
+            with open(gdat, "w") as d:
+                for name, pts in gains:
+                    d.write(f"# {name}\n" + "".join(f"{x} {y:.3f} {c}\n" for x, y, c in pts) + "\n\n")
+            gp = (f"set terminal pngcairo size 1000,560\nset output '{out}/by_building_rank_gain_{t}.png'\n"
+                  f"set title '{t.upper()} unseen buildings, one instruction per path: SR gain over base on the same episodes'\n"
+                  "set xlabel 'episodes of the building run before (bin of 10)'\nset ylabel 'SR - SR of base (points)'\n"
+                  "set grid\nset key top left\nset xzeroaxis lt -1\nplot ")
+            gp += ", ".join(f"'{gdat}' index {i} using 1:2 with linespoints lw 2 dt {1 + i % 4} title '{n}'" for i, (n, _) in enumerate(gains))
+            subprocess.run(["gnuplot"], input=gp + "\n", text=True, check=False)
         if first and plots and chart:
             dat = f"{out}/by_building_rank_{t}.dat"
             with open(dat, "w") as d:
@@ -228,7 +258,7 @@ for t in tasks:
             gp = (f"set terminal pngcairo size 1000,560\nset output '{out}/by_building_rank_{t}.png'\n"
                   f"set title '{t.upper()} unseen buildings, one instruction per path: SR against the episodes already run in the building'\n"
                   "set xlabel 'episodes of the building run before (bin of 10)'\nset ylabel 'SR (%)'\nset grid\nset key bottom right\nplot ")
-            gp += ", ".join(f"'{dat}' index {i} using 1:2 with linespoints lw 2 title '{n}'" for i, n in enumerate(chart))
+            gp += ", ".join(f"'{dat}' index {i} using 1:2 with linespoints lw 2 dt {1 + i % 4} title '{n}'" for i, n in enumerate(chart))
             subprocess.run(["gnuplot"], input=gp + "\n", text=True, check=False)
 summary = "\n".join(lines) + "\n"
 open(f"{out}/summary.md", "w").write(summary)
