@@ -5,6 +5,8 @@
 // and counted, and an operator can drop a writer.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include <atomic>
 #include <chrono>
 #include <thread>
@@ -179,6 +181,31 @@ TEST(AgentMemory, ObservationsWithoutTheirTrajectoryAreNotRemembered) {
   for (size_t i = 0; i < whole.preds.size(); ++i)
     EXPECT_EQ(rest.preds[i].trajectory, whole.preds[i].trajectory) << "episode " << i;
   EXPECT_EQ(ByIndex(rest.own), ByIndex(whole.own));
+}
+
+// A damaged memory record in the state directory (whole, so the log's checksum holds, but not a
+// memory the codec takes) stops the resume with the file and the reason, rather than navigating
+// with a memory that is not the one the run had.
+TEST(AgentMemory, ADamagedMemoryRecordIsRefusedNamingTheFileAndTheReason) {
+  MemoryRun run;
+  const Outcome first = RunAgent(&run, "damaged", OutboxStart::kFresh, 5);
+  ASSERT_EQ(first.preds.size(), 5u);
+  for (uint8_t type : {uint8_t{3}, uint8_t{4}}) {
+    const std::string dir = run.dir.file("damaged-" + std::to_string(type));
+    std::filesystem::copy(run.dir.file("damaged"), dir, std::filesystem::copy_options::recursive);
+    {
+      std::vector<LogRecord> records;
+      auto log = RecordLog::Open(dir + "/outbox.log", &records);
+      ASSERT_TRUE(log.ok()) << log.message();
+      ASSERT_TRUE((*log)->Append(type, "AHM not a memory").ok());
+      ASSERT_TRUE((*log)->Sync().ok());
+    }
+    const memory::MemoryBounds bounds;
+    auto o = AgentOutbox::Open(dir, "damaged", 7, static_cast<long>(run.stream.size()), OutboxStart::kResume, &bounds);
+    ASSERT_FALSE(o.ok()) << "type " << int(type);
+    EXPECT_NE(o.message().find("outbox.log"), std::string::npos) << o.message();
+    EXPECT_NE(o.message().find("house memory: record kind"), std::string::npos) << o.message();  // and why
+  }
 }
 
 TEST(AgentMemory, CompactionKeepsTheMemoryAsStates) {
