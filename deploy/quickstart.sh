@@ -2,8 +2,10 @@
 # The main job, one command on a fresh Debian 12 machine: install, build, generate the embedded
 # synthetic world, pre-train the base policy if no checkpoint exists, evaluate the reference
 # agents, then run the distributed service — learner, scripted oracle and agent as separate
-# processes over Fast DDS (loopback only) — on the unseen houses, once with the base policy
-# (no adaptation) and once with ATENA, and print the comparison. Every process it starts is
+# processes over Fast DDS (loopback only) — on the unseen houses, with the base policy (no
+# adaptation), with the base policy and a house memory (a policy pre-trained with --memory; the
+# agent remembers what it observed in each building, --memory local) and with ATENA, and print
+# the comparison. Every process it starts is
 # stopped before it exits. Logs: $ATENA_DATA_DIR/logs. DDS domain: $ATENA_DOMAIN_ID (default 0).
 # The method's settings are deploy/config/r2r.textproto's (every process reads it with --config);
 # the data paths come from $ATENA_DATA_DIR, by flag.
@@ -28,9 +30,11 @@ bin=build/bin
 data="${ATENA_DATA_DIR:-data}"
 world="$data/world"
 ckpt="$data/r2r.ckpt"
+mem_ckpt="$data/r2r-memory.ckpt"
 feat=()
 if [ "$image" = 1 ]; then
   ckpt="$data/r2r-image.ckpt"
+  mem_ckpt="$data/r2r-image-memory.ckpt"
   feat=(--features "$world/features/views.h5")
 fi
 mkdir -p "$data"
@@ -68,26 +72,37 @@ if [ ! -f "$ckpt" ]; then
   "$bin/atena-pretrain" --world "$world" --task r2r --epochs 8 "${feat[@]}" --out "$ckpt" \
     > "$data/pretrain_r2r$([ "$image" = 1 ] && echo _image).json"
 fi
+if [ ! -f "$mem_ckpt" ]; then
+  # Memories built from the policy's own rollouts of earlier batches of each training house.
+  echo "== pre-training the house-memory policy (about 3-6 minutes on 2 cores)"
+  "$bin/atena-pretrain" --world "$world" --task r2r --epochs 24 --memory "${feat[@]}" --out "$mem_ckpt" \
+    > "$data/pretrain_r2r_memory$([ "$image" = 1 ] && echo _image).json"
+fi
 
 # One streamed run over DDS: learner (METHOD) + scripted oracle + a sync agent, with the seed,
-# split and mode of $cfg.
+# split and mode of $cfg. NAME labels the run; further arguments go to the agent.
 run_service() {
-  local method="$1"
-  echo "== $method: atena-learner + atena-oracle + atena-agent over DDS (domain ${ATENA_DOMAIN_ID:-0}, $([ "$security" = 1 ] && echo "secured: $data/pki" || echo unsecured))"
-  svc_start "learner_$method" "$bin/atena-learner" --config "$cfg" "${sec[@]}" --checkpoint "$ckpt" --method "$method" --fresh \
-    --summary "$data/quickstart_learner_$method.json"
-  svc_start "oracle_$method" "$bin/atena-oracle" --config "$cfg" "${sec[@]}" --world "$world" \
-    --summary "$data/quickstart_oracle_$method.json"
-  "$bin/atena-agent" --config "$cfg" "${sec[@]}" --checkpoint "$ckpt" --world "$world" "${feat[@]}" --fresh \
-    --predictions "$data/quickstart_preds_$method.json" --summary "$data/quickstart_agent_$method.json" \
-    2>"$ATENA_LOG_DIR/agent_$method.log"
-  svc_stop "learner_$method"
-  svc_stop "oracle_$method"
-  tail -n 1 "$ATENA_LOG_DIR/learner_$method.log"
+  local name="$1" method="$2" policy="$3"
+  shift 3
+  echo "== $name: atena-learner + atena-oracle + atena-agent over DDS (domain ${ATENA_DOMAIN_ID:-0}, $([ "$security" = 1 ] && echo "secured: $data/pki" || echo unsecured))"
+  svc_start "learner_$name" "$bin/atena-learner" --config "$cfg" "${sec[@]}" --checkpoint "$policy" --method "$method" --fresh \
+    --summary "$data/quickstart_learner_$name.json"
+  svc_start "oracle_$name" "$bin/atena-oracle" --config "$cfg" "${sec[@]}" --world "$world" \
+    --summary "$data/quickstart_oracle_$name.json"
+  "$bin/atena-agent" --config "$cfg" "${sec[@]}" --checkpoint "$policy" --world "$world" "${feat[@]}" --fresh "$@" \
+    --predictions "$data/quickstart_preds_$name.json" --summary "$data/quickstart_agent_$name.json" \
+    2>"$ATENA_LOG_DIR/agent_$name.log"
+  svc_stop "learner_$name"
+  svc_stop "oracle_$name"
+  tail -n 1 "$ATENA_LOG_DIR/learner_$name.log"
 }
-run_service base
-run_service atena
-echo "== base vs ATENA on val_unseen (R2R, severity 3), seed 1, over DDS"
-for method in base atena; do
-  printf '%-10s %s\n' "$method" "$(eval_preds "$data/quickstart_preds_$method.json")"
+run_service base base "$ckpt"
+run_service memory base "$mem_ckpt" --memory local
+run_service atena atena "$ckpt"
+echo "== base, base + house memory and ATENA on val_unseen (R2R, severity 3), seed 1, over DDS"
+for name in base memory atena; do
+  printf '%-10s %s\n' "$name" "$(eval_preds "$data/quickstart_preds_$name.json")"
 done
+echo "(memory: each building's episodes in the stream order with what the agent observed there kept;"
+echo " a path's later instructions find that path remembered, so the README's headline numbers are on"
+echo " one instruction per path: deploy/memory-experiment.sh)"
