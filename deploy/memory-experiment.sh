@@ -37,7 +37,7 @@
 # A step is skipped when its output exists and it finished with the same command before
 # (OUT/logs/<step>.done). Outputs: OUT/<T>_{base,mem}_p<P>.ckpt, OUT/<T>/p<P>/<row>[.first].json
 # (atena-bench --json), OUT/by_building_rank_gain_<T>.png (each memory row's SR minus base's on the
-# same episodes), OUT/<T>_{base,mem}_p<P>.head.ckpt and .head.json (the self heads and their
+# same episodes), OUT/by_building_rank_metrics_<T>.png (SR, SPL, TL, NE, RGS on the rank bins), OUT/<T>_{base,mem}_p<P>.head.ckpt and .head.json (the self heads and their
 # reports), OUT/logs/, OUT/summary.md, OUT/by_building_rank_<T>.png.
 # Exit codes: 0 done, 1 a step failed (its log named), 2 usage error.
 set -euo pipefail
@@ -214,7 +214,7 @@ for t in tasks:
         lines += [f"\n### {t.upper()}, {title}\n"]
         head = ["row", "method"] + [m.upper() for m in metrics] + [f"SR@{b}" for b in bins] + ["episodes @r50+", "memory KB", "nav ms"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        chart = {}
+        chart, panels = {}, {}
         for row, name in rows:
             runs = []
             for f in sorted(glob.glob(f"{out}/{t}/p*/{row}{first}.json")):
@@ -226,6 +226,8 @@ for t in tasks:
                 cells += [str(rs[0].get("r50+_episodes", 0)), fmt(stat([r.get("memory_kb") for r in rs]), 1),
                           fmt(stat([r.get("nav_ms") for r in rs]), 3)]
                 lines.append("| " + " | ".join(cells) + " |")
+                if first and method == "base" and row in ("base", "mem-local"):
+                    panels[name] = {m: [stat([r.get(f"{m}_{b}") for r in rs])[0] for b in bins] for m in metrics}
                 if first and method == "base":
                     # SR against episodes already run in the building, bins of 10, runs pooled.
                     acc = {}
@@ -235,6 +237,25 @@ for t in tasks:
                     chart[name] = sorted((10 * k, 100.0 * a[0] / a[1], a[1]) for k, a in acc.items())
         lines.append(f"\n({len(glob.glob(f'{out}/{t}/p*/base{first}.json'))} pre-training seed(s); mean ± sd over "
                      "every run: pre-training seeds × stream seeds)")
+        if first and plots and panels:
+            # Every metric on the rank bins, base against memory (local), runs averaged (REVERIE's
+            # evaluation has no NE).
+            pm = [m for m in metrics if not (t == "reverie" and m == "ne")]
+            pdat = f"{out}/by_building_rank_metrics_{t}.dat"
+            with open(pdat, "w") as d:
+                for name, per in panels.items():
+                    d.write(f"# {name}\n")
+                    for i, b in enumerate(bins):
+                        d.write(f"{i} " + " ".join(f"{per[m][i]:.3f}" if per[m][i] is not None else "NaN" for m in pm) + "\n")
+                    d.write("\n\n")
+            gp = (f"set terminal pngcairo size {300 * len(pm)},360\nset output '{out}/by_building_rank_metrics_{t}.png'\n"
+                  f"set multiplot layout 1,{len(pm)} title '{t.upper()} unseen buildings, one instruction per path, by episodes already run in the building'\n"
+                  "set xtics (" + ", ".join(f"'{b[1:]}' {i}" for i, b in enumerate(bins)) + ")\nset xrange [-0.3:3.3]\nset grid\nset key below font ',8'\n")
+            for j, m in enumerate(pm):
+                gp += f"set title '{m.upper()}'\nplot " + ", ".join(
+                    f"'{pdat}' index {i} using 1:{j + 2} with linespoints lw 2 dt {1 + i} title '{n}'" for i, n in enumerate(panels)) + "\n"
+            gp += "unset multiplot\n"
+            subprocess.run(["gnuplot"], input=gp, text=True, check=False)
         if first and plots and chart and "base" in chart:
             # The same episodes in every row (one stream order per seed), so the gain over base in a
             # bin is free of which buildings still have episodes that far into their stream.
