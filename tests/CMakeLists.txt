@@ -37,6 +37,13 @@ set_tests_properties(Deploy.AdaptExperimentQuick PROPERTIES TIMEOUT 600)
 add_test(NAME Deploy.AdaptExperimentBadFlags COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/adapt_experiment_bad_flags.sh
   ${PROJECT_SOURCE_DIR}/deploy/adapt-experiment.sh ${ATENA_BIN_DIR})
 set_tests_properties(Deploy.AdaptExperimentBadFlags PROPERTIES TIMEOUT 60)
+# deploy/memory-experiment.sh (the house-memory experiment in one command): the same two checks.
+add_test(NAME Deploy.MemoryExperimentQuick COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/memory_experiment_quick.sh
+  ${CMAKE_BINARY_DIR}/memory-experiment-quick ${PROJECT_SOURCE_DIR}/deploy/memory-experiment.sh ${ATENA_BIN_DIR})
+set_tests_properties(Deploy.MemoryExperimentQuick PROPERTIES TIMEOUT 600)
+add_test(NAME Deploy.MemoryExperimentBadFlags COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/memory_experiment_bad_flags.sh
+  ${PROJECT_SOURCE_DIR}/deploy/memory-experiment.sh ${ATENA_BIN_DIR})
+set_tests_properties(Deploy.MemoryExperimentBadFlags PROPERTIES TIMEOUT 60)
 
 # deploy/console-typist.sh (issue 13, section 4): 5 episodes decided by the scripted typist reading
 # a console in tmux; skipped (77) where tmux is absent.
