@@ -39,7 +39,17 @@ namespace frtps = eprosima::fastdds::rtps;
 using eprosima::fastrtps::types::ReturnCode_t;
 using Clock = std::chrono::steady_clock;
 
+// Each test its own domain: ctest runs them side by side in separate processes, and on one domain
+// their participants found each other (one lossy stream then stalled past its bound, or a reader
+// took another test's trajectories).
 constexpr int kDomain = 190;
+int TestDomain() {
+  const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  if (name.rfind("Weights", 0) == 0) return kDomain + 1;
+  if (name.rfind("Trajectory", 0) == 0) return kDomain + 2;
+  if (name.rfind("ImageFeature", 0) == 0) return kDomain + 3;
+  return kDomain;
+}
 constexpr double kDropRate = 0.20;
 constexpr size_t kWeightsFloats = 458000;         // ~1.83 MB: the whole R2R policy (learner summary)
 constexpr size_t kTrajectoryFloats = 15000;       // ~60 KB
@@ -107,7 +117,7 @@ class LossyParticipant {
     builtin.initialPeersList.clear();
     builtin.initialPeersList.push_back(peer);
     qos.name(name);
-    participant_ = factory->create_participant(kDomain, qos);
+    participant_ = factory->create_participant(TestDomain(), qos);
     if (participant_ == nullptr) return;
     publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
     subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
