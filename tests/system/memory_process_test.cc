@@ -155,7 +155,10 @@ TEST_F(MemoryProcessTest, AKilledAgentComesBackWithItsMemory) {
   EXPECT_EQ(ReadAll(File("k_p.json")), ReadAll(File("u_p.json")));
   const auto ka = Json(File("k_a.json")), ua = Json(File("u_a.json"));
   EXPECT_EQ(ka["memory"]["own"], ua["memory"]["own"]);
-  EXPECT_EQ(ka["resumed_at"].get<long>(), at_kill);
+  // It resumes after the last durable episode: the lines written before the kill, or a trajectory
+  // or two more whose lines the kill cut off (the outbox rebuilds those from the trajectories).
+  EXPECT_GE(ka["resumed_at"].get<long>(), at_kill);
+  EXPECT_LT(ka["resumed_at"].get<long>(), n);
   // The learner got every episode once: nothing lost, nothing applied twice.
   const auto kl = Json(File("k_l.json")), ul = Json(File("u_l.json"));
   EXPECT_EQ(kl["updates"], ul["updates"]);
@@ -242,7 +245,8 @@ TEST_F(MemoryProcessTest, AKilledSharedAgentGetsItsPeersMemoryBack) {
   EXPECT_EQ(learner.Stop(), 0) << learner.Output();
   EXPECT_EQ(oracle.Stop(), 0);
   const auto jb = Json(File("ks_agent-b.json")), ja = Json(File("ks_agent-a.json"));
-  EXPECT_EQ(jb["resumed_at"].get<long>(), at_kill);
+  EXPECT_GE(jb["resumed_at"].get<long>(), at_kill);  // lines cut off by the kill are rebuilt
+  EXPECT_LT(jb["resumed_at"].get<long>(), n / 2);
   // Its own memory came from the state directory (then grew), its peer's over DDS after the restart.
   ASSERT_TRUE(jb.contains("memory")) << jb.dump();
   EXPECT_GT(jb["memory"]["restored_viewpoints"].get<long>(), 0) << jb["memory"].dump();
@@ -253,7 +257,8 @@ TEST_F(MemoryProcessTest, AKilledSharedAgentGetsItsPeersMemoryBack) {
   const auto l = Json(File("ks_l.json"));
   EXPECT_EQ(l["received"].get<long>(), n);
   EXPECT_EQ(l["updates"].get<long>(), n);
-  EXPECT_EQ(ja["episodes"].get<long>() + jb["episodes"].get<long>() + at_kill, n) << ja.dump() << jb.dump();
+  EXPECT_EQ(ja["episodes"].get<long>() + jb["episodes"].get<long>() + jb["resumed_at"].get<long>(), n)
+      << ja.dump() << jb.dump();
 }
 
 TEST_F(MemoryProcessTest, AMismatchOfCheckpointAndMemoryIsRefusedNamingTheFix) {
