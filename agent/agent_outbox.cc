@@ -8,8 +8,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <sstream>
 
@@ -85,7 +85,8 @@ AgentOutbox::~AgentOutbox() {
 
 Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, const std::string& agent_id,
                                                        uint64_t stream_fingerprint, long total_episodes,
-                                                       OutboxStart start, const memory::MemoryBounds* memory) {
+                                                       OutboxStart start,
+                                                       const memory::MemoryBounds* memory) {
   std::unique_ptr<AgentOutbox> o(new AgentOutbox());
   o->dir_ = dir;
   if (memory != nullptr) {
@@ -200,8 +201,9 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
       ++o->acked_records_;
     } else if (r.type == kRecObservations || r.type == kRecMemoryState) {
       if (!o->has_memory_)
-        return Status::FailedPrecondition(dir + "/outbox.log: the run kept a house memory; resume it with one "
-                                                "(agent.memory local or shared)");
+        return Status::FailedPrecondition(dir +
+                                          "/outbox.log: the run kept a house memory; resume it with one "
+                                          "(agent.memory local or shared)");
       if (r.type == kRecObservations) {
         auto e = memory::DecodeEpisodeObservations(r.payload, o->memory_bounds_);
         if (!e.ok()) return e.status().WithContext(dir + "/outbox.log");
@@ -392,7 +394,8 @@ Status AgentOutbox::Compact(const std::vector<std::shared_ptr<const TrajectoryMs
   std::vector<LogRecord> records;
   records.reserve(keep.size() + memory_.size());
   // The memory first: the observations of the kept trajectories are already in these states.
-  for (const auto& [scan, m] : memory_) records.push_back(LogRecord{kRecMemoryState, memory::EncodeBuildingMemory(m)});
+  for (const auto& [scan, m] : memory_)
+    records.push_back(LogRecord{kRecMemoryState, memory::EncodeBuildingMemory(m)});
   for (const auto& m : keep) records.push_back(LogRecord{kRecTrajectory, EncodeTrajectory(*m)});
   ATENA_RETURN_IF_ERROR(log_->Rewrite(records));
   acked_records_ = 0;

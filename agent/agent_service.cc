@@ -108,8 +108,8 @@ AgentService::AgentService(AgentCore* core, const GraphSet* graphs, const AgentP
   ports_.weights->SetNotify([this] { wake_.Poke(); });
   ports_.acks->SetNotify([this] { wake_.Poke(); });
   if (options_.memory != memory::MemoryMode::kOff) {
-    memory_ = std::make_unique<memory::MemoryStore>(options_.agent_id, options_.memory, options_.memory_bounds,
-                                                    options_.max_peer_writers);
+    memory_ = std::make_unique<memory::MemoryStore>(options_.agent_id, options_.memory,
+                                                    options_.memory_bounds, options_.max_peer_writers);
     for (const auto& [scan, m] : outbox_->recovered_memory()) {
       stats_.memory_restored_viewpoints += static_cast<long>(m.visited().size());
       memory_->RestoreOwn(m);
@@ -413,8 +413,7 @@ void AgentService::PublishMemoryFor(uint64_t uid) {
   if (Status st = ports_.memory_out->Write(m); st.ok()) {
     stats_published_memory_.fetch_add(1, std::memory_order_relaxed);
     published_memory_bytes_.fetch_add(static_cast<long>(m.state.size()), std::memory_order_relaxed);
-  }
-  else
+  } else
     spdlog::warn("{}: house memory of {} v{} not published: {}", options_.agent_id, m.scan, m.version,
                  st.message());
 }
@@ -425,7 +424,8 @@ void AgentService::DrainMemory() {
     memory_rejects_.Add(why);
     ++stats_.memory_refused;
     if (RejectLogDue(memory_rejects_.Get(why)))
-      spdlog::warn("{}: refused the house memory of {} from {}: {}", options_.agent_id, m.scan, m.writer_id, what);
+      spdlog::warn("{}: refused the house memory of {} from {}: {}", options_.agent_id, m.scan, m.writer_id,
+                   what);
   };
   while (auto r = ports_.memory_in->TryTake()) {
     if (!r->ok()) {  // the reader counted its reason
@@ -453,7 +453,8 @@ void AgentService::DrainMemory() {
       refuse(Reject::kBadValue, m, "its state is of another building or version than its key");
       continue;
     }
-    if (Status st = state->Validate(options_.memory_bounds, [g](const std::string& vp) { return g->index_of(vp) >= 0; });
+    if (Status st = state->Validate(options_.memory_bounds,
+                                    [g](const std::string& vp) { return g->index_of(vp) >= 0; });
         !st.ok()) {
       refuse(Reject::kUnknownId, m, st.message());
       continue;
@@ -618,7 +619,8 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
       seen = std::make_shared<const memory::EpisodeObservations>(std::move(obs).value());
       const memory::BuildingMemory* changed = memory_->FeedOwn(*seen);
       if (changed != nullptr && options_.memory == memory::MemoryMode::kShared) {
-        HouseMemoryMsg m{changed->scan(), options_.agent_id, changed->version(), memory::EncodeBuildingMemory(*changed)};
+        HouseMemoryMsg m{changed->scan(), options_.agent_id, changed->version(),
+                         memory::EncodeBuildingMemory(*changed)};
         std::lock_guard<std::mutex> lock(mu_);
         // An unpublished older state of the building is contained in this one, which goes out once
         // its own (later) episode is durable: the older one need not go out at all.

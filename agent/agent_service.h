@@ -106,7 +106,8 @@ struct AgentStats {
   // viewpoint, undecodable: also in rejected_counters), ignored (memory_ignore_writers).
   long memory_published = 0, memory_peer_states = 0, memory_refused = 0, memory_ignored = 0;
   long memory_restored_viewpoints = 0;
-  long memory_published_bytes = 0;  // the states' bytes (memory_codec) of every sample published  // visited viewpoints of the own states the state directory gave back
+  long memory_published_bytes = 0;  // the states' bytes (memory_codec) of every sample published  // visited
+                                    // viewpoints of the own states the state directory gave back
   // The longest `stall_ms` (kept for the summaries that read it).
   double max_stall_ms = 0;
   uint64_t initial_version = 0;  // weights version of the first episode

@@ -57,7 +57,8 @@ const FlagTable kAgentFlags = atena::config::Concat(
       {"--memory", "agent.memory",
        "House memory: off, local (this agent's observations) or shared (and its peers', over DDS); the "
        "checkpoint must have been trained with it (atena-pretrain --memory)"},
-      {"--memory-max-viewpoints", "agent.memory_bounds.max_viewpoints", "Memory bound: viewpoints per building"},
+      {"--memory-max-viewpoints", "agent.memory_bounds.max_viewpoints",
+       "Memory bound: viewpoints per building"},
       {"--memory-ignore-writer", "agent.memory_ignore_writers",
        "Drop and ignore this peer writer's house memory (repeatable)"},
       {"--partition-index", "agent.partition_index",
@@ -120,10 +121,11 @@ int main(int argc, char** argv) {
   const atena::EpisodeSet first_only = ac.first_instruction() ? atena::FirstInstructionPerPath(split) : split;
   const atena::EpisodeSet& streamed = first_only;
   std::vector<const atena::Episode*> episodes;
-  for (int i : atena::BuildingPartition(
-           streamed,
-           atena::EpisodeOrder(streamed.episodes.size(), atena::SeedsFor(cfg->seed()).order, ac.max_episodes()),
-           ac.partition_index(), ac.partition_count()))
+  for (int i :
+       atena::BuildingPartition(streamed,
+                                atena::EpisodeOrder(streamed.episodes.size(),
+                                                    atena::SeedsFor(cfg->seed()).order, ac.max_episodes()),
+                                ac.partition_index(), ac.partition_count()))
     episodes.push_back(&streamed.episodes[i]);
   if (episodes.empty()) return Fail(atena::Status::NotFound("split '" + split_name + "' has no episodes"));
   std::vector<std::string> stream_ids;

@@ -20,7 +20,8 @@ std::vector<Span> Occurrences(const std::vector<world::TextWord>& words, const s
   for (const auto& s : Synonyms(name)) phrasings.push_back(s);
   std::vector<Span> found;
   for (const auto& p : phrasings)
-    for (const auto& m : world::FindPhrase(words, p)) found.push_back({words[m.first].begin, words[m.last - 1].end});
+    for (const auto& m : world::FindPhrase(words, p))
+      found.push_back({words[m.first].begin, words[m.last - 1].end});
   return found;
 }
 

@@ -71,9 +71,10 @@ Result<std::unique_ptr<ObservationEncoder>> MakeEncoder(const Dataset& ds, const
                                    std::to_string(m.memory_version) +
                                    "): run it with a memory, --memory local or shared (agent.memory)");
   if (m.memory_version == 0 && memory_on)
-    return Status::InvalidArgument(checkpoint +
-                                   " was trained without the house memory: run it with --memory off, or use a "
-                                   "checkpoint made with atena-pretrain --memory");
+    return Status::InvalidArgument(
+        checkpoint +
+        " was trained without the house memory: run it with --memory off, or use a "
+        "checkpoint made with atena-pretrain --memory");
   const ViewFeatureCache* images = ds.features_or_null();
   const std::string kind = std::string("'") + CandidateInputName(m.input) + "'";
   if (UsesImage(m.input) && images == nullptr)

@@ -47,6 +47,7 @@ Status CheckEncoderFits(const ObservationEncoder& enc, const LoadedPolicy& polic
 // `memory_on`: the run gives the policy a house memory (agent.memory local|shared, atena-bench
 // --memory). A memory checkpoint without one, and the reverse, is refused naming what to give.
 Result<std::unique_ptr<ObservationEncoder>> MakeEncoder(const Dataset& ds, const LoadedPolicy& policy,
-                                                        const std::string& checkpoint, bool memory_on = false);
+                                                        const std::string& checkpoint,
+                                                        bool memory_on = false);
 
 }  // namespace atena::app

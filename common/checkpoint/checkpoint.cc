@@ -153,7 +153,8 @@ Status ValidateConfig(const proto::ModelConfig& m, const std::string& path) {
   // these fields did not have to agree.
   if (m.input().empty() && m.memory_version() == 0) return Status::Ok();
   const int64_t object_cols = UsesObjects(*input) ? int64_t{m.visual_dim()} : 0;
-  const int64_t memory_cols = m.memory_version() == 0 ? 0 : memory::kMemoryScalarCols + object_cols + m.image_dim();
+  const int64_t memory_cols =
+      m.memory_version() == 0 ? 0 : memory::kMemoryScalarCols + object_cols + m.image_dim();
   const int64_t want = object_cols + m.image_dim() + 7 + memory_cols;
   if (m.candidate_dim() != want)
     return bad("candidate_dim " + std::to_string(m.candidate_dim()) + " is not " + std::to_string(want) +

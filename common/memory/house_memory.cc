@@ -80,8 +80,8 @@ bool UnionEntry(VisitedEntry* mine, const VisitedEntry& other) {
 }
 
 float Length(const Position& a, const Position& b) {
-  return static_cast<float>(std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) +
-                                      (a.z - b.z) * (a.z - b.z)));
+  return static_cast<float>(
+      std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) + (a.z - b.z) * (a.z - b.z)));
 }
 
 template <typename T, typename Less>
@@ -183,8 +183,10 @@ void BuildingMemory::MergeFrom(const BuildingMemory& other, const MemoryBounds& 
 void BuildingMemory::Enforce(const MemoryBounds& b) {
   for (auto& [id, v] : visited_) {
     if (v.visits.size() > static_cast<size_t>(b.max_visit_ids)) v.visits.resize(b.max_visit_ids);
-    KeepFirst(&v.objects, b.max_objects, [](const SeenObject& x, const SeenObject& y) { return x.obj_id < y.obj_id; });
-    KeepFirst(&v.edges, b.max_neighbours, [](const MemoryEdge& x, const MemoryEdge& y) { return x.to < y.to; });
+    KeepFirst(&v.objects, b.max_objects,
+              [](const SeenObject& x, const SeenObject& y) { return x.obj_id < y.obj_id; });
+    KeepFirst(&v.edges, b.max_neighbours,
+              [](const MemoryEdge& x, const MemoryEdge& y) { return x.to < y.to; });
     if (v.image_summary.size() > static_cast<size_t>(b.max_image_dim)) v.image_summary.clear();
   }
   const size_t cap = static_cast<size_t>(b.max_viewpoints);
@@ -204,20 +206,21 @@ Status BuildingMemory::ValidateStructure(const MemoryBounds& b) const {
   const std::string where = "memory of " + (scan_.empty() ? std::string("<no scan>") : scan_);
   if (scan_.empty()) return Status::InvalidArgument("memory: the building (scan) is empty");
   if (entries() > static_cast<size_t>(b.max_viewpoints))
-    return Status::InvalidArgument(where + ": " + std::to_string(entries()) + " viewpoints, more than the bound " +
-                                   std::to_string(b.max_viewpoints));
+    return Status::InvalidArgument(where + ": " + std::to_string(entries()) +
+                                   " viewpoints, more than the bound " + std::to_string(b.max_viewpoints));
   for (const auto& [id, v] : visited_) {
     const std::string at = where + ", viewpoint " + (id.empty() ? std::string("\"\"") : id);
     if (id.empty()) return Status::InvalidArgument(where + ": a viewpoint without an id");
     if (!Finite(v.pos)) return Status::InvalidArgument(at + ": position is not finite");
     if (v.visits.size() > static_cast<size_t>(b.max_visit_ids))
-      return Status::InvalidArgument(at + ": " + std::to_string(v.visits.size()) + " visits, more than the bound " +
-                                     std::to_string(b.max_visit_ids));
+      return Status::InvalidArgument(at + ": " + std::to_string(v.visits.size()) +
+                                     " visits, more than the bound " + std::to_string(b.max_visit_ids));
     for (size_t i = 1; i < v.visits.size(); ++i)
-      if (v.visits[i - 1] >= v.visits[i]) return Status::InvalidArgument(at + ": visits not sorted and unique");
+      if (v.visits[i - 1] >= v.visits[i])
+        return Status::InvalidArgument(at + ": visits not sorted and unique");
     if (v.objects.size() > static_cast<size_t>(b.max_objects))
-      return Status::InvalidArgument(at + ": " + std::to_string(v.objects.size()) + " objects, more than the bound " +
-                                     std::to_string(b.max_objects));
+      return Status::InvalidArgument(at + ": " + std::to_string(v.objects.size()) +
+                                     " objects, more than the bound " + std::to_string(b.max_objects));
     for (size_t i = 0; i < v.objects.size(); ++i) {
       if (i > 0 && v.objects[i - 1].obj_id >= v.objects[i].obj_id)
         return Status::InvalidArgument(at + ": objects not sorted by id and unique");
@@ -226,18 +229,21 @@ Status BuildingMemory::ValidateStructure(const MemoryBounds& b) const {
                                        " is visible in a view outside 0-35");
     }
     if (v.edges.size() > static_cast<size_t>(b.max_neighbours))
-      return Status::InvalidArgument(at + ": " + std::to_string(v.edges.size()) + " edges, more than the bound " +
-                                     std::to_string(b.max_neighbours));
+      return Status::InvalidArgument(at + ": " + std::to_string(v.edges.size()) +
+                                     " edges, more than the bound " + std::to_string(b.max_neighbours));
     for (size_t i = 0; i < v.edges.size(); ++i) {
       const auto& e = v.edges[i];
-      if (e.to.empty() || e.to == id) return Status::InvalidArgument(at + ": an edge to itself or to no viewpoint");
-      if (i > 0 && v.edges[i - 1].to >= e.to) return Status::InvalidArgument(at + ": edges not sorted and unique");
+      if (e.to.empty() || e.to == id)
+        return Status::InvalidArgument(at + ": an edge to itself or to no viewpoint");
+      if (i > 0 && v.edges[i - 1].to >= e.to)
+        return Status::InvalidArgument(at + ": edges not sorted and unique");
       if (!std::isfinite(e.length) || e.length < 0)
         return Status::InvalidArgument(at + ": edge to " + e.to + " has length " + std::to_string(e.length));
     }
     if (v.image_summary.size() > static_cast<size_t>(b.max_image_dim))
-      return Status::InvalidArgument(at + ": image summary of width " + std::to_string(v.image_summary.size()) +
-                                     ", more than the bound " + std::to_string(b.max_image_dim));
+      return Status::InvalidArgument(at + ": image summary of width " +
+                                     std::to_string(v.image_summary.size()) + ", more than the bound " +
+                                     std::to_string(b.max_image_dim));
     for (float x : v.image_summary)
       if (!std::isfinite(x)) return Status::InvalidArgument(at + ": image summary is not finite");
     if (v.provenance != Provenance::kObserved && v.provenance != Provenance::kLabelled)
@@ -247,7 +253,8 @@ Status BuildingMemory::ValidateStructure(const MemoryBounds& b) const {
     if (id.empty()) return Status::InvalidArgument(where + ": a frontier viewpoint without an id");
     if (visited_.count(id) > 0)
       return Status::InvalidArgument(where + ": viewpoint " + id + " is both visited and frontier");
-    if (!Finite(f.pos)) return Status::InvalidArgument(where + ", frontier " + id + ": position is not finite");
+    if (!Finite(f.pos))
+      return Status::InvalidArgument(where + ", frontier " + id + ": position is not finite");
     if (f.provenance != Provenance::kObserved && f.provenance != Provenance::kLabelled)
       return Status::InvalidArgument(where + ", frontier " + id + ": unknown provenance");
   }

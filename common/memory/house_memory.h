@@ -160,14 +160,16 @@ template <typename KnownVp>
 Status BuildingMemory::Validate(const MemoryBounds& bounds, const KnownVp& known_vp) const {
   ATENA_RETURN_IF_ERROR(ValidateStructure(bounds));
   for (const auto& [id, v] : visited_) {
-    if (!known_vp(id)) return Status::NotFound("memory of " + scan_ + ": viewpoint " + id + " is not in the building");
+    if (!known_vp(id))
+      return Status::NotFound("memory of " + scan_ + ": viewpoint " + id + " is not in the building");
     for (const auto& e : v.edges)
       if (!known_vp(e.to))
         return Status::NotFound("memory of " + scan_ + ": viewpoint " + id + " has an edge to " + e.to +
                                 ", which is not in the building");
   }
   for (const auto& [id, f] : frontier_)
-    if (!known_vp(id)) return Status::NotFound("memory of " + scan_ + ": frontier " + id + " is not in the building");
+    if (!known_vp(id))
+      return Status::NotFound("memory of " + scan_ + ": frontier " + id + " is not in the building");
   return Status::Ok();
 }
 

@@ -92,7 +92,8 @@ class In {
     const uint32_t n = U32();
     if (!ok()) return {};
     if (n > kMaxString) {
-      Fail(std::string(field) + " of " + std::to_string(n) + " bytes (at most " + std::to_string(kMaxString) + ")");
+      Fail(std::string(field) + " of " + std::to_string(n) + " bytes (at most " + std::to_string(kMaxString) +
+           ")");
       return {};
     }
     if (!Need(n)) return {};
@@ -106,12 +107,13 @@ class In {
     const uint32_t n = U32();
     if (!ok()) return 0;
     if (n > bound) {
-      Fail(std::string(field) + ": " + std::to_string(n) + " entries, more than the bound " + std::to_string(bound));
+      Fail(std::string(field) + ": " + std::to_string(n) + " entries, more than the bound " +
+           std::to_string(bound));
       return 0;
     }
     if (static_cast<uint64_t>(n) * min_bytes > left()) {
-      Fail(std::string(field) + ": " + std::to_string(n) + " entries cannot fit in the " + std::to_string(left()) +
-           " bytes left");
+      Fail(std::string(field) + ": " + std::to_string(n) + " entries cannot fit in the " +
+           std::to_string(left()) + " bytes left");
       return 0;
     }
     return n;
@@ -150,10 +152,11 @@ void Header(Out* o, char kind) {
 Status CheckHeader(In* in, char kind) {
   const uint8_t a = in->U8(), h = in->U8(), m = in->U8(), k = in->U8(), v = in->U8();
   if (!in->ok()) return in->error();
-  if (a != 'A' || h != 'H' || m != 'M') return Status::Corruption("house memory: not a memory record (bad magic)");
+  if (a != 'A' || h != 'H' || m != 'M')
+    return Status::Corruption("house memory: not a memory record (bad magic)");
   if (k != static_cast<uint8_t>(kind))
-    return Status::Corruption(std::string("house memory: record kind '") + static_cast<char>(k) + "', expected '" +
-                              kind + "'");
+    return Status::Corruption(std::string("house memory: record kind '") + static_cast<char>(k) +
+                              "', expected '" + kind + "'");
   if (v != kMemoryCodecVersion)
     return Status::Corruption("house memory: format version " + std::to_string(v) + ", this build reads " +
                               std::to_string(kMemoryCodecVersion));
@@ -316,7 +319,8 @@ Result<EpisodeObservations> DecodeEpisodeObservations(std::string_view bytes, co
   for (const auto& st : e.steps) {
     if (st.vp.empty()) return Status::Corruption("episode observations: a step without a viewpoint");
     for (float x : st.image_summary)
-      if (!std::isfinite(x)) return Status::Corruption("episode observations: image summary at " + st.vp + " is not finite");
+      if (!std::isfinite(x))
+        return Status::Corruption("episode observations: image summary at " + st.vp + " is not finite");
     if (!std::isfinite(st.pos.x) || !std::isfinite(st.pos.y) || !std::isfinite(st.pos.z))
       return Status::Corruption("episode observations: position of " + st.vp + " is not finite");
     for (const auto& n : st.neighbours)

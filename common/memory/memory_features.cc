@@ -32,8 +32,9 @@ size_t LastMention(const std::vector<world::TextWord>& words, const std::unorder
 
 }  // namespace
 
-EpisodeMemory::EpisodeMemory(const BuildingMemory* view, const std::string& instruction, const MemoryLayout& layout,
-                             const NameEmbedder* embed, const std::vector<std::string>* extra_vocabulary)
+EpisodeMemory::EpisodeMemory(const BuildingMemory* view, const std::string& instruction,
+                             const MemoryLayout& layout, const NameEmbedder* embed,
+                             const std::vector<std::string>* extra_vocabulary)
     : view_(view != nullptr && !view->empty() ? view : nullptr), layout_(layout), embed_(embed) {
   if (view_ == nullptr) return;
   const auto words = world::SplitWords(instruction);
@@ -51,7 +52,7 @@ EpisodeMemory::EpisodeMemory(const BuildingMemory* view, const std::string& inst
     for (const auto& n : *extra_vocabulary) note(n);
   size_t goal_end = 0;
   for (const auto& [name, end] : mention) goal_end = std::max(goal_end, end);
-  if (goal_end == 0) return;  // the instruction names no object: nothing to steer toward
+  if (goal_end == 0) return;               // the instruction names no object: nothing to steer toward
   std::set<std::string> goals, landmarks;  // sorted: the lists do not depend on hash order
   for (const auto& [name, end] : mention) {
     if (end == 0) continue;
@@ -71,7 +72,8 @@ EpisodeMemory::EpisodeMemory(const BuildingMemory* view, const std::string& inst
       named.insert(o.name);
       goal |= goals.count(o.name) > 0;
     }
-    if (!named.empty()) landmark_at_[id] = static_cast<float>(named.size()) / static_cast<float>(landmarks.size());
+    if (!named.empty())
+      landmark_at_[id] = static_cast<float>(named.size()) / static_cast<float>(landmarks.size());
     if (goal) {
       goal_at_[id] = true;
       sources.push_back(id);
@@ -126,15 +128,17 @@ double EpisodeMemory::goal_distance(const std::string& vp) const {
   return it == goal_dist_.end() ? kInf : it->second;
 }
 
-void EpisodeMemory::Fill(const std::string& current, const std::vector<std::string>& cand_ids,
-                         const std::vector<double>& cand_lengths,
-                         Eigen::Ref<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> block) const {
+void EpisodeMemory::Fill(
+    const std::string& current, const std::vector<std::string>& cand_ids,
+    const std::vector<double>& cand_lengths,
+    Eigen::Ref<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> block) const {
   block.setZero();
   const int k = static_cast<int>(cand_ids.size()) + 1;
   const float familiarity =
       view_ == nullptr ? 0.0f : static_cast<float>(std::log1p(view_->visited().size()) / std::log(257.0));
   double d_cur = goal_distance(current);
-  for (size_t j = 0; j < cand_ids.size(); ++j) d_cur = std::min(d_cur, cand_lengths[j] + goal_distance(cand_ids[j]));
+  for (size_t j = 0; j < cand_ids.size(); ++j)
+    d_cur = std::min(d_cur, cand_lengths[j] + goal_distance(cand_ids[j]));
   const bool reachable = std::isfinite(d_cur);
   const VisitedEntry* here = view_ != nullptr ? view_->find_visited(current) : nullptr;
   for (int j = 0; j < k; ++j) {

@@ -58,8 +58,8 @@ class EpisodeMemory {
   // Fills `block` (K × layout.cols(), K = cand_ids.size() + 1, STOP last) for the agent standing
   // at `current` with neighbour candidates `cand_ids` at edge lengths `cand_lengths` (metres).
   void Fill(const std::string& current, const std::vector<std::string>& cand_ids,
-            const std::vector<double>& cand_lengths, Eigen::Ref<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic,
-                                                                            Eigen::RowMajor>> block) const;
+            const std::vector<double>& cand_lengths,
+            Eigen::Ref<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> block) const;
 
   // For tests and diagnostics.
   const std::vector<std::string>& goal_names() const { return goal_names_; }

@@ -74,9 +74,9 @@ class MemoryStore {
   MemoryMode mode_;
   MemoryBounds bounds_;
   int max_peer_writers_;
-  std::map<std::string, BuildingMemory> own_;                          // by scan
+  std::map<std::string, BuildingMemory> own_;                           // by scan
   std::map<std::pair<std::string, std::string>, BuildingMemory> peer_;  // (scan, writer)
-  std::map<std::string, std::unique_ptr<BuildingMemory>> merged_;      // by scan; absent = stale
+  std::map<std::string, std::unique_ptr<BuildingMemory>> merged_;       // by scan; absent = stale
   StoreCounters counters_;
   void Invalidate(const std::string& scan) { merged_.erase(scan); }
 };

@@ -52,7 +52,8 @@ std::vector<int> EpisodeOrder(size_t num_episodes, uint64_t order_seed, int max_
   return order;
 }
 
-std::vector<int> BuildingPartition(const EpisodeSet& split, const std::vector<int>& order, int index, int count) {
+std::vector<int> BuildingPartition(const EpisodeSet& split, const std::vector<int>& order, int index,
+                                   int count) {
   std::vector<int> out;
   std::map<std::string, int> seen;
   for (int i : order)
@@ -113,15 +114,18 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
                                        ? "experiment: the policy reads a house memory: choose a memory mode"
                                        : "experiment: the policy has no memory block: memory must be off");
   if (cfg.memory_agents < 1)
-    return Status::InvalidArgument("experiment: memory_agents must be >= 1, got " + std::to_string(cfg.memory_agents));
+    return Status::InvalidArgument("experiment: memory_agents must be >= 1, got " +
+                                   std::to_string(cfg.memory_agents));
   ATENA_RETURN_IF_ERROR(memory::ValidateBounds(cfg.memory_bounds));
   const bool persistent = cfg.memory == ExperimentMemory::kLocal || cfg.memory == ExperimentMemory::kShared;
   std::vector<std::unique_ptr<memory::MemoryStore>> stores;
   auto reset_memory = [&] {
     stores.clear();
-    const auto mode = cfg.memory == ExperimentMemory::kShared ? memory::MemoryMode::kShared : memory::MemoryMode::kLocal;
+    const auto mode =
+        cfg.memory == ExperimentMemory::kShared ? memory::MemoryMode::kShared : memory::MemoryMode::kLocal;
     for (int k = 0; k < cfg.memory_agents; ++k)
-      stores.push_back(std::make_unique<memory::MemoryStore>("agent-" + std::to_string(k + 1), mode, cfg.memory_bounds));
+      stores.push_back(
+          std::make_unique<memory::MemoryStore>("agent-" + std::to_string(k + 1), mode, cfg.memory_bounds));
   };
   std::map<std::string, int> building_runs;
 

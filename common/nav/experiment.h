@@ -115,7 +115,8 @@ std::vector<int> EpisodeOrder(size_t num_episodes, uint64_t order_seed, int max_
 // The part of `order` (indices into `split`'s episodes) that agent `index` of `count` streams:
 // of each building's episodes in that order, the k-th goes to agent k mod count. Agents sharing a
 // house memory stream disjoint parts this way (atena-bench --memory-agents uses the same rule).
-std::vector<int> BuildingPartition(const EpisodeSet& split, const std::vector<int>& order, int index, int count);
+std::vector<int> BuildingPartition(const EpisodeSet& split, const std::vector<int>& order, int index,
+                                   int count);
 
 // `progress(done, total)` after each episode (total: over all passes). Errors: passes < 1, an
 // empty split, bad oracle or learner options, an episode the agent cannot navigate.

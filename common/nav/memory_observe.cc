@@ -4,7 +4,8 @@ namespace atena {
 
 memory::Position MemoryPosition(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
 
-Result<memory::ViewpointObservation> ObserveViewpoint(const ObservationEncoder& enc, const NavGraph& g, int vp) {
+Result<memory::ViewpointObservation> ObserveViewpoint(const ObservationEncoder& enc, const NavGraph& g,
+                                                      int vp) {
   memory::ViewpointObservation o;
   o.vp = g.id(vp);
   o.pos = MemoryPosition(g.position(vp));

@@ -17,7 +17,8 @@ namespace atena {
 memory::Position MemoryPosition(const Eigen::Vector3d& p);
 
 // Errors: the feature file's, for a viewpoint it cannot read.
-Result<memory::ViewpointObservation> ObserveViewpoint(const ObservationEncoder& enc, const NavGraph& g, int vp);
+Result<memory::ViewpointObservation> ObserveViewpoint(const ObservationEncoder& enc, const NavGraph& g,
+                                                      int vp);
 
 // The observations of every viewpoint on the trajectory's path (the final one included), in order,
 // each with the neighbour taken from it.

@@ -162,8 +162,8 @@ Result<EpochStats> Pretrainer::RunEpoch(int epoch, const std::function<void(int,
     auto run = [&](int wi) {
       for (int i = b + wi; i < e; i += nw)
         workers_[wi]->loss +=
-            TrainEpisode(workers_[wi].get(), order[i], epoch, teacher_prob, opt_.memory ? house_of[i - b] : nullptr,
-                         opt_.memory ? &seen[i - b] : nullptr);
+            TrainEpisode(workers_[wi].get(), order[i], epoch, teacher_prob,
+                         opt_.memory ? house_of[i - b] : nullptr, opt_.memory ? &seen[i - b] : nullptr);
     };
     std::vector<std::thread> pool;
     for (int wi = 1; wi < nw; ++wi) pool.emplace_back(run, wi);

@@ -65,8 +65,8 @@ class Pretrainer {
   struct Worker;
   // `house`: the episode's building memory (memory training only; read-only during a batch).
   // `seen`: receives the greedy rollout's observations (memory training only).
-  double TrainEpisode(Worker* w, int index, int epoch, double teacher_prob, const memory::BuildingMemory* house,
-                      memory::EpisodeObservations* seen);
+  double TrainEpisode(Worker* w, int index, int epoch, double teacher_prob,
+                      const memory::BuildingMemory* house, memory::EpisodeObservations* seen);
   // The episodes of epoch `epoch`: all of them, or with memory one instruction per path.
   std::vector<int> EpochEpisodes(int epoch) const;
 

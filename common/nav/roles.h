@@ -14,8 +14,8 @@
 #include "common/adapt/adapter.h"
 #include "common/adapt/feedback.h"
 #include "common/graph/graph_set.h"
-#include "common/model/policy.h"
 #include "common/memory/house_memory.h"
+#include "common/model/policy.h"
 #include "common/nav/rollout.h"
 
 namespace atena {

@@ -51,7 +51,8 @@ Result<HeadRollouts> CollectHeadRollouts(const model::Policy<float>& policy, con
     }
   }
   const memory::MemoryBounds bounds;
-  auto one = [&](int i, model::Policy<float>::EpisodeCache* cache, Trajectory* traj, memory::BuildingMemory* house) {
+  auto one = [&](int i, model::Policy<float>::EpisodeCache* cache, Trajectory* traj,
+                 memory::BuildingMemory* house) {
     const Episode& ep = episodes.episodes[i];
     model::Rng rng(SplitMix64(opt.seed ^ SplitMix64(static_cast<uint64_t>(i))));
     RolloutOptions ro;

@@ -89,7 +89,8 @@ const FlagTable kBenchFlags = atena::config::Concat(
        "(carried over within a building: the persistent-environment protocol)"},
       {"--memory-agents", "bench.memory_agents",
        "Agents streaming disjoint parts of each building (k-th episode to agent k mod N)"},
-      {"--memory-max-viewpoints", "agent.memory_bounds.max_viewpoints", "Memory bound: viewpoints per building"},
+      {"--memory-max-viewpoints", "agent.memory_bounds.max_viewpoints",
+       "Memory bound: viewpoints per building"},
       {"--first-instruction", "bench.first_instruction",
        "Stream only the first instruction of each path (the memory tables' headline)"}}});
 
@@ -335,7 +336,8 @@ int main(int argc, char** argv) {
   base_cfg.memory_agents = bc.memory_agents();
   base_cfg.memory_bounds = atena::config::ToMemoryBounds(cfg->agent().memory_bounds());
   if (base_cfg.memory_agents > 1 && base_cfg.memory != ExperimentConfig().memory &&
-      base_cfg.memory != atena::ExperimentMemory::kLocal && base_cfg.memory != atena::ExperimentMemory::kShared)
+      base_cfg.memory != atena::ExperimentMemory::kLocal &&
+      base_cfg.memory != atena::ExperimentMemory::kShared)
     return Fail(atena::Status::InvalidArgument(flags.FlagFor("bench.memory_agents") +
                                                " needs --memory local or shared"));
 
@@ -530,13 +532,14 @@ int main(int argc, char** argv) {
     for (const std::string& c : std::vector<std::string>{"sr_" + last_bin, "spl_" + last_bin, "memory_kb"})
       cols.push_back(c);
   std::vector<std::string> extra_cols = cols;  // JSON summary and CSV carry these too
-  for (const char* c : {"labels_per_person_hour", "person_seconds", "human_episodes", "self_labeled", "gated",
-                        "self_used", "updated", "self_auc", "self_brier", "self_ece", "memory_entries",
-                        "memory_entries_max", "memory_kb"})
+  for (const char* c :
+       {"labels_per_person_hour", "person_seconds", "human_episodes", "self_labeled", "gated", "self_used",
+        "updated", "self_auc", "self_brier", "self_ece", "memory_entries", "memory_entries_max", "memory_kb"})
     if (std::find(extra_cols.begin(), extra_cols.end(), c) == extra_cols.end()) extra_cols.push_back(c);
   for (size_t b = 0; b < std::size(kRankBins); ++b) {
     const std::string k = RankBinName(b);
-    for (const std::string& c : std::vector<std::string>{k + "_episodes", "sr_" + k, "spl_" + k, "tl_" + k, "ne_" + k})
+    for (const std::string& c :
+         std::vector<std::string>{k + "_episodes", "sr_" + k, "spl_" + k, "tl_" + k, "ne_" + k})
       if (std::find(extra_cols.begin(), extra_cols.end(), c) == extra_cols.end()) extra_cols.push_back(c);
     if (task == atena::Task::kReverie) extra_cols.push_back("rgs_" + k);
   }
@@ -626,8 +629,8 @@ int main(int argc, char** argv) {
       }
       for (size_t b = 0; b < bins.size(); ++b)
         if (bins[b][2] > 0)
-          pr.by_rank.push_back({10.0 * b, 100.0 * bins[b][0] / bins[b][2], 100.0 * bins[b][1] / bins[b][2],
-                                bins[b][2]});
+          pr.by_rank.push_back(
+              {10.0 * b, 100.0 * bins[b][0] / bins[b][2], 100.0 * bins[b][1] / bins[b][2], bins[b][2]});
     }
     pr.success.assign(jobs[idx.front()].result.success.size(), 0.0);
     for (size_t k : idx)

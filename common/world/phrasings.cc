@@ -58,7 +58,8 @@ std::vector<TextWord> SplitWords(const std::string& text) {
     while (i < text.size() && !in_word(i)) ++i;
     const size_t b = i;
     std::string w;
-    while (i < text.size() && in_word(i)) w += static_cast<char>(std::tolower(static_cast<unsigned char>(text[i++])));
+    while (i < text.size() && in_word(i))
+      w += static_cast<char>(std::tolower(static_cast<unsigned char>(text[i++])));
     if (!w.empty()) words.push_back({StemWord(w), b, i});
   }
   return words;

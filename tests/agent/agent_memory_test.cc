@@ -5,10 +5,9 @@
 // and counted, and an operator can drop a writer.
 #include <gtest/gtest.h>
 
-#include <filesystem>
-
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <thread>
 
 #include "agent/agent_service.h"
@@ -201,7 +200,8 @@ TEST(AgentMemory, ADamagedMemoryRecordIsRefusedNamingTheFileAndTheReason) {
       ASSERT_TRUE((*log)->Sync().ok());
     }
     const memory::MemoryBounds bounds;
-    auto o = AgentOutbox::Open(dir, "damaged", 7, static_cast<long>(run.stream.size()), OutboxStart::kResume, &bounds);
+    auto o = AgentOutbox::Open(dir, "damaged", 7, static_cast<long>(run.stream.size()), OutboxStart::kResume,
+                               &bounds);
     ASSERT_FALSE(o.ok()) << "type " << int(type);
     EXPECT_NE(o.message().find("outbox.log"), std::string::npos) << o.message();
     EXPECT_NE(o.message().find("house memory: record kind"), std::string::npos) << o.message();  // and why
@@ -274,7 +274,8 @@ TEST(AgentMemory, SharedAgentsMergeEachOthersMemoryAndRefuseWhatTheGraphsDoNotHa
   std::atomic<bool> stop{false};
   ASSERT_TRUE(a.Run(part_a, stop).ok());
   // Published once durable, from a's sender thread.
-  for (int i = 0; i < 200 && a.stats().memory_published < 1; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (int i = 0; i < 200 && a.stats().memory_published < 1; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   ASSERT_GT(a.stats().memory_published, 0);
 
   Writer<HouseMemoryMsg>* hostile = run.memory_topic.NewWriter();

@@ -437,11 +437,13 @@ TEST(ConfigDefaults, EveryEnumValueConverts) {
   }
   const auto* bench_memory = proto::Bench::Memory_descriptor();
   for (int i = 0; i < bench_memory->value_count(); ++i)
-    EXPECT_STREQ(ExperimentMemoryName(ToExperimentMemory(static_cast<proto::Bench::Memory>(bench_memory->value(i)->number()))),
+    EXPECT_STREQ(ExperimentMemoryName(
+                     ToExperimentMemory(static_cast<proto::Bench::Memory>(bench_memory->value(i)->number()))),
                  FlagName(bench_memory->value(i)).c_str());
   const auto* agent_memory = proto::Agent::Memory_descriptor();
   for (int i = 0; i < agent_memory->value_count(); ++i)
-    EXPECT_STREQ(memory::MemoryModeName(ToMemoryMode(static_cast<proto::Agent::Memory>(agent_memory->value(i)->number()))),
+    EXPECT_STREQ(memory::MemoryModeName(
+                     ToMemoryMode(static_cast<proto::Agent::Memory>(agent_memory->value(i)->number()))),
                  FlagName(agent_memory->value(i)).c_str());
   EXPECT_STREQ(TaskName(ToTask(proto::Data::REVERIE)), "reverie");
   EXPECT_STREQ(TaskName(ToTask(proto::Data::R2R)), "r2r");

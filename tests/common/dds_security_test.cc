@@ -118,7 +118,8 @@ std::string Element(const std::string& xml, const std::string& tag) {
 TEST_F(DdsSecurityTest, AnAgentPublishesAndReadsTheHouseMemoryAndTheLearnerDoesNot) {
   const std::string agent = Slurp(Pki() + "/agent-1/permissions.xml");
   EXPECT_NE(Element(agent, "publish").find("<topic>atena/house_memory</topic>"), std::string::npos) << agent;
-  EXPECT_NE(Element(agent, "subscribe").find("<topic>atena/house_memory</topic>"), std::string::npos) << agent;
+  EXPECT_NE(Element(agent, "subscribe").find("<topic>atena/house_memory</topic>"), std::string::npos)
+      << agent;
   // The signed document (clear-text S/MIME) is what Fast DDS reads.
   EXPECT_NE(Slurp(Pki() + "/agent-1/permissions.p7s").find("atena/house_memory"), std::string::npos);
   EXPECT_EQ(Slurp(Pki() + "/learner/permissions.xml").find("atena/house_memory"), std::string::npos);
@@ -160,8 +161,8 @@ TEST_F(DdsSecurityTest, RunningTheScriptAgainRenewsOldPermissionsAndKeepsIdentit
   std::filesystem::remove(old + "/ann/role");  // older layouts: the role only in permissions.xml
   auto files = [&] {
     std::string all;
-    for (const char* f : {"ca/cert.pem", "ca/key.pem", "agent-7/cert.pem", "agent-7/key.pem", "ann/cert.pem",
-                          "ann/key.pem"})
+    for (const char* f :
+         {"ca/cert.pem", "ca/key.pem", "agent-7/cert.pem", "agent-7/key.pem", "ann/cert.pem", "ann/key.pem"})
       all += Slurp(old + "/" + f);
     return all;
   };

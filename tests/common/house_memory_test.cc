@@ -1,12 +1,13 @@
 // The house memory's own rules: feeding is idempotent per episode, merging is a union that does
 // not depend on order, the bounds keep a fixed order, bytes round-trip and damaged bytes are
 // refused, and the memory features follow from the explored subgraph alone.
+#include "common/memory/house_memory.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
-#include "common/memory/house_memory.h"
 #include "common/memory/memory_codec.h"
 #include "common/memory/memory_features.h"
 #include "common/memory/memory_store.h"
@@ -26,7 +27,8 @@ ViewpointObservation At(const std::string& vp, double x, std::vector<std::pair<s
   return o;
 }
 
-EpisodeObservations Walk(uint64_t uid, std::vector<ViewpointObservation> steps, const std::string& scan = "s1") {
+EpisodeObservations Walk(uint64_t uid, std::vector<ViewpointObservation> steps,
+                         const std::string& scan = "s1") {
   EpisodeObservations e;
   e.episode_uid = uid;
   e.scan = scan;
@@ -80,8 +82,9 @@ BuildingMemory RandomState(std::mt19937* rng, int episodes) {
     ep.episode_uid = (*rng)() % 1000;
     for (int s = 0; s < 4; ++s) {
       const int v = vp(*rng);
-      ViewpointObservation o = At("v" + std::to_string(v), v, {{"v" + std::to_string(v + 1), v + 1.0},
-                                                               {"v" + std::to_string(v + 2), v + 2.0}});
+      ViewpointObservation o =
+          At("v" + std::to_string(v), v,
+             {{"v" + std::to_string(v + 1), v + 1.0}, {"v" + std::to_string(v + 2), v + 2.0}});
       const int oid = obj(*rng);
       o.objects.push_back({oid, "obj" + std::to_string(oid % 7), uint64_t{1} << view(*rng)});
       ep.steps.push_back(o);
@@ -247,9 +250,9 @@ TEST(MemoryFeatures, StepTowardTheRememberedGoalObjectOnTheExploredGraph) {
   EXPECT_FLOAT_EQ(block(2, 6), 0.0f);          // STOP gains nothing
   EXPECT_FLOAT_EQ(block(1, 7), 1.0f);          // the goal is reachable
   EXPECT_FLOAT_EQ(block(1, 8), static_cast<float>(std::exp(-2.0 / 5.0)));
-  EXPECT_FLOAT_EQ(block(0, 10), 0.0f);         // B→A was never taken (A→B was)
-  EXPECT_FLOAT_EQ(block(2, 5), 0.5f);          // the sofa (1 of 2 named objects) is at B
-  EXPECT_FLOAT_EQ(block(0, 0), 1.0f);          // A was stood at
+  EXPECT_FLOAT_EQ(block(0, 10), 0.0f);  // B→A was never taken (A→B was)
+  EXPECT_FLOAT_EQ(block(2, 5), 0.5f);   // the sofa (1 of 2 named objects) is at B
+  EXPECT_FLOAT_EQ(block(0, 0), 1.0f);   // A was stood at
   // The lookahead bag of C is the lamp's embedding.
   EXPECT_TRUE(block.row(1).segment(kMemoryScalarCols, 4).isApprox(OneHot("lamp").transpose()));
   // A viewpoint the memory has never heard of: unknown, no distance.
@@ -262,8 +265,9 @@ TEST(MemoryFeatures, StepTowardTheRememberedGoalObjectOnTheExploredGraph) {
   EXPECT_FLOAT_EQ(block(0, 3), 1.0f);
   EXPECT_FLOAT_EQ(block.col(6).cwiseAbs().sum(), 0.0f);
   // The reserved labelled-goal columns stay zero in this layout.
-  EXPECT_FLOAT_EQ(block.col(kLabelledGoalCols[0]).cwiseAbs().sum() + block.col(kLabelledGoalCols[1]).cwiseAbs().sum(),
-                  0.0f);
+  EXPECT_FLOAT_EQ(
+      block.col(kLabelledGoalCols[0]).cwiseAbs().sum() + block.col(kLabelledGoalCols[1]).cwiseAbs().sum(),
+      0.0f);
 }
 
 TEST(MemoryFeatures, AnInstructionNamingNothingRememberedSteersNowhere) {

@@ -59,7 +59,9 @@ wire::HouseMemory Wire(const HouseMemoryMsg& m) {
   return w;
 }
 
-void SetState(wire::HouseMemory* w, const std::string& bytes) { w->state().assign(bytes.begin(), bytes.end()); }
+void SetState(wire::HouseMemory* w, const std::string& bytes) {
+  w->state().assign(bytes.begin(), bytes.end());
+}
 
 TEST(HouseMemoryWire, ASampleRoundTrips) {
   const HouseMemoryMsg m = Sample("17DRP5sb8fy", "agent-1");
@@ -106,40 +108,73 @@ TEST(HouseMemoryWire, FromWireRefusesNamingTheFirstProblem) {
   ASSERT_EQ(visits.size(), 2u);
   std::swap(visits[0], visits[1]);
   const std::vector<Refused> cases = {
-      {"schema", Reject::kSchemaVersion, {"HouseMemory", "unknown schema version 3", "speaks 4"},
+      {"schema",
+       Reject::kSchemaVersion,
+       {"HouseMemory", "unknown schema version 3", "speaks 4"},
        [](wire::HouseMemory* w) { w->schema_version(3); }},
-      {"empty scan", Reject::kMissingField, {"from 'agent-1'", "empty scan"},
+      {"empty scan",
+       Reject::kMissingField,
+       {"from 'agent-1'", "empty scan"},
        [](wire::HouseMemory* w) { w->scan(""); }},
-      {"empty writer", Reject::kMissingField, {"HouseMemory of 'scan-a'", "empty writer_id"},
+      {"empty writer",
+       Reject::kMissingField,
+       {"HouseMemory of 'scan-a'", "empty writer_id"},
        [](wire::HouseMemory* w) { w->writer_id(""); }},
-      {"scan not UTF-8", Reject::kBadUtf8, {"scan is not UTF-8"},
+      {"scan not UTF-8",
+       Reject::kBadUtf8,
+       {"scan is not UTF-8"},
        [](wire::HouseMemory* w) { w->scan(std::string("caf\xc3\x28", 5)); }},
-      {"writer not UTF-8", Reject::kBadUtf8, {"writer_id is not UTF-8"},
+      {"writer not UTF-8",
+       Reject::kBadUtf8,
+       {"writer_id is not UTF-8"},
        [](wire::HouseMemory* w) { w->writer_id(std::string("\xff\xfe", 2)); }},
-      {"long scan", Reject::kTooLarge, {"scan of 300 bytes (max 256)"},
+      {"long scan",
+       Reject::kTooLarge,
+       {"scan of 300 bytes (max 256)"},
        [](wire::HouseMemory* w) { w->scan(std::string(300, 's')); }},
-      {"long writer", Reject::kTooLarge, {"writer_id of 257 bytes (max 256)"},
+      {"long writer",
+       Reject::kTooLarge,
+       {"writer_id of 257 bytes (max 256)"},
        [](wire::HouseMemory* w) { w->writer_id(std::string(257, 'w')); }},
-      {"empty state", Reject::kMissingField, {"empty state"}, [](wire::HouseMemory* w) { w->state().clear(); }},
-      {"not a memory record", Reject::kBadValue, {"state: ", "bad magic"},
+      {"empty state",
+       Reject::kMissingField,
+       {"empty state"},
+       [](wire::HouseMemory* w) { w->state().clear(); }},
+      {"not a memory record",
+       Reject::kBadValue,
+       {"state: ", "bad magic"},
        [](wire::HouseMemory* w) { w->state()[0] = 'X'; }},
-      {"truncated state", Reject::kBadValue, {"state: ", "truncated"},
+      {"truncated state",
+       Reject::kBadValue,
+       {"state: ", "truncated"},
        [](wire::HouseMemory* w) { w->state().pop_back(); }},
-      {"trailing bytes", Reject::kBadValue, {"state: ", "1 bytes after the end"},
+      {"trailing bytes",
+       Reject::kBadValue,
+       {"state: ", "1 bytes after the end"},
        [](wire::HouseMemory* w) { w->state().push_back(0); }},
-      {"over the bounds", Reject::kBadValue, {"state: ", "image summary", "bound 4096"},
+      {"over the bounds",
+       Reject::kBadValue,
+       {"state: ", "image summary", "bound 4096"},
        [&](wire::HouseMemory* w) { SetState(w, memory::EncodeBuildingMemory(too_wide)); }},
-      {"unsorted visits", Reject::kBadValue, {"state: ", "visits not sorted"},
+      {"unsorted visits",
+       Reject::kBadValue,
+       {"state: ", "visits not sorted"},
        [&](wire::HouseMemory* w) { SetState(w, memory::EncodeBuildingMemory(unsorted)); }},
-      {"episode observations", Reject::kBadValue, {"state: ", "record kind 'E'"},
+      {"episode observations",
+       Reject::kBadValue,
+       {"state: ", "record kind 'E'"},
        [](wire::HouseMemory* w) {
          memory::EpisodeObservations ep;
          ep.scan = "scan-a";
          SetState(w, memory::EncodeEpisodeObservations(ep));
        }},
-      {"another building", Reject::kBadValue, {"state is of building 'scan-b', not the key's"},
+      {"another building",
+       Reject::kBadValue,
+       {"state is of building 'scan-b', not the key's"},
        [](wire::HouseMemory* w) { SetState(w, Sample("scan-b", "agent-1").state); }},
-      {"another version", Reject::kBadValue, {"version 3", "state has version 2, the sample 3"},
+      {"another version",
+       Reject::kBadValue,
+       {"version 3", "state has version 2, the sample 3"},
        [](wire::HouseMemory* w) { w->version(3); }},
   };
   for (const auto& c : cases) {
@@ -149,7 +184,8 @@ TEST(HouseMemoryWire, FromWireRefusesNamingTheFirstProblem) {
     auto got = dds::FromWire(w, &why);
     ASSERT_FALSE(got.ok()) << c.name;
     EXPECT_EQ(RejectName(why), std::string(RejectName(c.reason))) << c.name << ": " << got.message();
-    for (const auto& s : c.says) EXPECT_NE(got.message().find(s), std::string::npos) << c.name << ": " << got.message();
+    for (const auto& s : c.says)
+      EXPECT_NE(got.message().find(s), std::string::npos) << c.name << ": " << got.message();
     EXPECT_TRUE(IsValidUtf8(got.message())) << c.name << ": the error must be printable";
   }
   // The first problem is named: a bad schema before anything else, the key before the state.
@@ -274,8 +310,8 @@ std::unique_ptr<dds::Node> MakeNode(const std::string& name) {
 
 // Takes until `want` distinct (scan, writer) instances arrived or the time is up; the latest
 // sample per instance.
-std::map<std::pair<std::string, std::string>, HouseMemoryMsg> TakeInstances(Reader<HouseMemoryMsg>* r, size_t want,
-                                                                             double seconds) {
+std::map<std::pair<std::string, std::string>, HouseMemoryMsg> TakeInstances(Reader<HouseMemoryMsg>* r,
+                                                                            size_t want, double seconds) {
   std::map<std::pair<std::string, std::string>, HouseMemoryMsg> got;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
   while (got.size() < want && std::chrono::steady_clock::now() < deadline) {

@@ -44,7 +44,8 @@ std::unique_ptr<MemoryWorld> LoadMemoryWorld() {
   w->tok = testing::TokenizerOf(w->unseen(), 1);
   w->enc = std::make_unique<ObservationEncoder>(w->ds.objects_or_null(), 8);
   w->enc->set_memory_version(memory::kMemoryLayoutVersion);
-  w->policy = std::make_unique<model::Policy<float>>(MakePolicyConfig(testing::PolicySize{}, w->tok, *w->enc));
+  w->policy =
+      std::make_unique<model::Policy<float>>(MakePolicyConfig(testing::PolicySize{}, w->tok, *w->enc));
   return w;
 }
 
@@ -88,7 +89,8 @@ TEST(MemoryReplay, ObservationsAloneRebuildTheMemoryAndEveryFeature) {
           if (o.views >> b & 1) v.visible_pos.push_back(b);
         objs.push_back(v);
       }
-      ASSERT_TRUE(cut.AddViewpoint(r.seen.scan, s.vp, ObjectIndex::ViewpointToJson(s.vp, objs), "replay").ok());
+      ASSERT_TRUE(
+          cut.AddViewpoint(r.seen.scan, s.vp, ObjectIndex::ViewpointToJson(s.vp, objs), "replay").ok());
     }
   ObservationEncoder cut_enc(&cut, 8);
   cut_enc.set_memory_version(memory::kMemoryLayoutVersion);
@@ -165,7 +167,8 @@ TEST(MemoryReplay, TheLearnersReplayIsTheAgentsForwardPass) {
     Trajectory blind = *traj;
     for (auto& st : blind.steps) st.features.rightCols(cols).setZero();
     adapt::Replay(*w->policy, blind, &replayed);
-    for (size_t t = 0; t < traj->steps.size(); ++t) changed += replayed.steps[t].softmax.probs != traj->steps[t].probs;
+    for (size_t t = 0; t < traj->steps.size(); ++t)
+      changed += replayed.steps[t].softmax.probs != traj->steps[t].probs;
     auto seen = agent.Observe(*traj, ++uid);
     ASSERT_TRUE(seen.ok()) << seen.message();
     store.FeedOwn(*seen);
@@ -245,7 +248,6 @@ TEST(MemoryCheckpoint, RecordsTheLayoutAndToolsRefuseAMismatch) {
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.message().find("--memory off"), std::string::npos) << refused.message();
 }
-
 
 // The self head's training data for a memory policy: each building's episodes in the seeded stream
 // order with the memory carried over, as an agent streaming them would meet it — the same mean

@@ -216,7 +216,9 @@ inline memory::BuildingMemory HostileBuilding(const std::string& scan, uint64_t 
   return m;
 }
 
-inline void SetState(wire::HouseMemory* w, const std::string& bytes) { w->state().assign(bytes.begin(), bytes.end()); }
+inline void SetState(wire::HouseMemory* w, const std::string& bytes) {
+  w->state().assign(bytes.begin(), bytes.end());
+}
 
 // HouseMemory (to the agents): a writer nobody knows, of a building no agent has (its viewpoints
 // are the receiving agent's to refuse: BuildingMemory::Validate against its graph).

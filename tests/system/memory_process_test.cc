@@ -50,7 +50,8 @@ class MemoryProcessTest : public ::testing::Test {
             "ATENA_STATE_DIR=" + File("state-" + std::to_string(domain))};
   }
   static std::vector<std::string> MethodFlags() {
-    return {"--delta", "0.9", "--lambda", "0.75", "--gamma", "0.1", "--lr-human", "1e-3", "--lr-self", "1e-4"};
+    return {"--delta", "0.9",        "--lambda", "0.75",      "--gamma",
+            "0.1",     "--lr-human", "1e-3",     "--lr-self", "1e-4"};
   }
   static std::vector<std::string> LearnerArgs(const std::string& summary) {
     std::vector<std::string> a{"--checkpoint", Ckpt(), "--summary", summary, "--log-level", "warn"};
@@ -62,8 +63,10 @@ class MemoryProcessTest : public ::testing::Test {
   }
   static std::vector<std::string> AgentArgs(const std::string& id, int episodes, const std::string& summary,
                                             const std::string& memory = "local") {
-    return {"--checkpoint", Ckpt(), "--world", World(), "--id", id, "--max-episodes", std::to_string(episodes),
-            "--summary", summary, "--seed", "3", "--memory", memory, "--log-level", "warn"};
+    return {"--checkpoint", Ckpt(),  "--world",        World(),
+            "--id",         id,      "--max-episodes", std::to_string(episodes),
+            "--summary",    summary, "--seed",         "3",
+            "--memory",     memory,  "--log-level",    "warn"};
   }
   static nlohmann::json Json(const std::string& path) {
     auto j = ReadJsonFile(path);
@@ -83,16 +86,17 @@ TEST_F(MemoryProcessTest, SyncAgentWithLocalMemoryReproducesTheBench) {
   Process learner, oracle, agent, bench;
   ASSERT_TRUE(learner.Start("atena-learner", LearnerArgs(File("s_l.json")), File("s_l.log"), Env(domain)));
   ASSERT_TRUE(oracle.Start("atena-oracle", OracleArgs(File("s_o.json")), File("s_o.log"), Env(domain)));
-  ASSERT_TRUE(agent.Start("atena-agent", AgentArgs("agent-m", 50, File("s_a.json")), File("s_a.log"), Env(domain)));
+  ASSERT_TRUE(
+      agent.Start("atena-agent", AgentArgs("agent-m", 50, File("s_a.json")), File("s_a.log"), Env(domain)));
   ASSERT_EQ(agent.Wait(240), 0) << agent.Output();
   EXPECT_EQ(learner.Stop(), 0) << learner.Output();
   EXPECT_EQ(oracle.Stop(), 0) << oracle.Output();
-  ASSERT_TRUE(bench.Start("atena-bench",
-                          Concat({"--checkpoint", Ckpt(), "--world", World(), "--methods", "atena", "--seeds", "3",
-                                  "--max-episodes", "50", "--threads", "1", "--memory", "local", "--json",
-                                  File("s_b.json")},
-                                 MethodFlags()),
-                          File("s_b.log")));
+  ASSERT_TRUE(bench.Start(
+      "atena-bench",
+      Concat({"--checkpoint", Ckpt(), "--world", World(), "--methods", "atena", "--seeds", "3",
+              "--max-episodes", "50", "--threads", "1", "--memory", "local", "--json", File("s_b.json")},
+             MethodFlags()),
+      File("s_b.log")));
   ASSERT_EQ(bench.Wait(240), 0) << bench.Output();
   const auto a = Json(File("s_a.json")), l = Json(File("s_l.json")), b = Json(File("s_b.json"));
   const auto& run = b["runs"][0];
@@ -116,9 +120,9 @@ TEST_F(MemoryProcessTest, AKilledAgentComesBackWithItsMemory) {
     Process learner, oracle, agent;
     ASSERT_TRUE(learner.Start("atena-learner", LearnerArgs(File("u_l.json")), File("u_l.log"), Env(domain)));
     ASSERT_TRUE(oracle.Start("atena-oracle", OracleArgs(File("u_o.json")), File("u_o.log"), Env(domain)));
-    ASSERT_TRUE(agent.Start("atena-agent",
-                            Concat(AgentArgs("agent-u", n, File("u_a.json")), {"--predictions", File("u_p.json")}),
-                            File("u_a.log"), Env(domain)));
+    ASSERT_TRUE(agent.Start(
+        "atena-agent", Concat(AgentArgs("agent-u", n, File("u_a.json")), {"--predictions", File("u_p.json")}),
+        File("u_a.log"), Env(domain)));
     ASSERT_EQ(agent.Wait(240), 0) << agent.Output();
     EXPECT_EQ(learner.Stop(), 0);
     EXPECT_EQ(oracle.Stop(), 0);
@@ -207,10 +211,10 @@ TEST_F(MemoryProcessTest, AKilledSharedAgentGetsItsPeersMemoryBack) {
   const int domain = 175;
   const int n = 72;  // every val_unseen episode of the world: 36 per agent
   Process learner, oracle, a;
-  ASSERT_TRUE(learner.Start("atena-learner",
-                            {"--checkpoint", Ckpt(), "--summary", File("ks_l.json"), "--log-level", "warn",
-                             "--sampling", "all"},
-                            File("ks_l.log"), Env(domain)));
+  ASSERT_TRUE(learner.Start(
+      "atena-learner",
+      {"--checkpoint", Ckpt(), "--summary", File("ks_l.json"), "--log-level", "warn", "--sampling", "all"},
+      File("ks_l.log"), Env(domain)));
   ASSERT_TRUE(oracle.Start("atena-oracle", Concat(OracleArgs(File("ks_o.json")), {"--latency-mean", "0.1"}),
                            File("ks_o.log"), Env(domain)));
   auto part = [&](const std::string& id, const std::string& index, const std::vector<std::string>& more) {
@@ -252,7 +256,8 @@ TEST_F(MemoryProcessTest, AKilledSharedAgentGetsItsPeersMemoryBack) {
   EXPECT_GT(jb["memory"]["restored_viewpoints"].get<long>(), 0) << jb["memory"].dump();
   EXPECT_GT(jb["memory"]["peer_states"].get<long>(), 0) << jb["memory"].dump();
   EXPECT_EQ(jb["memory"]["refused"], 0);
-  EXPECT_TRUE(ja_alive) << "agent-a ended before agent-b restarted: the test cannot show the restart hears it";
+  EXPECT_TRUE(ja_alive)
+      << "agent-a ended before agent-b restarted: the test cannot show the restart hears it";
   // Every episode of both agents reached the learner and was applied once.
   const auto l = Json(File("ks_l.json"));
   EXPECT_EQ(l["received"].get<long>(), n);
@@ -263,13 +268,14 @@ TEST_F(MemoryProcessTest, AKilledSharedAgentGetsItsPeersMemoryBack) {
 
 TEST_F(MemoryProcessTest, AMismatchOfCheckpointAndMemoryIsRefusedNamingTheFix) {
   Process p1, p2;
-  ASSERT_TRUE(p1.Start("atena-bench", {"--checkpoint", Ckpt(), "--world", World(), "--methods", "base",
-                                       "--max-episodes", "3"},
-                       File("mm1.log")));
+  ASSERT_TRUE(p1.Start(
+      "atena-bench", {"--checkpoint", Ckpt(), "--world", World(), "--methods", "base", "--max-episodes", "3"},
+      File("mm1.log")));
   EXPECT_NE(p1.Wait(60), 0);
   EXPECT_NE(p1.Output().find("--memory local or shared"), std::string::npos) << p1.Output();
-  ASSERT_TRUE(p2.Start("atena-bench", {"--checkpoint", File("plain.ckpt"), "--world", World(), "--methods",
-                                       "base", "--max-episodes", "3", "--memory", "local"},
+  ASSERT_TRUE(p2.Start("atena-bench",
+                       {"--checkpoint", File("plain.ckpt"), "--world", World(), "--methods", "base",
+                        "--max-episodes", "3", "--memory", "local"},
                        File("mm2.log")));
   EXPECT_NE(p2.Wait(60), 0);
   EXPECT_NE(p2.Output().find("--memory off"), std::string::npos) << p2.Output();
