@@ -131,3 +131,17 @@ class Result {
     ::atena::Status _st = (expr);   \
     if (!_st.ok()) return _st;      \
   } while (0)
+
+// ATENA_ASSIGN_OR_RETURN(auto x, LoadX(path));  declares x as the value of a Result, or returns
+// its error from the enclosing function (which returns a Status or any Result<U>). The _WITH form
+// prefixes context onto the error, as Status::WithContext does. The value is moved out of the
+// Result, so x is the T itself (not a Result): use x, not *x.
+#define ATENA_ASSIGN_OR_RETURN(lhs, expr) ATENA_ASSIGN_OR_RETURN_IMPL_(ATENA_STATUS_CONCAT_(_res_, __LINE__), lhs, expr, )
+#define ATENA_ASSIGN_OR_RETURN_WITH(lhs, expr, context) \
+  ATENA_ASSIGN_OR_RETURN_IMPL_(ATENA_STATUS_CONCAT_(_res_, __LINE__), lhs, expr, .WithContext(context))
+#define ATENA_ASSIGN_OR_RETURN_IMPL_(tmp, lhs, expr, ctx) \
+  auto tmp = (expr);                                      \
+  if (!tmp.ok()) return tmp.status() ctx;                 \
+  lhs = std::move(tmp).value()
+#define ATENA_STATUS_CONCAT_(a, b) ATENA_STATUS_CONCAT_INNER_(a, b)
+#define ATENA_STATUS_CONCAT_INNER_(a, b) a##b

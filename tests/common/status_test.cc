@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+#include <string>
+
 #include "common/core/check.h"
 #include "common/core/json_file.h"
 #include "common/model/layers/linear.h"
@@ -26,6 +29,38 @@ TEST(Status, CodesSurviveContextAndNameThemselves) {
   Result<int> broken = Status::Ok();
   EXPECT_FALSE(broken.ok());
   EXPECT_EQ(broken.code(), StatusCode::kInternal);
+}
+
+Result<std::unique_ptr<int>> MaybeBox(int v) {
+  if (v < 0) return Status::InvalidArgument("negative: " + std::to_string(v));
+  return std::make_unique<int>(v);
+}
+Result<int> Unbox(int v, int* steps) {
+  ATENA_ASSIGN_OR_RETURN(auto box, MaybeBox(v));  // a move-only value is moved out
+  ++*steps;
+  return *box + 1;
+}
+Status UnboxWithContext(int v, int* out) {
+  ATENA_ASSIGN_OR_RETURN_WITH(*out, Unbox(v, out), "unboxing");  // assigns to an existing lvalue
+  return Status::Ok();
+}
+
+TEST(Status, AssignOrReturnGivesTheValueOrReturnsTheErrorWithItsCode) {
+  int steps = 0;
+  Result<int> r = Unbox(4, &steps);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(*r, 5);
+  EXPECT_EQ(steps, 1);
+  Result<int> e = Unbox(-2, &steps);
+  EXPECT_EQ(e.code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(e.message(), "negative: -2");
+  EXPECT_EQ(steps, 1);  // returned before the rest of the function ran
+  int out = 0;
+  EXPECT_TRUE(UnboxWithContext(6, &out).ok());
+  EXPECT_EQ(out, 7);
+  Status s = UnboxWithContext(-1, &out);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(s.message(), "unboxing: negative: -1");
 }
 
 TEST(Status, FileErrorsSayWhatKindOfFailure) {
