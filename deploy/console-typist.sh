@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Does the console's evidence let a person decide? (issue 13, section 4.) A scripted typist reads
+# Is the evidence the console shows enough for a person to decide a label? A scripted typist reads
 # ONE interactive atena-console in a tmux session of its own — only the screen, with its ANSI
 # attributes — and types keys like a person: Enter on the selected episode, read the detail, s or
 # f, until N episodes are decided. Its rule, from what the screen shows only: success iff the
@@ -63,17 +63,10 @@ export ATENA_STATE_DIR="$out/state"
 export ATENA_DOMAIN_ID="${ATENA_DOMAIN_ID:-$((150 + $$ % 80))}"
 sock="atena-typist-$$"
 tm() { tmux -L "$sock" "$@"; }
+source "$repo/deploy/stop-lib.sh"  # stop_pids
 declare -A PIDS=()
 stop_all() {
-  local n
-  for n in "${!PIDS[@]}"; do
-    kill -INT "${PIDS[$n]}" 2>/dev/null || true
-  done
-  for n in "${!PIDS[@]}"; do
-    for _ in $(seq 100); do kill -0 "${PIDS[$n]}" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "${PIDS[$n]}" 2>/dev/null || true
-    wait "${PIDS[$n]}" 2>/dev/null || true
-  done
+  stop_pids 10 "${PIDS[@]}"  # SIGINT to all, then SIGKILL what is left after 10 s
   PIDS=()
   tm kill-server 2>/dev/null || true
   rm -f "${TMUX_TMPDIR:-/tmp}/tmux-$(id -u)/$sock"  # the server leaves its socket file behind

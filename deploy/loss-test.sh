@@ -142,7 +142,7 @@ for setting in "${settings[@]}"; do
   if kill -0 "$agent" 2>/dev/null; then
     echo "($setting: the agent did not finish in $timeout_s s; stopped, its partial summary is kept)" >&2
   fi
-  stop_pid "$agent"
+  stop_pid "$agent" "$stop_grace_s" || true
   wall=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
   ab=$(tx_bytes "$A" "$VA") ba=$(tx_bytes "$B" "$VB")
   ipfrag=$(($(snmp "$A" Ip: FragCreates) + $(snmp "$B" Ip: FragCreates)))

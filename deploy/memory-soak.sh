@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Memory over a long stream (issue 11, "bounded memory"): a durable atena-learner, the scripted
+# Memory over a long stream (it must stay bounded): a durable atena-learner, the scripted
 # atena-oracle and a scripted atena-console (two labelers competing for the same requests: one
 # answers, the other sees the request closed or gets a kDuplicate LabelAck) serve AGENTS async
 # agents that stream EPISODES episodes in total. The split (val_unseen of the embedded world) is
@@ -69,7 +69,7 @@ mkdir -p "$out/agents"
 export ATENA_DOMAIN_ID="${ATENA_DOMAIN_ID:-210}"
 export ATENA_STATE_DIR="$out/state"
 export ATENA_LOG_DIR="$out/logs"
-source deploy/service-lib.sh
+source deploy/service-lib.sh  # svc_*; and stop_pids, from the stop-lib.sh it sources
 
 field() { { grep -o "\"$2\": *[-0-9.e+]*" "$1" 2>/dev/null || true; } | head -n 1 | sed 's/.*: *//'; }
 # VmRSS, and of it RssAnon (the heap: tables, histories) and RssShmem (shared-memory segments of
@@ -97,17 +97,13 @@ agent_pid() {  # agent i's current process, if it is still that agent (pids are 
   p=$(cat "$out/agents/pid-$1" 2>/dev/null) || return 1
   { tr '\0' ' ' < "/proc/$p/cmdline"; } 2>/dev/null | grep -q -- "atena-agent .*--id soak-$1 " && echo "$p"
 }
-stop_agents() {  # each loop, then its agent (SIGINT; SIGKILL after 10 s)
-  local i p
+stop_agents() {  # every loop, then the agents (SIGINT to all; SIGKILL after 10 s)
+  local i p agent_pids=()
   for i in "${!agent_loops[@]}"; do
     kill "${agent_loops[$i]}" 2>/dev/null || true
-    p=$(agent_pid "$i") && kill -INT "$p" 2>/dev/null || true
+    if p=$(agent_pid "$i"); then agent_pids+=("$p"); fi
   done
-  for i in "${!agent_loops[@]}"; do
-    p=$(agent_pid "$i") || continue
-    for _ in $(seq 100); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
-    p=$(agent_pid "$i") && kill -KILL "$p" 2>/dev/null || true
-  done
+  stop_pids 10 "${agent_pids[@]}"  # not our children (the loops'): nothing to reap
 }
 cleanup() {
   local rc=$?

@@ -1,4 +1,4 @@
-# shellcheck shell=bash disable=SC2154,SC2034  # the caller sets me, A, B, ... and reads rc
+# shellcheck shell=bash disable=SC2154,SC2034  # the caller sets me, A, B, ... and reads what is set here
 # Sourced (not run) by deploy/loss-test.sh and deploy/partition-test.sh: two network namespaces
 # joined by a veth, the Fast DDS discovery server in the first, and stopping everything a test
 # started. Bash (arrays); the caller runs under `set -euo pipefail` and sets
@@ -8,25 +8,15 @@
 # newest first, then removes the namespaces; the caller installs it (trap teardown EXIT).
 
 die() { echo "$me: $*" >&2; exit 2; }
+source "$(dirname "${BASH_SOURCE[0]}")/stop-lib.sh"  # stop_pid
 
 pids=()
-stop_grace_s=30  # what stop_pid gives a process between SIGINT and SIGKILL
+stop_grace_s=30  # between SIGINT and SIGKILL, in teardown and in the tests' own stop_pid calls
 discovery_port=11811
-
-stop_pid() {  # PID: SIGINT, then SIGKILL after $stop_grace_s s; sets $rc to its exit code
-  local pid="$1"
-  rc=0
-  if kill -0 "$pid" 2>/dev/null; then
-    kill -INT "$pid" 2>/dev/null || true
-    for _ in $(seq $((stop_grace_s * 10))); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$pid" 2>/dev/null || true
-  fi
-  wait "$pid" 2>/dev/null || rc=$?
-}
 
 teardown() {
   local i
-  for ((i = ${#pids[@]} - 1; i >= 0; i--)); do stop_pid "${pids[$i]}"; done
+  for ((i = ${#pids[@]} - 1; i >= 0; i--)); do stop_pid "${pids[$i]}" "$stop_grace_s" || true; done
   pids=()
   ip netns del "$A" 2>/dev/null || true
   ip netns del "$B" 2>/dev/null || true

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# A network partition in the middle of an async run (issue 11: "a 60 s partition in an async run
-# loses nothing"; the bug it closes: a 30 s partition made an async agent exit 1 with no output).
+# A network partition in the middle of an async run (the requirement: "a 60 s partition in an
+# async run loses nothing"; the bug it guards against: a 30 s partition made an async agent exit 1
+# with no output).
 # Two fresh network namespaces joined by a veth: the discovery server, the learner and the
 # scripted oracle in atena_pt_a (10.79.0.1), one ASYNC agent in atena_pt_b (10.79.0.2), all with
 # the atena_multihost profile, --fresh, each process with its own ATENA_STATE_DIR, on a domain of
@@ -24,7 +25,7 @@
 # Exit status 0 only when nothing was lost (every navigated episode received and finished by the
 # learner, none left unacknowledged, no label lost), nothing was applied twice, and the agent
 # exited 0 (it exits 1 exactly when it gives up on unacknowledged trajectories). The stall is
-# compared with the issue's async bound (100 ms) and marked "over", but does not fail the run: a
+# compared with the async stall bound (100 ms) and marked "over", but does not fail the run: a
 # loaded 2-core machine alone exceeds it now and then.
 #
 # Usage: sudo deploy/partition-test.sh [--episodes N] [--partition S] [--after K] [--cut drop|link]
@@ -201,15 +202,16 @@ while kill -0 "$agent" 2>/dev/null; do
   sleep 0.1
 done
 [ "$phase" != cut ] || { restore_link; n_restore=$(lines); t_restore=$(now); log "agent gone during the partition; link restored"; }
-stop_pid "$agent"
-agent_rc=$rc
+agent_rc=0
+stop_pid "$agent" "$stop_grace_s" || agent_rc=$?
 wall=$(since "$t0")
 log "agent exited with $agent_rc"
 # The last human labels of an async run may still be on their way (the agent's drain ends at the
 # learner's "pending" acks).
 sleep 3
-stop_pid "${pids[2]}"; oracle_rc=$rc
-stop_pid "${pids[1]}"; learner_rc=$rc
+oracle_rc=0 learner_rc=0
+stop_pid "${pids[2]}" "$stop_grace_s" || oracle_rc=$?
+stop_pid "${pids[1]}" "$stop_grace_s" || learner_rc=$?
 teardown
 
 # ---- the table -----------------------------------------------------------------------------

@@ -4,6 +4,7 @@
 #   svc_start NAME CMD...   start CMD in the background, output in $ATENA_LOG_DIR/NAME.log
 #   svc_stop NAME           SIGINT one process and wait for it
 #   svc_stop_all            stop every process still running (runs on EXIT)
+source "$(dirname "${BASH_SOURCE[0]}")/stop-lib.sh"  # stop_pid
 ATENA_LOG_DIR="${ATENA_LOG_DIR:-${ATENA_DATA_DIR:-data}/logs}"
 mkdir -p "$ATENA_LOG_DIR"
 declare -A SVC_PIDS=()
@@ -18,15 +19,7 @@ svc_start() {
 svc_stop() {
   local name="$1" pid="${SVC_PIDS[$1]:-}"
   [ -n "$pid" ] || return 0
-  if kill -0 "$pid" 2>/dev/null; then
-    kill -INT "$pid" 2>/dev/null || true
-    for _ in $(seq 200); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-    if kill -0 "$pid" 2>/dev/null; then
-      echo "$name did not stop within 20 s; killing it" >&2
-      kill -KILL "$pid" 2>/dev/null || true
-    fi
-  fi
-  wait "$pid" 2>/dev/null || true
+  stop_pid "$pid" 20 "$name did not stop within 20 s; killing it" || true
   unset "SVC_PIDS[$name]"
 }
 

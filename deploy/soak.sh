@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Soak under kill -9 (issue 11, "Tests and measurements"): the distributed service — atena-learner,
+# Soak under kill -9 (what a crash of any role costs, measured): the distributed service — atena-learner,
 # atena-oracle and one atena-agent on deploy/config/r2r.textproto, data from $ATENA_DATA_DIR
 # (world + r2r.ckpt, made by deploy/quickstart.sh) — runs N episodes twice per mode:
 #   ref   uninterrupted;
@@ -72,6 +72,7 @@ mkdir -p "$out"
 
 # ---- processes ------------------------------------------------------------------------------
 # One background process per role; every incarnation logs to its own file (<role>.<n>.log).
+source deploy/stop-lib.sh  # stop_pid
 declare -A PID=() INCARNATION=()
 declare -a CMD_learner=() CMD_oracle=() CMD_agent=()
 run_dir=""
@@ -93,13 +94,7 @@ kill9_role() {
 stop_role() {
   local role="$1" pid="${PID[$1]:-}" rc=0
   [ -n "$pid" ] || return 0
-  kill -INT "$pid" 2>/dev/null || true
-  for _ in $(seq 300); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-  if kill -0 "$pid" 2>/dev/null; then
-    echo "soak: $role did not stop within 30 s of SIGINT; killing it" >&2
-    kill -KILL "$pid" 2>/dev/null || true
-  fi
-  wait "$pid" 2>/dev/null || rc=$?
+  stop_pid "$pid" 30 "soak: $role did not stop within 30 s of SIGINT; killing it" || rc=$?
   unset "PID[$role]"
   return "$rc"
 }
