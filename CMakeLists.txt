@@ -118,6 +118,7 @@ add_subdirectory(common)
 add_subdirectory(agent)
 add_subdirectory(learner)
 add_subdirectory(oracle_console)
+add_subdirectory(deploy/netdiag)  # fragment-bench, a Fast DDS diagnostic
 
 if(ATENA_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # Fuzzes every input path (tests/fuzz/*_fuzz.cc) with libFuzzer under ASan + UBSan.
-#   deploy/fuzz.sh [SECONDS] [HARNESS...]     (default: 60 seconds each, every harness)
+#   deploy/fuzz.sh [--update-corpus] [SECONDS] [HARNESS...]  (default: 60 s each, every harness)
 # Builds the fuzz preset (clang; build/fuzz, never build/bin), writes fresh seeds with the
 # project's own writers, runs each harness for SECONDS (one at a time, one worker), then merges
-# seeds, the committed corpus and what the run found into a minimal tests/fuzz/corpus/<harness>/,
-# and copies every crash, leak, timeout or out-of-memory input into tests/fuzz/crashes/<harness>/.
+# seeds, the committed corpus and what the run found into a minimal corpus, and copies every
+# crash, leak, timeout or out-of-memory input into tests/fuzz/crashes/<harness>/.
+# The minimal corpus goes to build/fuzz/corpus/<harness>/, a scratch copy: a run leaves the
+# committed tests/fuzz/corpus/ as it is. --update-corpus: fuzz and merge in tests/fuzz/corpus/
+# itself, so that the minimal corpus replaces the committed one (to commit it).
 # Prints per harness: executions, executions/s, coverage (cov/ft), corpus size, findings.
 # Exit: 0 nothing found; 1 something crashed (or the build failed); 2 bad arguments.
 # Environment: ATENA_JOBS (build parallelism, default 2), ATENA_FUZZ_RSS_MB (default 2048),
@@ -13,15 +16,26 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 root="$PWD"
 
-usage() { echo "usage: deploy/fuzz.sh [SECONDS] [HARNESS...]  (harnesses: $(harnesses | paste -sd' '))"; }
+usage() {
+  echo "usage: deploy/fuzz.sh [--update-corpus] [SECONDS] [HARNESS...]  (harnesses: $(harnesses | paste -sd' '))"
+}
 harnesses() { for f in tests/fuzz/*_fuzz.cc; do basename "$f" _fuzz.cc; done; }
 die2() { echo "fuzz.sh: $*" >&2; usage >&2; exit 2; }
 
+# Flags may come anywhere; the rest is [SECONDS] [HARNESS...] (a "-5" is a bad SECONDS, said so).
+update_corpus=0
+args=()
+for a in "$@"; do
+  case "$a" in
+    --update-corpus) update_corpus=1 ;;
+    -h|--help) usage; exit 0 ;;
+    --*) die2 "unknown flag '$a' (flags: --update-corpus, --help)" ;;
+    *) args+=("$a") ;;
+  esac
+done
+set -- "${args[@]}"
 seconds=60
 if [ $# -gt 0 ]; then
-  case "$1" in
-    -h|--help) usage; exit 0 ;;
-  esac
   [[ "$1" =~ ^[0-9]+$ ]] || die2 "SECONDS must be a whole number of seconds, not '$1'"
   [ "$1" -ge 1 ] || die2 "SECONDS must be at least 1, not '$1'"
   seconds="$1"
@@ -67,6 +81,12 @@ for h in "${selected[@]}"; do
   work="$build/work/$h"
   art="$build/artifacts/$h/"
   corpus="tests/fuzz/corpus/$h"
+  if [ "$update_corpus" = 0 ]; then
+    corpus="$build/corpus/$h"
+    rm -rf "$corpus"
+    mkdir -p "$corpus"
+    [ -d "tests/fuzz/corpus/$h" ] && cp -R "tests/fuzz/corpus/$h/." "$corpus/"
+  fi
   rm -rf "$work" "$art"
   mkdir -p "$work" "$art" "$corpus" "$build/seeds/$h"
   dict=()
@@ -120,4 +140,6 @@ for h in "${selected[@]}"; do
     "$(ls "$corpus" | wc -l)" "${findings[*]:-none}"
   [ ${#findings[@]} -gt 0 ] && echo "  log: $log; reproducers in tests/fuzz/crashes/$h/"
 done
+[ "$update_corpus" = 1 ] ||
+  echo "minimal corpora in $build/corpus/ (tests/fuzz/corpus/ untouched; --update-corpus replaces it)"
 exit $found

@@ -6,7 +6,8 @@
 // Why it exists: a reader asks for the fragments it misses with one NACK_FRAG per sample, holding
 // at most 256 fragment numbers (FragmentNumberSet_t), so a sample of more than 256 fragments is
 // repaired one 256-fragment window at a time; K samples of ≤ 256 fragments are repaired in
-// parallel. Diagnostic only (not built by CMake): deploy/netdiag/fragment-bench.sh builds and runs it.
+// parallel. A diagnostic, built by CMake as build/bin/fragment-bench (target fragment-bench) and
+// run between two network namespaces by deploy/netdiag/fragment-bench.sh.
 // Usage: fragment-bench pub|sub PEER_IP ROUNDS TOTAL_BYTES K MAX_MESSAGE_SIZE   (domain 93)
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>

@@ -5,15 +5,19 @@
 # Example (1.8 MB Weights as 1 sample, then as 6 samples of ≤ 256 fragments, 20 % + 50 ms):
 #   sudo deploy/netdiag/fragment-bench.sh 20 50 20 1833316 1 1400
 #   sudo deploy/netdiag/fragment-bench.sh 20 50 20 1833316 6 1400
-# Needs root, iptables, libnetfilter-queue-dev, libfastrtps-dev. HB_MS sets the heartbeat period.
+# Needs root, iptables, libnetfilter-queue-dev, build/bin/fragment-bench. HB_MS: heartbeat period.
 # Usage: sudo deploy/netdiag/fragment-bench.sh LOSS_PERCENT DELAY_MS ROUNDS TOTAL_BYTES K MAX_MESSAGE_SIZE
 set -euo pipefail
 [ $# -eq 6 ] || { sed -n '2,9p' "$0"; exit 2; }
-[ "$(id -u)" = 0 ] || { echo "fragment-bench.sh: needs root (ip netns, iptables)" >&2; exit 2; }
 here="$(cd "$(dirname "$0")" && pwd)"
+bench="$(cd "$here/../.." && pwd)/build/bin/fragment-bench"
+[ -x "$bench" ] || {
+  echo "fragment-bench.sh: $bench is missing; build it (in the repository) with: cmake --build build/release --target fragment-bench" >&2
+  exit 2
+}
+[ "$(id -u)" = 0 ] || { echo "fragment-bench.sh: needs root (ip netns, iptables)" >&2; exit 2; }
 work="${FB_WORK:-/tmp/atena-fragment-bench}"
 mkdir -p "$work"
-[ -x "$work/fragment-bench" ] || g++ -O2 -std=c++17 -o "$work/fragment-bench" "$here/fragment-bench.cc" -lfastrtps -lfastcdr
 nfq_src="${NETEM_NFQ_SRC:-$here/../../../shared/tools/netem-nfq/nfq-netem.c}"
 [ -x "$work/nfq-netem" ] || cc -O2 -o "$work/nfq-netem" "$nfq_src" -lnetfilter_queue -lnfnetlink
 L=$1 D=$2; shift 2
@@ -45,6 +49,6 @@ for side in "$A:atena_fba:1" "$B:atena_fbb:2"; do
   pids+=($!)
 done
 sleep 0.3
-ip netns exec $B "$work/fragment-bench" sub 10.93.1.1 "$@" &
+ip netns exec $B "$bench" sub 10.93.1.1 "$@" &
 pids+=($!)
-timeout 600 ip netns exec $A "$work/fragment-bench" pub 10.93.1.2 "$@"
+timeout 600 ip netns exec $A "$bench" pub 10.93.1.2 "$@"

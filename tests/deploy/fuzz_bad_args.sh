@@ -10,4 +10,8 @@ check "at least 1, not '0'" 0
 check "not '1.5'" 1.5
 check "no harness 'bogus'" 10 bogus
 check "no harness '../x'" 10 wire ../x
+check "unknown flag '--bogus'" --bogus
+check "unknown flag '--update'" 10 wire --update
+check "not 'abc'" --update-corpus abc
+check "no harness 'bogus'" 10 bogus --update-corpus
 exit $bad
