@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 12's adaptation experiment, end to end, from the tools in build/bin: pre-train the policy,
+# ATENA's adaptation experiment, end to end, from the tools in build/bin: pre-train the policy,
 # train its self-prediction head, then run atena-bench for the table (every method, atena+ and one
 # row per ablated safeguard, human time at a 15 s mean answer delay), label noise (10 % and 25 %
 # flipped labels), the long stream (the split streamed again and again through one model, about

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Hostile participants at length (issue 14, section 3): the live test
+# Hostile participants (a peer on the domain sending malformed samples) at length: the live test
 # HostileProcessTest.EveryProcessRefusesAFloodOfMalformedSamplesAndTheRunIsUnchanged with COUNT
 # malformed samples per wire type (ctest runs it with 10,000) — a plain peer floods a running
 # learner, sync agent, scripted oracle and console (tmux, when installed) with raw garbage,

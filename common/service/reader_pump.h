@@ -6,8 +6,9 @@
 // episodes and in its sync waits; a peer writing acks under the agent's id (in plain mode anyone
 // can) filled the history in between, the learner's acks were then refused for want of room and
 // repaired only on its writer's heartbeats, against the peer's own repairs: 10,000 acks, paced,
-// stalled a sync agent for 120 s and made it fail (issue 14). Taken at once and sifted by `keep`,
-// the history stays nearly empty, and what a peer sends costs a decode, not a slot.
+// stalled a sync agent for 120 s and made it fail (in the hostile-participant flood of
+// tests/system/hostile_process_test.cc). Taken at once and sifted by `keep`, the history stays
+// nearly empty, and what a peer sends costs a decode, not a slot.
 //
 // Samples the source refused (error results) are dropped here: the source has counted them, and
 // queued they would take the room of good ones. At most `max_queued` kept samples wait; beyond,

@@ -13,7 +13,7 @@
                               - -discovery-server host:port.
   No shared memory. Fast DDS 2.9's shared-memory transport does not survive kill -9 of a peer: the
   dead process's port is left "not ok", the restarted process (same participant id, same port) is
-  matched but never receives, and long runs stalled (deploy/soak.sh, issue 11; upstream
+  matched but never receives, and long runs stalled (the kill -9 soak, deploy/soak.sh; upstream
   eProsima/Fast-DDS#5469, #4728). Cost, measured with deploy/bench-service.sh 100 on an idle
   machine, shared memory → UDP only: see the README's Faults section. To trade that safety for
   speed, copy this file, add <transport_id>atena_shm</transport_id> (defined below) to the
@@ -29,8 +29,8 @@
     multi-host 1400 bytes: one datagram per Ethernet frame (1500 MTU - 20 IP - 8 UDP = 1472), with
       room for a tunnel or PPPoE header. With the UDP default (65500) a 1.8 MB Weights sample went
       out as ~64 KB datagrams that IP splits into ~45 fragments each; losing any fragment loses the
-      datagram, so at 2-20 % loss almost nothing arrived (issue 11: 5 episodes in 300 s at 20 % +
-      50 ms). Measured at 20 % loss + 50 ms each way, 30 sync episodes: 1200 B 48.4 s, 1400 B 45.8 s,
+      datagram, so at 2-20 % loss almost nothing arrived (5 episodes in 300 s at 20 % + 50 ms).
+      Measured at 20 % loss + 50 ms each way, 30 sync episodes: 1200 B 48.4 s, 1400 B 45.8 s,
       1472 B 42.8 s (0 IP fragments in each; heartbeats at 50 ms). With this file, 100 sync
       episodes: fault-free 8.6 s, 50 ms delay 21.7 s, 20 % loss + 50 ms 113.8 s, 2 % loss 17.8 s,
       all with predictions equal to the fault-free run's. A path with a smaller MTU (WireGuard
@@ -53,9 +53,9 @@
 
   Discovery. initialAnnouncements 10 at 50 ms (default 5 at 100 ms): a participant's first
   announcement lost on a lossy link is followed by another 50 ms later. leaseAnnouncement 500 ms
-  (default 3 s): Fast DDS 2.9 sends its first announcement before its receivers are registered
-  (issue 11), and a peer that answers within a few milliseconds is not heard again until that
-  peer's next periodic announcement; more initial announcements do not help, since a peer answers
+  (default 3 s): Fast DDS 2.9 sends its first announcement before its receivers are registered,
+  and a peer that answers within a few milliseconds is not heard again until that peer's next
+  periodic announcement; more initial announcements do not help, since a peer answers
   a participant it already knows with nothing (PDPListener in 2.9.1). Measured, 15 joins of a participant to a running
   one on loopback, time to match: default 130-2870 ms (6 of 15 over 1.6 s), 20 at 50 ms alike
   (65-3130 ms), leaseAnnouncement 500 ms 64-867 ms. Cost: ~69 KB/s of loopback traffic per idle
@@ -92,7 +92,8 @@
                              and a late agent gets the last complete set. The reader keeps ALL (32
                              per model): a model's instance is shared with any writer that names it,
                              and a peer's parts replaced the learner's in a KEEP_LAST 8 reader before
-                             the agent took them (a set lost, a sync agent waiting 120 s; issue 14).
+                             the agent took them (a set lost, a sync agent waiting 120 s, in the
+                             hostile-participant test, tests/system/hostile_process_test.cc).
                              Full, it refuses and the writer repairs; the agent's pump
                              (common/service/reader_pump.h) takes parts as they arrive.
     label_request            RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1 per (learner, slot): each slot's

@@ -181,7 +181,8 @@ TEST(ConfigFlags, FlagsOverrideTheFile) {
   EXPECT_EQ(cli.flags.origins().at("learner.adaptation.lambda"), "--lambda");
 }
 
-// --episodes: any split file by name (issue 15), with a world or with real-data paths.
+// --episodes: any split file by name (a user's own split, not only a world's R2R_<split>.json),
+// with a world or with real-data paths.
 TEST(ConfigFlags, EpisodeFilesByNameAreSplits) {
   testing::TempDir dir;
   const std::string w = dir.file("world");

@@ -144,7 +144,7 @@ TEST_F(ExperimentTest, RunsAreDeterministicForASeedAndCountRoutes) {
   EXPECT_EQ(z->updated_episodes, 0);
 }
 
-// Long streams, the safeguards' counters and the human-time cost (issue 12).
+// Long streams, the safeguards' counters and the human-time cost (the adaptation experiment's measures).
 struct R2RRun {
   Dataset ds;
   std::unique_ptr<ObservationEncoder> enc;

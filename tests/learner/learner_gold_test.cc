@@ -1,8 +1,8 @@
-// Gold checks and labeler quality in the learner (issue 13, section 2): with --gold-rate the
-// learner scores labels against the truth of the episode; a self-routed gold episode is asked of
-// people exactly as a human-routed one and its answer never changes the weights; the labeler
-// filter weights or drops labels of a labeler below the gold-accuracy threshold; the per-labeler
-// record survives a kill and a restart exactly.
+// Gold checks and labeler quality in the learner (how far each labeler's answers can be trusted):
+// with --gold-rate the learner scores labels against the truth of the episode; a self-routed gold
+// episode is asked of people exactly as a human-routed one and its answer never changes the
+// weights; the labeler filter weights or drops labels of a labeler below the gold-accuracy
+// threshold; the per-labeler record survives a kill and a restart exactly.
 #include <gtest/gtest.h>
 
 #include <functional>

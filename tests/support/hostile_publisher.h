@@ -136,7 +136,8 @@ class HostilePublisher {
   // later (the writers are TRANSIENT_LOCAL), instead of waiting here for a reader to appear.
   // With `pace` > 0, every `pace` samples wait until the readers have them: a burst larger than a
   // reader's history (KEEP_ALL, 1,024 per instance) is refused and sent again and again, which
-  // floods the reader's receive thread rather than its checks (see the closing note of issue 14).
+  // floods the reader's receive thread rather than its checks: pacing keeps the flood a test of
+  // the checks.
   template <typename T>
   bool Flood(const HostileSet<typename dds::WireOf<T>::Type>& set, long per_type, int huge,
              bool await_readers = true, long pace = 0, double deadline_s = 300) {

@@ -1,8 +1,9 @@
-// Hostile participants in a live run (issue 14, section 3). A plain peer floods a running learner,
-// sync agent, scripted oracle and interactive console (in tmux) with malformed samples of every
-// wire type — raw bytes that are no sample, truncated samples, unknown schema versions, empty and
-// ill-formed (UTF-8) ids, sizes that disagree, non-finite values, wrong checksums and shapes,
-// labels and acks for episodes nobody sent, 50 MB payloads — while the agent runs its episodes.
+// Hostile participants in a live run (a peer on the domain may send anything). A plain peer floods
+// a running learner, sync agent, scripted oracle and interactive console (in tmux) with malformed
+// samples of every wire type — raw bytes that are no sample, truncated samples, unknown schema
+// versions, empty and ill-formed (UTF-8) ids, sizes that disagree, non-finite values, wrong
+// checksums and shapes, labels and acks for episodes nobody sent, 50 MB payloads — while the agent
+// runs its episodes.
 // Every process stays up; each refusal is counted under its reason (rejected/<topic>/<reason> in
 // the heartbeats and summaries: exactly what was sent, on the topics whose readers keep every
 // sample); the run ends with the same predictions and bit-equal weights as a clean run of the
@@ -203,8 +204,9 @@ TEST_F(HostileProcessTest, EveryProcessRefusesAFloodOfMalformedSamplesAndTheRunI
   // First the flood alone: every episode follows it. The agent's own topics are queued for it
   // (TRANSIENT_LOCAL) and reach it in one burst as it joins: ATENA_HOSTILE_AGENT_COUNT each
   // (default 1,000; at 10,000 the burst overflows the agent's ack history, shared with the peer,
-  // and the run can change: see the closing notes of issue 14). Then, while the agent runs, the
-  // full count on the agent's topics, paced, and a tenth as much again on the service topics.
+  // so the learner's acks wait for their writer's repairs and the run can change). Then, while the
+  // agent runs, the full count on the agent's topics, paced, and a tenth as much again on the
+  // service topics.
   const char* ac = std::getenv("ATENA_HOSTILE_AGENT_COUNT");
   const long agent_n = ac != nullptr && std::atol(ac) > 0 ? std::atol(ac) : std::min(n, 1000L);
   auto t0 = std::chrono::steady_clock::now();

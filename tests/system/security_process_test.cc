@@ -1,4 +1,5 @@
-// DDS-Security end to end (issue 14, section 1), with the PKI deploy/security/make-pki.sh makes:
+// DDS-Security end to end (authentication, access control and encryption of the service), with
+// the PKI deploy/security/make-pki.sh makes:
 //   - a secured sync run (learner, oracle, agent as processes) reproduces the plain one exactly;
 //   - a participant without certificates matches no endpoint of a secured one: nothing it
 //     publishes arrives, nothing of the service reaches it;
