@@ -122,23 +122,22 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
   fs::create_directories(dir, ec);
   if (ec) return Status::IoError(dir + ": cannot create the agent state directory: " + ec.message());
   if (fs::exists(run_path)) {
-    auto j = ReadJsonFile(run_path);
-    if (!j.ok()) return j.status();
+    ATENA_ASSIGN_OR_RETURN(auto j, ReadJsonFile(run_path));
     try {
-      if (j->at("agent_id").get<std::string>() != agent_id)
+      if (j.at("agent_id").get<std::string>() != agent_id)
         return Status::FailedPrecondition(run_path + " belongs to agent '" +
-                                          j->at("agent_id").get<std::string>() + "', not '" + agent_id + "'");
-      if (j->at("stream_fingerprint").get<uint64_t>() != stream_fingerprint)
+                                          j.at("agent_id").get<std::string>() + "', not '" + agent_id + "'");
+      if (j.at("stream_fingerprint").get<uint64_t>() != stream_fingerprint)
         return Status::FailedPrecondition(
             run_path +
             ": the interrupted run streamed other episodes (seed, split, data or --max-episodes "
             "changed); resume with the same settings, or pass --fresh");
-      o->run_id_ = j->at("run_id").get<uint32_t>();
+      o->run_id_ = j.at("run_id").get<uint32_t>();
     } catch (const std::exception& e) {
       return Status::Corruption(run_path + ": " + e.what());
     }
     o->resumed_ = true;
-    o->run_json_ = std::move(j).value();
+    o->run_json_ = std::move(j);
   } else {
     nlohmann::json j{{"agent_id", agent_id},
                      {"run_id", o->run_id_},
@@ -166,9 +165,8 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
       arr.push_back(std::move(j));
       good = off;
     }
-    auto preds = ParsePredictions(arr, preds_path);
-    if (!preds.ok()) return preds.status();
-    o->preds_ = std::move(preds).value();
+    ATENA_ASSIGN_OR_RETURN(auto preds, ParsePredictions(arr, preds_path));
+    o->preds_ = std::move(preds);
   }
   o->preds_fd_ = ::open(preds_path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
   if (o->preds_fd_ < 0) return Status::IoError(preds_path + ": cannot open: " + std::strerror(errno));
@@ -186,16 +184,15 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
   std::optional<memory::EpisodeObservations> observed;
   for (const auto& r : records) {
     if (r.type == kRecTrajectory) {
-      auto m = DecodeTrajectory(r.payload);
-      if (!m.ok()) return m.status().WithContext(dir + "/outbox.log");
-      const uint64_t uid = m->episode_uid;
+      ATENA_ASSIGN_OR_RETURN_WITH(auto m, DecodeTrajectory(r.payload), dir + "/outbox.log");
+      const uint64_t uid = m.episode_uid;
       if (observed.has_value() && observed->episode_uid == uid) {
         o->FeedMemory(*observed);
         ++o->memory_records_;
       }
       observed.reset();
-      logged[m->episode_index] = PredictionOf(*m);
-      o->unacked_[uid] = Entry{std::make_shared<const TrajectoryMsg>(std::move(m).value()), true};
+      logged[m.episode_index] = PredictionOf(m);
+      o->unacked_[uid] = Entry{std::make_shared<const TrajectoryMsg>(std::move(m)), true};
     } else if (r.type == kRecAcked) {
       o->unacked_.erase(GetU64(r.payload));
       ++o->acked_records_;
@@ -205,14 +202,14 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
                                           "/outbox.log: the run kept a house memory; resume it with one "
                                           "(agent.memory local or shared)");
       if (r.type == kRecObservations) {
-        auto e = memory::DecodeEpisodeObservations(r.payload, o->memory_bounds_);
-        if (!e.ok()) return e.status().WithContext(dir + "/outbox.log");
-        observed = std::move(e).value();
+        ATENA_ASSIGN_OR_RETURN_WITH(auto e, memory::DecodeEpisodeObservations(r.payload, o->memory_bounds_),
+                                    dir + "/outbox.log");
+        observed = std::move(e);
       } else {
-        auto m = memory::DecodeBuildingMemory(r.payload, o->memory_bounds_);
-        if (!m.ok()) return m.status().WithContext(dir + "/outbox.log");
-        std::string scan = m->scan();
-        o->memory_.insert_or_assign(std::move(scan), std::move(m).value());
+        ATENA_ASSIGN_OR_RETURN_WITH(auto m, memory::DecodeBuildingMemory(r.payload, o->memory_bounds_),
+                                    dir + "/outbox.log");
+        std::string scan = m.scan();
+        o->memory_.insert_or_assign(std::move(scan), std::move(m));
       }
     } else {
       return Status::Corruption(dir + "/outbox.log: unknown record type " + std::to_string(r.type));

@@ -18,7 +18,8 @@ atena_add_lib(atena_adapt ROOT common DEPS atena_model GLOBS adapt/*.cc)
 atena_add_lib(atena_memory ROOT common DEPS atena_core atena_world Eigen3::Eigen GLOBS memory/*.cc)
 # Environment side of the policy: observations, rollouts, training loops, the role cores
 # (AgentCore, LearnerCore) and the in-process experiment.
-atena_add_lib(atena_nav ROOT common DEPS atena_adapt atena_model atena_data atena_memory GLOBS nav/*.cc)
+atena_add_lib(atena_nav ROOT common DEPS atena_adapt atena_model atena_data atena_memory atena_service
+  GLOBS nav/*.cc)
 
 # Protobuf formats (checkpoints, configuration, learner state). Generated code builds without our
 # warning flags, as <build>/gen/proto/*.pb.h: code includes "proto/x.pb.h".
@@ -38,10 +39,12 @@ atena_add_lib(atena_ckpt ROOT common DEPS atena_model atena_adapt atena_proto at
 atena_add_lib(atena_config ROOT common DEPS atena_proto atena_nav CLI11::CLI11 GLOBS config/*.cc)
 target_compile_definitions(atena_config PRIVATE ATENA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-# The channel seam (Writer/Reader, messages, in-process implementation); no DDS here.
-atena_add_lib(atena_service ROOT common DEPS atena_nav atena_proto spdlog::spdlog GLOBS service/*.cc)
+# The channel seam (Writer/Reader, messages, in-process implementation); no DDS here, and not
+# the adaptation engine either: the role cores (atena_nav) build on these messages, not the reverse.
+atena_add_lib(atena_service ROOT common DEPS atena_model atena_data atena_proto spdlog::spdlog GLOBS service/*.cc)
 # Fast DDS implementation of the channel seam, and the participant it runs on.
-atena_add_lib(atena_dds ROOT common DEPS atena_service atena_idl spdlog::spdlog GLOBS dds/*.cc)
+# (atena_memory: a HouseMemory sample is validated with the memory codec as it is converted.)
+atena_add_lib(atena_dds ROOT common DEPS atena_service atena_memory atena_idl spdlog::spdlog GLOBS dds/*.cc)
 target_compile_definitions(atena_dds PRIVATE ATENA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # What the process mains share: signal handling, logging, the command line and exit codes.
 atena_add_lib(atena_app ROOT common DEPS atena_config atena_dds atena_ckpt atena_world CLI11::CLI11 spdlog::spdlog

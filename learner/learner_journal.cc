@@ -60,10 +60,9 @@ Result<std::unique_ptr<LearnerJournal>> LearnerJournal::Open(const std::string& 
                                       "away or give another state directory");
   };
   if (std::filesystem::exists(snap_path)) {
-    auto bytes = ReadTextFile(snap_path);
-    if (!bytes.ok()) return bytes.status();
+    ATENA_ASSIGN_OR_RETURN(auto bytes, ReadTextFile(snap_path));
     proto::LearnerSnapshot s;
-    if (!s.ParseFromString(*bytes))
+    if (!s.ParseFromString(bytes))
       return Status::Corruption(snap_path + ": not a learner snapshot (protobuf parse failed)");
     if (s.format_version() != kLearnerSnapshotFormatVersion)
       return Status::Corruption(snap_path + ": snapshot format version " +

@@ -24,8 +24,7 @@ uint64_t StateChecksum(proto::LearnerState s) {
 Status SaveLearnerState(const std::string& path, const LearnerCore& core, const Tokenizer& tokenizer,
                         const CheckpointMeta& meta, const std::string& learner_id,
                         const std::string& model_id, long episodes_routed) {
-  auto policy = EncodeCheckpoint(core.policy(), tokenizer, meta);
-  if (!policy.ok()) return policy.status().WithContext(path);
+  ATENA_ASSIGN_OR_RETURN_WITH(auto policy, EncodeCheckpoint(core.policy(), tokenizer, meta), path);
   proto::LearnerState s;
   s.set_format_version(kLearnerStateFormatVersion);
   s.set_learner_id(learner_id);
@@ -33,7 +32,7 @@ Status SaveLearnerState(const std::string& path, const LearnerCore& core, const 
   s.set_model_id(model_id);
   s.set_weights_version(core.version());
   s.set_episodes_routed(episodes_routed);
-  s.set_policy(std::move(policy).value());
+  s.set_policy(std::move(policy));
   if (const model::ParamSet<float>* mp = core.method_params()) {
     for (int i = 0; i < mp->size(); ++i) {
       const auto& p = mp->at(i);
@@ -54,18 +53,16 @@ Status SaveLearnerState(const std::string& path, const LearnerCore& core, const 
 }
 
 Result<LearnerState> LoadLearnerState(const std::string& path) {
-  auto bytes = ReadTextFile(path);
-  if (!bytes.ok()) return bytes.status();
+  ATENA_ASSIGN_OR_RETURN(auto bytes, ReadTextFile(path));
   proto::LearnerState s;
-  if (!s.ParseFromString(*bytes))
+  if (!s.ParseFromString(bytes))
     return Status::Corruption(path + ": not a learner state file (protobuf parse failed; truncated?)");
   if (s.format_version() != kLearnerStateFormatVersion)
     return Status::Corruption(path + ": learner state format version " + std::to_string(s.format_version()) +
                               ", this build reads version " + std::to_string(kLearnerStateFormatVersion));
   if (StateChecksum(s) != s.checksum())
     return Status::Corruption(path + ": checksum mismatch (file corrupted)");
-  auto policy = DecodeCheckpoint(s.policy(), path + ": policy");
-  if (!policy.ok()) return policy.status();
+  ATENA_ASSIGN_OR_RETURN(auto policy, DecodeCheckpoint(s.policy(), path + ": policy"));
   LearnerState out;
   out.learner_id = s.learner_id();
   out.method = s.method();
@@ -73,7 +70,7 @@ Result<LearnerState> LoadLearnerState(const std::string& path) {
   out.weights_version = s.weights_version();
   out.episodes_routed = s.episodes_routed();
   if (out.episodes_routed < 0) return Status::Corruption(path + ": negative episode count");
-  out.policy = std::move(policy).value();
+  out.policy = std::move(policy);
   for (const auto& t : s.method_state()) {
     if (t.rows() < 0 || t.cols() < 0 || static_cast<int64_t>(t.data_size()) != int64_t(t.rows()) * t.cols())
       return Status::Corruption(path + ": method tensor " + t.name() + " has " +

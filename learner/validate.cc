@@ -9,7 +9,7 @@ Status ValidateTrajectoryFor(const Trajectory& t, const model::PolicyConfig& cfg
   const std::string who = "episode " + t.instr_id + ": ";
   auto fail = [&](Reject r, const std::string& what) {
     if (why != nullptr) *why = r;
-    return Status::Error(who + what);
+    return Status::InvalidArgument(who + what);
   };
   if (t.tokens.empty() || static_cast<int>(t.tokens.size()) > cfg.max_tokens)
     return fail(Reject::kShape, std::to_string(t.tokens.size()) + " tokens (model allows 1.." +

@@ -122,9 +122,8 @@ Result<std::unique_ptr<LabelDesk>> LabelDesk::Open(const DeskOptions& options, C
   if (options.journal_path.empty()) return desk;
   // Locked before it is read: a second process with this journal must not replay what the
   // first is still sending.
-  auto writer = JournalWriter::Lock(options.journal_path);
-  if (!writer.ok()) return writer.status();
-  desk->journal_ = std::move(writer).value();
+  ATENA_ASSIGN_OR_RETURN(auto writer, JournalWriter::Lock(options.journal_path));
+  desk->journal_ = std::move(writer);
   ATENA_RETURN_IF_ERROR(desk->Replay(now));
   return desk;
 }
@@ -431,7 +430,7 @@ std::optional<LabelOutcome> LabelDesk::OnAck(const LabelAckMsg& a, Clock::time_p
 Status LabelDesk::ConfirmUnacked(const Key& key, Clock::time_point now) {
   DecisionEntry* d = Latest(key);
   if (d == nullptr || d->state != EntryState::kSent)
-    return Status::Error("confirm " + KeyText(key) + ": no sent decision for it");
+    return Status::FailedPrecondition("confirm " + KeyText(key) + ": no sent decision for it");
   ATENA_RETURN_IF_ERROR(Append(JournalEntry::Kind::kConfirmed, *d).WithContext("confirm " + KeyText(key)));
   Confirm(d, std::nullopt, now);
   Prune(now);
@@ -443,8 +442,9 @@ Status LabelDesk::Decide(const Key& key, bool success, Clock::time_point now) {
   if (q == queue_.end()) {
     const DecisionEntry* d = Latest(key);
     if (d != nullptr && (d->state == EntryState::kPending || d->state == EntryState::kSent))
-      return Status::Error("decide " + KeyText(key) + ": already decided (" + EntryStateName(d->state) + ")");
-    return Status::Error("decide " + KeyText(key) + ": no such open request in the queue");
+      return Status::FailedPrecondition("decide " + KeyText(key) + ": already decided (" +
+                                        EntryStateName(d->state) + ")");
+    return Status::NotFound("decide " + KeyText(key) + ": no such open request in the queue");
   }
   DecisionEntry e;
   e.key = key;
@@ -464,7 +464,8 @@ Status LabelDesk::Decide(const Key& key, bool success, Clock::time_point now) {
 
 Status LabelDesk::Skip(const Key& key) {
   auto q = queue_.find(key);
-  if (q == queue_.end()) return Status::Error("skip " + KeyText(key) + ": no such open request in the queue");
+  if (q == queue_.end())
+    return Status::NotFound("skip " + KeyText(key) + ": no such open request in the queue");
   q->second.skipped = true;
   skip_order_[key] = ++skips_;  // skipping again moves it behind the other skipped ones too
   return Status::Ok();
@@ -474,7 +475,7 @@ Result<Key> LabelDesk::Undo(Clock::time_point now) {
   auto it = std::find_if(decisions_.rbegin(), decisions_.rend(),
                          [](const DecisionEntry& e) { return e.state == EntryState::kPending; });
   if (it == decisions_.rend())
-    return Status::Error("undo: no decision is pending (sent ones cannot be taken back)");
+    return Status::FailedPrecondition("undo: no decision is pending (sent ones cannot be taken back)");
   DecisionEntry& e = *it;
   ATENA_RETURN_IF_ERROR(Append(JournalEntry::Kind::kUndone, e).WithContext("undo " + KeyText(e.key)));
   e.state = EntryState::kUndone;
@@ -523,10 +524,10 @@ std::vector<LabelMsg> LabelDesk::Due(Clock::time_point now) const {
 
 Status LabelDesk::MarkSent(const Key& key, Clock::time_point now) {
   DecisionEntry* e = Latest(key);
-  if (e == nullptr) return Status::Error("mark sent " + KeyText(key) + ": no decision for it");
+  if (e == nullptr) return Status::NotFound("mark sent " + KeyText(key) + ": no decision for it");
   if (e->state != EntryState::kPending)
-    return Status::Error("mark sent " + KeyText(key) + ": decision is " + EntryStateName(e->state) +
-                         ", not pending");
+    return Status::FailedPrecondition("mark sent " + KeyText(key) + ": decision is " +
+                                      EntryStateName(e->state) + ", not pending");
   ATENA_RETURN_IF_ERROR(Append(JournalEntry::Kind::kSent, *e).WithContext("mark sent " + KeyText(key)));
   e->state = EntryState::kSent;
   e->sends = 1;

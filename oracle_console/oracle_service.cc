@@ -18,14 +18,13 @@ Result<std::unique_ptr<OracleService>> OracleService::Create(const ScriptedOracl
   d.resend_s = options.resend_s;
   d.history = options.history;
   d.journal_path = options.journal_path;
-  auto desk = console::LabelDesk::Open(d, Clock::now());
-  if (!desk.ok()) return desk.status();
+  ATENA_ASSIGN_OR_RETURN(auto desk, console::LabelDesk::Open(d, Clock::now()));
   std::unique_ptr<OracleService> s(new OracleService(options, ports.status));
   s->oracle_ = oracle;
   s->graphs_ = graphs;
   s->ports_ = ports;
   s->options_ = options;
-  s->desk_ = std::move(desk).value();
+  s->desk_ = std::move(desk);
   for (const auto& w : s->desk_->warnings()) spdlog::warn("oracle journal: {}", w);
   s->ports_.requests->SetNotify([p = s.get()] { p->wake_.Poke(); });
   if (s->ports_.label_acks) s->ports_.label_acks->SetNotify([p = s.get()] { p->wake_.Poke(); });
@@ -56,7 +55,7 @@ void OracleService::Schedule(const console::QueuedRequest& q, Clock::time_point 
     ok = v >= 0;
     t.path.push_back(v);
   }
-  auto answer = ok ? oracle_->Answer(t) : Result<OracleAnswer>(Status::Error("unknown scan or viewpoint"));
+  auto answer = ok ? oracle_->Answer(t) : Result<OracleAnswer>(Status::NotFound("unknown scan or viewpoint"));
   if (!answer.ok()) {
     ++stats_.unknown;
     if (RejectLogDue(stats_.unknown))
@@ -135,16 +134,15 @@ Result<OracleStats> RunScriptedOracle(const Dataset& ds, const std::string& spli
                                       const OracleServiceOptions& options, const OraclePorts& ports,
                                       const std::atomic<bool>& stop) {
   const EpisodeSet* episodes = ds.split(split);
-  if (episodes == nullptr) return Status::Error("oracle: no split '" + split + "' in the dataset");
+  if (episodes == nullptr) return Status::NotFound("oracle: no split '" + split + "' in the dataset");
   ATENA_RETURN_IF_ERROR(ValidateOracleConfig(oc));
   ScriptedOracle oracle(&ds.graphs, episodes, ds.objects_or_null(), oc);
-  auto service = OracleService::Create(&oracle, &ds.graphs, ports, options);
-  if (!service.ok()) return service.status();
+  ATENA_ASSIGN_OR_RETURN(auto service, OracleService::Create(&oracle, &ds.graphs, ports, options));
   spdlog::info("{}: answering {} requests (flip rate {}, mean latency {} s)", options.labeler_id, split,
                oc.flip_rate, oc.latency_mean_s);
-  (*service)->Run(stop);
-  OracleStats st = (*service)->stats();
-  st.rejected_by_reason = (*service)->rejected_counters();
+  service->Run(stop);
+  OracleStats st = service->stats();
+  st.rejected_by_reason = service->rejected_counters();
   return st;
 }
 

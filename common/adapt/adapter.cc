@@ -37,8 +37,9 @@ class BaseAdapter : public Adapter {
 Result<Method> ParseMethod(const std::string& name) {
   for (const auto& m : kMethods)
     if (name == m.name) return m.method;
-  return Status::Error("unknown method '" + name +
-                       "' (expected base, tent, fstta, tent-al, fstta-al, meo-al, atena or atena+)");
+  return Status::InvalidArgument(
+      "unknown method '" + name +
+      "' (expected base, tent, fstta, tent-al, fstta-al, meo-al, atena or atena+)");
 }
 
 const char* MethodName(Method m) {

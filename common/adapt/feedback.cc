@@ -14,8 +14,8 @@ Result<Sampling> ParseSampling(const std::string& name) {
   if (name == "all") return Sampling::kAll;
   if (name == "none") return Sampling::kNone;
   if (name == "budget") return Sampling::kBudget;
-  return Status::Error("unknown sampling strategy '" + name +
-                       "' (expected uncertainty, random, consecutive, all, none or budget)");
+  return Status::InvalidArgument("unknown sampling strategy '" + name +
+                                 "' (expected uncertainty, random, consecutive, all, none or budget)");
 }
 
 const char* SamplingName(Sampling s) {

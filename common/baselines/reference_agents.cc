@@ -48,9 +48,8 @@ Result<std::vector<Prediction>> RunReferenceAgent(ReferenceAgent agent, const Gr
       out.push_back(std::move(p));
       continue;
     }
-    auto g = graphs.get(ep.scan);
-    if (!g.ok()) return g.status().WithContext("episode " + ep.instr_id);
-    const NavGraph& graph = **g;
+    ATENA_ASSIGN_OR_RETURN_WITH(auto g, graphs.get(ep.scan), "episode " + ep.instr_id);
+    const NavGraph& graph = *g;
     int cur = graph.index_of(ep.path.front());
     if (cur < 0)
       return Status::Corruption("episode " + ep.instr_id + ": start viewpoint " + ep.path.front() +

@@ -208,9 +208,8 @@ Result<proto::Checkpoint> ParseProto(const std::string& bytes, const std::string
 }
 
 Result<proto::Checkpoint> ReadProto(const std::string& path) {
-  auto bytes = ReadTextFile(path);
-  if (!bytes.ok()) return bytes.status();
-  return ParseProto(*bytes, path);
+  ATENA_ASSIGN_OR_RETURN(auto bytes, ReadTextFile(path));
+  return ParseProto(bytes, path);
 }
 
 Result<LoadedPolicy> FromCheckpointProto(const proto::Checkpoint& c, const std::string& name) {
@@ -314,29 +313,25 @@ Result<std::string> EncodeCheckpoint(const model::Policy<float>& policy, const T
 }
 
 Result<LoadedPolicy> DecodeCheckpoint(const std::string& bytes, const std::string& name) {
-  auto c = ParseProto(bytes, name);
-  if (!c.ok()) return c.status();
-  return FromCheckpointProto(*c, name);
+  ATENA_ASSIGN_OR_RETURN(auto c, ParseProto(bytes, name));
+  return FromCheckpointProto(c, name);
 }
 
 Status SaveCheckpoint(const std::string& path, const model::Policy<float>& policy, const Tokenizer& tokenizer,
                       const CheckpointMeta& meta, const model::ParamSet<float>* self_head) {
-  auto bytes = EncodeCheckpoint(policy, tokenizer, meta, self_head);
-  if (!bytes.ok()) return bytes.status().WithContext(path);
-  return WriteFileAtomically(path, *bytes);
+  ATENA_ASSIGN_OR_RETURN_WITH(auto bytes, EncodeCheckpoint(policy, tokenizer, meta, self_head), path);
+  return WriteFileAtomically(path, bytes);
 }
 
 Result<LoadedPolicy> LoadCheckpoint(const std::string& path) {
-  auto c = ReadProto(path);
-  if (!c.ok()) return c.status();
-  return FromCheckpointProto(*c, path);
+  ATENA_ASSIGN_OR_RETURN(auto c, ReadProto(path));
+  return FromCheckpointProto(c, path);
 }
 
 Status LoadCheckpointInto(const std::string& path, model::Policy<float>* policy) {
-  auto c = ReadProto(path);
-  if (!c.ok()) return c.status();
-  ATENA_RETURN_IF_ERROR(CheckSameModel(FromProto(c->config()), path, policy->config(), "this model"));
-  return ApplyTensors(*c, policy, path);
+  ATENA_ASSIGN_OR_RETURN(auto c, ReadProto(path));
+  ATENA_RETURN_IF_ERROR(CheckSameModel(FromProto(c.config()), path, policy->config(), "this model"));
+  return ApplyTensors(c, policy, path);
 }
 
 }  // namespace atena

@@ -142,9 +142,8 @@ Status ParseConfigText(const std::string& text, const std::string& name, pb::Mes
 }
 
 Status LoadConfigFile(const std::string& path, proto::Deployment* out, Origins* origins) {
-  auto text = ReadTextFile(path);
-  if (!text.ok()) return text.status().WithContext("--config");
-  ATENA_RETURN_IF_ERROR(ParseConfigText(*text, path, out, origins));
+  ATENA_ASSIGN_OR_RETURN_WITH(auto text, ReadTextFile(path), "--config");
+  ATENA_RETURN_IF_ERROR(ParseConfigText(text, path, out, origins));
   ResolveRelativePaths(out, std::filesystem::path(path).parent_path());
   return Status::Ok();
 }

@@ -193,9 +193,8 @@ Result<DatasetSpec> ToDatasetSpec(const proto::Data& d) {
 }
 
 Result<Dataset> LoadData(const proto::Data& d) {
-  auto spec = ToDatasetSpec(d);
-  if (!spec.ok()) return spec.status();
-  auto ds = LoadDataset(*spec);
+  ATENA_ASSIGN_OR_RETURN(auto spec, ToDatasetSpec(d));
+  auto ds = LoadDataset(spec);
   if (!ds.ok()) return ds.status();
   if (ds->split(d.split()) == nullptr) {
     std::string have;

@@ -30,13 +30,12 @@ Result<std::string> ReadTextFile(const std::string& path) {
 }
 
 Result<nlohmann::json> ReadJsonFile(const std::string& path) {
-  auto text = ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  nlohmann::json j = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
+  ATENA_ASSIGN_OR_RETURN(auto text, ReadTextFile(path));
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) {
     // Re-parse with exceptions only to recover the position for the message.
     try {
-      nlohmann::json again = nlohmann::json::parse(*text);
+      nlohmann::json again = nlohmann::json::parse(text);
       (void)again;
     } catch (const nlohmann::json::parse_error& e) {
       return Status::Corruption(path + ": malformed JSON at byte " + std::to_string(e.byte));

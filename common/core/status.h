@@ -27,7 +27,7 @@ enum class StatusCode {
 };
 const char* StatusCodeName(StatusCode c);
 
-class Status {
+class [[nodiscard]] Status {
  public:
   Status() = default;  // OK
   static Status Ok() { return Status(); }
@@ -96,7 +96,7 @@ inline const char* StatusCodeName(StatusCode c) {
 
 // A value or an error (an expected-style result).
 template <typename T>
-class Result {
+class [[nodiscard]] Result {
  public:
   Result(T value) : v_(std::move(value)) {}      // NOLINT: implicit by design
   Result(Status error) : v_(std::move(error)) {  // NOLINT
@@ -135,8 +135,11 @@ class Result {
 // ATENA_ASSIGN_OR_RETURN(auto x, LoadX(path));  declares x as the value of a Result, or returns
 // its error from the enclosing function (which returns a Status or any Result<U>). The _WITH form
 // prefixes context onto the error, as Status::WithContext does. The value is moved out of the
-// Result, so x is the T itself (not a Result): use x, not *x.
-#define ATENA_ASSIGN_OR_RETURN(lhs, expr) ATENA_ASSIGN_OR_RETURN_IMPL_(ATENA_STATUS_CONCAT_(_res_, __LINE__), lhs, expr, )
+// Result, so x is the T itself (not a Result): use x, not *x. It expands to several statements
+// (x is declared in the enclosing scope): write it as a statement of its own, never as the body of
+// an if or a loop without braces.
+#define ATENA_ASSIGN_OR_RETURN(lhs, expr) \
+  ATENA_ASSIGN_OR_RETURN_IMPL_(ATENA_STATUS_CONCAT_(_res_, __LINE__), lhs, expr, )
 #define ATENA_ASSIGN_OR_RETURN_WITH(lhs, expr, context) \
   ATENA_ASSIGN_OR_RETURN_IMPL_(ATENA_STATUS_CONCAT_(_res_, __LINE__), lhs, expr, .WithContext(context))
 #define ATENA_ASSIGN_OR_RETURN_IMPL_(tmp, lhs, expr, ctx) \

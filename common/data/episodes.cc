@@ -109,9 +109,8 @@ Result<EpisodeSet> ParseEpisodes(const nlohmann::json& j, Task task, const std::
 }
 
 Result<EpisodeSet> LoadEpisodes(const std::string& path, Task task) {
-  auto j = ReadJsonFile(path);
-  if (!j.ok()) return j.status();
-  return ParseEpisodes(*j, task, path);
+  ATENA_ASSIGN_OR_RETURN(auto j, ReadJsonFile(path));
+  return ParseEpisodes(j, task, path);
 }
 
 nlohmann::json EpisodesToJson(const std::vector<PathEntry>& paths, Task task) {

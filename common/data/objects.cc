@@ -111,17 +111,15 @@ Result<ObjectIndex> ObjectIndex::Load(const std::string& path, const std::vector
       if (!SplitKey(f.stem().string(), &scan, &vp))
         return Status::Corruption(f.string() + ": file name is not <scan>_<viewpoint>.json");
       if (!WantScan(scans, scan)) continue;
-      auto j = ReadJsonFile(f.string());
-      if (!j.ok()) return j.status();
-      ATENA_RETURN_IF_ERROR(idx.AddViewpoint(scan, vp, *j, f.string()));
+      ATENA_ASSIGN_OR_RETURN(auto j, ReadJsonFile(f.string()));
+      ATENA_RETURN_IF_ERROR(idx.AddViewpoint(scan, vp, j, f.string()));
     }
     return idx;
   }
   if (!fs::exists(path, ec)) return Status::NotFound(path + ": no such file or directory (object boxes)");
-  auto j = ReadJsonFile(path);
-  if (!j.ok()) return j.status();
-  if (!j->is_object()) return Status::Corruption(path + ": expected an object keyed \"<scan>_<viewpoint>\"");
-  for (const auto& [key, rec] : j->items()) {
+  ATENA_ASSIGN_OR_RETURN(auto j, ReadJsonFile(path));
+  if (!j.is_object()) return Status::Corruption(path + ": expected an object keyed \"<scan>_<viewpoint>\"");
+  for (const auto& [key, rec] : j.items()) {
     std::string scan, vp;
     if (!SplitKey(key, &scan, &vp))
       return Status::Corruption(path + ": key '" + key + "' is not <scan>_<viewpoint>");

@@ -62,9 +62,8 @@ Result<std::vector<Prediction>> ParsePredictions(const nlohmann::json& j, const 
 }
 
 Result<std::vector<Prediction>> LoadPredictions(const std::string& path) {
-  auto j = ReadJsonFile(path);
-  if (!j.ok()) return j.status();
-  return ParsePredictions(*j, path);
+  ATENA_ASSIGN_OR_RETURN(auto j, ReadJsonFile(path));
+  return ParsePredictions(j, path);
 }
 
 nlohmann::json PredictionsToJson(const std::vector<Prediction>& preds) {

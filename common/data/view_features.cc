@@ -10,6 +10,7 @@
 #include <fstream>
 
 #include "common/core/base64.h"
+#include "common/data/view_features_hdf5.h"
 
 namespace atena {
 namespace {

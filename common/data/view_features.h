@@ -70,27 +70,4 @@ struct ViewFeatureRecord {
 // Writes `records` as an R2R feature TSV (what the embedded world and the tests write), in order.
 // Errors: a record whose size is not kViews × dim, dim < 1, an id with a tab or newline, I/O.
 Status WriteViewFeaturesTsv(const std::string& path, const std::vector<ViewFeatureRecord>& records, int dim);
-// The same records as HDF5 (one float32 dataset of kViews × dim per "<scan>_<viewpoint>"), written
-// to a temporary name and renamed: a crash leaves no half file under `path`. Errors as above, and
-// a key given twice.
-Status WriteViewFeaturesHdf5(const std::string& path, const std::vector<ViewFeatureRecord>& records, int dim);
-
-// The HDF5 writer one record at a time (a world's features need not be in memory at once). The
-// file appears under `path` only at Finish; destroyed before that, it removes its temporary file.
-class Hdf5FeatureWriter {
- public:
-  static Result<std::unique_ptr<Hdf5FeatureWriter>> Create(const std::string& path, int dim);
-  ~Hdf5FeatureWriter();
-  Status Add(const ViewFeatureRecord& r);
-  Status Finish();
-
- private:
-  Hdf5FeatureWriter(std::string path, int dim) : path_(std::move(path)), dim_(dim) {}
-  std::string path_;
-  int dim_;
-  int64_t file_ = -1, space_ = -1;  // hid_t, kept out of this header
-};
-// Opens an HDF5 feature file (view_features_hdf5.cc); ViewFeatures::Open calls it by extension.
-Result<std::unique_ptr<ViewFeatures>> OpenHdf5ViewFeatures(const std::string& path);
-
 }  // namespace atena

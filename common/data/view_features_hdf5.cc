@@ -3,6 +3,8 @@
 // for a memcpy-sized moment per viewpoint. libhdf5 is not hardened against damaged files, so the
 // file's structure is first read in a watched child process, and a dataset's stored size must
 // match its shape before any value is read.
+#include "common/data/view_features_hdf5.h"
+
 #include <hdf5.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -89,9 +91,8 @@ class Hdf5ViewFeatures final : public ViewFeatures {
     if (ec) return Status::NotFound(path + ": cannot open the feature file: " + ec.message());
     ATENA_RETURN_IF_ERROR(ProbeInChild(path, file_size));
     std::lock_guard<std::mutex> lock(Hdf5Lock());
-    auto f = OpenLocked(path, file_size);
-    if (!f.ok()) return f.status();
-    return std::unique_ptr<ViewFeatures>(std::move(f).value());
+    ATENA_ASSIGN_OR_RETURN(auto f, OpenLocked(path, file_size));
+    return std::unique_ptr<ViewFeatures>(std::move(f));
   }
 
   // The structural pass (superblock, root group, every dataset's header) run first in a child
@@ -353,10 +354,9 @@ Status Hdf5FeatureWriter::Finish() {
 
 Status WriteViewFeaturesHdf5(const std::string& path, const std::vector<ViewFeatureRecord>& records,
                              int dim) {
-  auto w = Hdf5FeatureWriter::Create(path, dim);
-  if (!w.ok()) return w.status();
-  for (const auto& r : records) ATENA_RETURN_IF_ERROR((*w)->Add(r));
-  return (*w)->Finish();
+  ATENA_ASSIGN_OR_RETURN(auto w, Hdf5FeatureWriter::Create(path, dim));
+  for (const auto& r : records) ATENA_RETURN_IF_ERROR(w->Add(r));
+  return w->Finish();
 }
 
 }  // namespace atena

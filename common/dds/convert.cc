@@ -36,7 +36,7 @@ class Refusal {
   Refusal(Reject* why, std::string who) : why_(why), who_(std::move(who)) {}
   Status operator()(Reject r, const std::string& what) const {
     if (why_ != nullptr) *why_ = r;
-    return Status::Error(who_ + ": " + what);
+    return Status::Corruption(who_ + ": " + what);
   }
   // Empty when `s` is a well-formed string of at most `max` bytes (and not empty if `required`).
   Status Text(const std::string& s, const char* field, size_t max, bool required = false) const {
@@ -63,8 +63,8 @@ class Refusal {
 Status CheckSchema(uint32_t v, const char* type, Reject* why) {
   if (v == kWireSchemaVersion) return Status::Ok();
   if (why != nullptr) *why = Reject::kSchemaVersion;
-  return Status::Error(std::string(type) + ": unknown schema version " + std::to_string(v) +
-                       " (this build speaks " + std::to_string(kWireSchemaVersion) + ")");
+  return Status::FailedPrecondition(std::string(type) + ": unknown schema version " + std::to_string(v) +
+                                    " (this build speaks " + std::to_string(kWireSchemaVersion) + ")");
 }
 
 // The id in a message's name, printable whatever its bytes are (the log line must stay valid).

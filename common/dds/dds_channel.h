@@ -48,22 +48,22 @@ class DdsWriter final : public Writer<T>, public Endpoint, public eprosima::fast
   using W = typename WireOf<T>::Type;
 
   static Result<DdsWriter*> Create(Node* node) {
-    auto topic = node->GetTopic(WireOf<T>::kTopic, std::make_unique<typename WireOf<T>::PubSub>());
-    if (!topic.ok()) return topic.status();
+    ATENA_ASSIGN_OR_RETURN(auto topic,
+                           node->GetTopic(WireOf<T>::kTopic, std::make_unique<typename WireOf<T>::PubSub>()));
     std::unique_ptr<DdsWriter> w(new DdsWriter());
     w->publisher_ = node->publisher();
     const std::string profile = std::string(WireOf<T>::kProfile) + "_writer";
-    w->writer_ = node->publisher()->create_datawriter_with_profile(*topic, profile, w.get(),
+    w->writer_ = node->publisher()->create_datawriter_with_profile(topic, profile, w.get(),
                                                                    eprosima::fastdds::dds::StatusMask::all());
     if (w->writer_ == nullptr)
-      return Status::Error("could not create the DDS writer for " + std::string(WireOf<T>::kTopic) +
-                           " (profile " + profile + ")");
+      return Status::FailedPrecondition("could not create the DDS writer for " +
+                                        std::string(WireOf<T>::kTopic) + " (profile " + profile + ")");
     return node->Adopt(std::move(w));
   }
 
   Status Write(const T& sample) override {
     std::lock_guard<std::mutex> lock(mu_);
-    if (writer_ == nullptr) return Status::Error("writer closed");
+    if (writer_ == nullptr) return Status::FailedPrecondition("writer closed");
     if constexpr (std::is_same_v<T, WeightsMsg>) {
       const WeightsPlan plan = PlanWeightsParts(sample.weights);
       for (uint32_t p = 0; p < plan.size(); ++p) {
@@ -81,11 +81,11 @@ class DdsWriter final : public Writer<T>, public Endpoint, public eprosima::fast
 
   Status Flush(double timeout_s) override {
     std::lock_guard<std::mutex> lock(mu_);
-    if (writer_ == nullptr) return Status::Error("writer closed");
+    if (writer_ == nullptr) return Status::FailedPrecondition("writer closed");
     eprosima::fastrtps::Duration_t d(timeout_s);
     if (writer_->wait_for_acknowledgments(d) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
-      return Status::Error(std::string("readers of ") + WireOf<T>::kTopic + " did not acknowledge within " +
-                           std::to_string(timeout_s) + " s");
+      return Status::DeadlineExceeded(std::string("readers of ") + WireOf<T>::kTopic +
+                                      " did not acknowledge within " + std::to_string(timeout_s) + " s");
     return Status::Ok();
   }
 
@@ -104,8 +104,9 @@ class DdsWriter final : public Writer<T>, public Endpoint, public eprosima::fast
   Status WriteWire() {
     auto rc = writer_->write(&wire_, eprosima::fastrtps::rtps::InstanceHandle_t());
     if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
-      return Status::Error(std::string("DDS write on ") + WireOf<T>::kTopic + " failed (code " +
-                           std::to_string(rc()) + (rc() == 10 ? ": timeout, readers are behind" : "") + ")");
+      return Status::Unavailable(std::string("DDS write on ") + WireOf<T>::kTopic + " failed (code " +
+                                 std::to_string(rc()) + (rc() == 10 ? ": timeout, readers are behind" : "") +
+                                 ")");
     return Status::Ok();
   }
   DdsWriter() = default;
@@ -122,17 +123,17 @@ class DdsReader final : public Reader<T>, public Endpoint, public eprosima::fast
   using W = typename WireOf<T>::Type;
 
   static Result<DdsReader*> Create(Node* node) {
-    auto topic = node->GetTopic(WireOf<T>::kTopic, std::make_unique<typename WireOf<T>::PubSub>());
-    if (!topic.ok()) return topic.status();
+    ATENA_ASSIGN_OR_RETURN(auto topic,
+                           node->GetTopic(WireOf<T>::kTopic, std::make_unique<typename WireOf<T>::PubSub>()));
     std::unique_ptr<DdsReader> r(new DdsReader());
     r->subscriber_ = node->subscriber();
-    r->type_ = node->participant()->find_type((*topic)->get_type_name());
+    r->type_ = node->participant()->find_type(topic->get_type_name());
     const std::string profile = std::string(WireOf<T>::kProfile) + "_reader";
     r->reader_ = node->subscriber()->create_datareader_with_profile(
-        *topic, profile, r.get(), eprosima::fastdds::dds::StatusMask::all());
+        topic, profile, r.get(), eprosima::fastdds::dds::StatusMask::all());
     if (r->reader_ == nullptr)
-      return Status::Error("could not create the DDS reader for " + std::string(WireOf<T>::kTopic) +
-                           " (profile " + profile + ")");
+      return Status::FailedPrecondition("could not create the DDS reader for " +
+                                        std::string(WireOf<T>::kTopic) + " (profile " + profile + ")");
     return node->Adopt(std::move(r));
   }
 

@@ -32,7 +32,7 @@ Result<int> ParseDomain(const std::string& s, const std::string& where) {
     if (used == s.size() && v >= 0 && v <= 232) return v;
   } catch (...) {
   }
-  return Status::Error(where + ": domain id '" + s + "' is not a whole number in 0..232");
+  return Status::InvalidArgument(where + ": domain id '" + s + "' is not a whole number in 0..232");
 }
 
 // Profiles are process-wide in Fast DDS: load each file once.
@@ -45,10 +45,10 @@ Status LoadProfiles(const std::string& file) {
     if (f == file) return Status::Ok();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(file, ec))
-    return Status::Error("DDS profiles file not found: " + file);
+    return Status::NotFound("DDS profiles file not found: " + file);
   if (fdds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(file) !=
       ReturnCode_t::RETCODE_OK)
-    return Status::Error("DDS profiles file " + file + " could not be parsed (Fast DDS logged why)");
+    return Status::Corruption("DDS profiles file " + file + " could not be parsed (Fast DDS logged why)");
   g_loaded_profiles.push_back(file);
   return Status::Ok();
 }
@@ -56,7 +56,7 @@ Status LoadProfiles(const std::string& file) {
 Status AddDiscoveryServer(const std::string& hostport, fdds::DomainParticipantQos* qos) {
   const size_t colon = hostport.rfind(':');
   if (colon == std::string::npos || colon == 0)
-    return Status::Error("--discovery-server '" + hostport + "' is not host:port");
+    return Status::InvalidArgument("--discovery-server '" + hostport + "' is not host:port");
   const std::string host = hostport.substr(0, colon);
   int port = 0;
   try {
@@ -65,10 +65,11 @@ Status AddDiscoveryServer(const std::string& hostport, fdds::DomainParticipantQo
     if (used != hostport.size() - colon - 1) port = 0;
   } catch (...) {
   }
-  if (port <= 0 || port > 65535) return Status::Error("--discovery-server '" + hostport + "': bad port");
+  if (port <= 0 || port > 65535)
+    return Status::InvalidArgument("--discovery-server '" + hostport + "': bad port");
   eprosima::fastrtps::rtps::Locator_t loc;
   if (!eprosima::fastrtps::rtps::IPLocator::setIPv4(loc, host))
-    return Status::Error("--discovery-server '" + hostport + "': host must be an IPv4 address");
+    return Status::InvalidArgument("--discovery-server '" + hostport + "': host must be an IPv4 address");
   loc.port = static_cast<uint32_t>(port);
   eprosima::fastdds::rtps::RemoteServerAttributes server;
   server.ReadguidPrefix(kServerPrefix);
@@ -84,7 +85,7 @@ Status AddPeer(const std::string& ip, fdds::DomainParticipantQos* qos) {
   eprosima::fastrtps::rtps::Locator_t loc;
   if (!eprosima::fastrtps::rtps::IPLocator::setIPv4(loc, ip) ||
       !eprosima::fastrtps::rtps::IPLocator::isIPv4(ip))
-    return Status::Error("--peers '" + ip + "' is not an IPv4 address");
+    return Status::InvalidArgument("--peers '" + ip + "' is not an IPv4 address");
   loc.port = 0;
   // The profile says CLIENT (of a discovery server); with peers, participants find each other.
   qos->wire_protocol().builtin.discovery_config.discoveryProtocol =
@@ -98,7 +99,7 @@ Status AddPeer(const std::string& ip, fdds::DomainParticipantQos* qos) {
 Result<int> ResolveDomain(int flag_value) {
   if (flag_value >= 0) {
     if (flag_value > 232)
-      return Status::Error("--domain " + std::to_string(flag_value) + " is outside 0..232");
+      return Status::InvalidArgument("--domain " + std::to_string(flag_value) + " is outside 0..232");
     return flag_value;
   }
   if (const char* env = std::getenv("ATENA_DOMAIN_ID"); env != nullptr && *env != '\0')
@@ -112,23 +113,31 @@ std::string ResolveProfilesFile(const std::string& flag_value) {
   return std::string(ATENA_SOURCE_DIR) + "/deploy/dds/profiles.xml";
 }
 
-Result<std::unique_ptr<Node>> Node::Create(const NodeOptions& options) {
+Status CheckNodeOptions(const NodeOptions& options) {
   if (options.domain_id < 0 || options.domain_id > 232)
-    return Status::Error("DDS domain id " + std::to_string(options.domain_id) + " is outside 0..232");
+    return Status::InvalidArgument("DDS domain id " + std::to_string(options.domain_id) +
+                                   " is outside 0..232");
   const bool multihost = options.participant_profile == "atena_multihost";
   if (options.participant_profile != "atena_loopback" && !multihost)
-    return Status::Error("unknown DDS profile '" + options.participant_profile +
-                         "' (expected atena_loopback or atena_multihost)");
+    return Status::InvalidArgument("unknown DDS profile '" + options.participant_profile +
+                                   "' (expected atena_loopback or atena_multihost)");
   if (multihost && options.discovery_server.empty() == options.peers.empty())
-    return Status::Error(
+    return Status::InvalidArgument(
         "the atena_multihost profile needs --discovery-server host:port or --peers IP,... (one of them)");
   if (!multihost && (!options.discovery_server.empty() || !options.peers.empty()))
-    return Status::Error("--discovery-server and --peers are only used with --dds-profile atena_multihost");
+    return Status::InvalidArgument(
+        "--discovery-server and --peers are only used with --dds-profile atena_multihost");
   if (!options.security_dir.empty() && !options.discovery_server.empty())
-    return Status::Error(
+    return Status::InvalidArgument(
         "--security with --discovery-server: Fast DDS 2.9's discovery server does not relay secured "
         "discovery (a secured server takes a GUID from its certificate and has no secure discovery "
         "endpoints; that came in Fast DDS 2.10); give the hosts with --peers instead");
+  return Status::Ok();
+}
+
+Result<std::unique_ptr<Node>> Node::Create(const NodeOptions& options) {
+  ATENA_RETURN_IF_ERROR(CheckNodeOptions(options));
+  const bool multihost = options.participant_profile == "atena_multihost";
   const std::string file = ResolveProfilesFile(options.profiles_file);
   ATENA_RETURN_IF_ERROR(LoadProfiles(file));
 
@@ -139,32 +148,32 @@ Result<std::unique_ptr<Node>> Node::Create(const NodeOptions& options) {
                                   ? std::string("atena_multihost_secured")
                                   : options.participant_profile;
   if (factory->get_participant_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
-    return Status::Error("profile " + profile + " is missing from " + file);
+    return Status::NotFound("profile " + profile + " is missing from " + file);
   qos.name(options.name);
   if (multihost && !options.discovery_server.empty())
     ATENA_RETURN_IF_ERROR(AddDiscoveryServer(options.discovery_server, &qos));
   for (const std::string& peer : options.peers) ATENA_RETURN_IF_ERROR(AddPeer(peer, &qos));
   const bool secured = !options.security_dir.empty();
   if (secured) {
-    auto files = FindSecurityFiles(options.security_dir, options.security_identity);
-    if (!files.ok()) return files.status();
-    ATENA_RETURN_IF_ERROR(ApplySecurity(*files, &qos));
+    ATENA_ASSIGN_OR_RETURN(auto files, FindSecurityFiles(options.security_dir, options.security_identity));
+    ATENA_RETURN_IF_ERROR(ApplySecurity(files, &qos));
   }
 
   std::unique_ptr<Node> n(new Node());
   n->options_ = options;
   n->participant_ = factory->create_participant(options.domain_id, qos);
   if (n->participant_ == nullptr && secured)
-    return Status::Error("could not create a secured DDS participant as '" + options.security_identity +
-                         "' on domain " + std::to_string(options.domain_id) +
-                         " (a certificate, key or signed document under " + options.security_dir +
-                         " that the CA does not verify? Fast DDS logged why)");
+    return Status::FailedPrecondition(
+        "could not create a secured DDS participant as '" + options.security_identity + "' on domain " +
+        std::to_string(options.domain_id) + " (a certificate, key or signed document under " +
+        options.security_dir + " that the CA does not verify? Fast DDS logged why)");
   if (n->participant_ == nullptr)
-    return Status::Error("could not create a DDS participant on domain " + std::to_string(options.domain_id));
+    return Status::Unavailable("could not create a DDS participant on domain " +
+                               std::to_string(options.domain_id));
   n->publisher_ = n->participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   n->subscriber_ = n->participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (n->publisher_ == nullptr || n->subscriber_ == nullptr)
-    return Status::Error("could not create the DDS publisher/subscriber");
+    return Status::Internal("could not create the DDS publisher/subscriber");
   return n;
 }
 
@@ -176,9 +185,9 @@ Result<fdds::Topic*> Node::GetTopic(const std::string& name, std::unique_ptr<fdd
   const std::string type_name = ts.get_type_name();
   if (participant_->find_type(type_name).empty() &&
       ts.register_type(participant_) != ReturnCode_t::RETCODE_OK)
-    return Status::Error("could not register DDS type " + type_name);
+    return Status::Internal("could not register DDS type " + type_name);
   fdds::Topic* t = participant_->create_topic(name, type_name, fdds::TOPIC_QOS_DEFAULT);
-  if (t == nullptr) return Status::Error("could not create DDS topic " + name);
+  if (t == nullptr) return Status::Internal("could not create DDS topic " + name);
   topics_.push_back(t);
   topic_names_.push_back(name);
   return t;

@@ -49,6 +49,10 @@ struct NodeOptions {
 Result<int> ResolveDomain(int flag_value);
 // The profiles file the node would load for `flag_value` ("" = default chain).
 std::string ResolveProfilesFile(const std::string& flag_value);
+// What Node::Create refuses before it touches Fast DDS (InvalidArgument): a domain outside 0..232,
+// an unknown profile, multi-host discovery given wrongly, security with a discovery server. For
+// mains to reject a bad flag before they load anything.
+Status CheckNodeOptions(const NodeOptions& options);
 
 // An endpoint owned by the node; deleted by the node before the participant.
 class Endpoint {

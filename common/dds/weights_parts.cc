@@ -26,7 +26,7 @@ std::string Who(const wire::Weights& w) {
 
 Status Refuse(Reject* why, Reject r, std::string message) {
   if (why != nullptr) *why = r;
-  return Status::Error(std::move(message));
+  return Status::Corruption(std::move(message));
 }
 
 bool GoodId(const std::string& s) { return s.size() <= 256 && IsValidUtf8(s); }

@@ -11,10 +11,9 @@
 namespace atena {
 
 Result<std::vector<std::string>> ReadScanList(const std::string& path) {
-  auto text = ReadTextFile(path);
-  if (!text.ok()) return text.status();
+  ATENA_ASSIGN_OR_RETURN(auto text, ReadTextFile(path));
   std::vector<std::string> scans;
-  std::istringstream in(*text);
+  std::istringstream in(text);
   std::string line;
   while (std::getline(in, line)) {
     line.erase(0, line.find_first_not_of(" \t\r"));
@@ -29,9 +28,9 @@ Result<GraphSet> GraphSet::LoadDir(const std::string& dir, const std::vector<std
                                    int threads) {
   std::vector<std::string> scans = only;
   if (scans.empty()) {
-    auto listed = ReadScanList(dir + "/scans.txt");
-    if (!listed.ok()) return listed.status().WithContext("connectivity directory " + dir);
-    scans = std::move(*listed);
+    ATENA_ASSIGN_OR_RETURN_WITH(auto listed, ReadScanList(dir + "/scans.txt"),
+                                "connectivity directory " + dir);
+    scans = std::move(listed);
   }
   std::sort(scans.begin(), scans.end());
   scans.erase(std::unique(scans.begin(), scans.end()), scans.end());

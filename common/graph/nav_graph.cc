@@ -104,9 +104,8 @@ std::vector<int> NavGraph::shortest_path(int a, int b) const {
 }
 
 Result<NavGraph> LoadConnectivityFile(const std::string& path, const std::string& scan) {
-  auto parsed = ReadJsonFile(path);
-  if (!parsed.ok()) return parsed.status();
-  const nlohmann::json& j = *parsed;
+  ATENA_ASSIGN_OR_RETURN(auto parsed, ReadJsonFile(path));
+  const nlohmann::json& j = parsed;
   if (!j.is_array()) return Status::Corruption(path + ": expected a JSON array of viewpoints");
   const int total = static_cast<int>(j.size());
   std::vector<int> file_to_graph(total, -1);

@@ -11,15 +11,13 @@ namespace atena {
 Result<EvalResult> EvaluateFiles(const EvalFiles& files) {
   if (files.task == Task::kReverie && files.bbox.empty())
     return Status::InvalidArgument("REVERIE evaluation needs the object boxes (--bbox)");
-  auto episodes = LoadEpisodes(files.episodes, files.task);
-  if (!episodes.ok()) return episodes.status();
-  auto preds = LoadPredictions(files.predictions);
-  if (!preds.ok()) return preds.status();
+  ATENA_ASSIGN_OR_RETURN(auto episodes, LoadEpisodes(files.episodes, files.task));
+  ATENA_ASSIGN_OR_RETURN(auto preds, LoadPredictions(files.predictions));
 
   // Unknown instr_ids contribute no scan here; Evaluate reports them.
   std::vector<std::string> scans;
-  for (const Prediction& p : *preds)
-    if (const Episode* ep = episodes->find(p.instr_id)) scans.push_back(ep->scan);
+  for (const Prediction& p : preds)
+    if (const Episode* ep = episodes.find(p.instr_id)) scans.push_back(ep->scan);
   std::sort(scans.begin(), scans.end());
   scans.erase(std::unique(scans.begin(), scans.end()), scans.end());
 
@@ -30,11 +28,10 @@ Result<EvalResult> EvaluateFiles(const EvalFiles& files) {
   if (!graphs.ok()) return graphs.status();
   ObjectIndex objects;
   if (files.task == Task::kReverie && !scans.empty()) {
-    auto loaded = ObjectIndex::Load(files.bbox, scans);
-    if (!loaded.ok()) return loaded.status();
-    objects = std::move(*loaded);
+    ATENA_ASSIGN_OR_RETURN(auto loaded, ObjectIndex::Load(files.bbox, scans));
+    objects = std::move(loaded);
   }
-  auto result = Evaluate(*graphs, *episodes, *preds, files.task == Task::kReverie ? &objects : nullptr);
+  auto result = Evaluate(*graphs, episodes, preds, files.task == Task::kReverie ? &objects : nullptr);
   if (!result.ok()) return result.status().WithContext(files.predictions);
   return result;
 }

@@ -44,14 +44,12 @@ Result<Dataset> LoadDataset(const DatasetSpec& spec) {
   if (spec.split_files.empty()) return Status::InvalidArgument("dataset: no episode files given");
   std::set<std::string> scans;
   for (const auto& [name, file] : spec.split_files) {
-    auto eps = LoadEpisodes(file, spec.task);
-    if (!eps.ok()) return eps.status();
-    for (const auto& p : eps->paths) scans.insert(p.scan);
-    ds.splits[name] = std::move(eps).value();
+    ATENA_ASSIGN_OR_RETURN(auto eps, LoadEpisodes(file, spec.task));
+    for (const auto& p : eps.paths) scans.insert(p.scan);
+    ds.splits[name] = std::move(eps);
   }
-  auto graphs = GraphSet::LoadDir(spec.connectivity_dir, {scans.begin(), scans.end()});
-  if (!graphs.ok()) return graphs.status();
-  ds.graphs = std::move(graphs).value();
+  ATENA_ASSIGN_OR_RETURN(auto graphs, GraphSet::LoadDir(spec.connectivity_dir, {scans.begin(), scans.end()}));
+  ds.graphs = std::move(graphs);
   for (const auto& [name, set] : ds.splits)
     for (const auto& ep : set.episodes) {
       const NavGraph* g = ds.graphs.find(ep.scan);
@@ -61,28 +59,26 @@ Result<Dataset> LoadDataset(const DatasetSpec& spec) {
                                     vp + " is not in scan " + ep.scan);
     }
   if (!spec.bbox.empty()) {
-    auto objs = ObjectIndex::Load(spec.bbox, {scans.begin(), scans.end()});
-    if (!objs.ok()) return objs.status();
-    ds.objects = std::move(objs).value();
+    ATENA_ASSIGN_OR_RETURN(auto objs, ObjectIndex::Load(spec.bbox, {scans.begin(), scans.end()}));
+    ds.objects = std::move(objs);
     ds.has_objects = true;
   } else if (spec.task == Task::kReverie) {
     return Status::InvalidArgument("dataset: REVERIE needs object boxes (--bbox)");
   }
   if (!spec.features.empty()) {
-    auto file = ViewFeatures::Open(spec.features);
-    if (!file.ok()) return file.status();
+    ATENA_ASSIGN_OR_RETURN(auto file, ViewFeatures::Open(spec.features));
     // Any viewpoint of a scan can be visited, not only those on the episodes' paths.
     int missing = 0;
     std::string first;
     for (const auto& scan : scans) {
       const NavGraph* g = ds.graphs.find(scan);
       for (int v = 0; v < g->size(); ++v)
-        if (!(*file)->Has(scan, g->id(v)) && missing++ == 0) first = ViewFeatures::Key(scan, g->id(v));
+        if (!file->Has(scan, g->id(v)) && missing++ == 0) first = ViewFeatures::Key(scan, g->id(v));
     }
     if (missing > 0)
       return Status::NotFound(spec.features + ": no features for viewpoint " + first + " (" +
                               std::to_string(missing) + " of the episodes' scans' viewpoints are missing)");
-    ds.features = std::make_shared<ViewFeatureCache>(std::move(file).value(), spec.features_cache_bytes);
+    ds.features = std::make_shared<ViewFeatureCache>(std::move(file), spec.features_cache_bytes);
   }
   if (spec.holdout_scans > 0) {
     auto it = ds.splits.find("train");

@@ -103,9 +103,9 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
 
   adapt::SamplingConfig sampling = cfg.sampling;
   sampling.total_episodes = total;  // consecutive sampling: the whole stream, every pass
-  auto learner = LearnerCore::Create(base, cfg.adapt, sampling,
-                                     cfg.adapt.use_pretrained_head ? cfg.pretrained_head : nullptr);
-  if (!learner.ok()) return learner.status();
+  ATENA_ASSIGN_OR_RETURN(auto learner,
+                         LearnerCore::Create(base, cfg.adapt, sampling,
+                                             cfg.adapt.use_pretrained_head ? cfg.pretrained_head : nullptr));
   AgentCore agent(base, ctx, &ds.graphs, cfg.max_steps);
   ScriptedOracle oracle(&ds.graphs, &split, ds.objects_or_null(), cfg.oracle);
   const bool memory_on = cfg.memory != ExperimentMemory::kOff;
@@ -151,12 +151,11 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
       res.building_rank.push_back(rank);
       memory::MemoryStore* store = stores[rank % cfg.memory_agents].get();
       auto t0 = std::chrono::steady_clock::now();
-      auto traj = agent.Navigate(ep, persistent ? store->View(ep.scan) : nullptr);
-      if (!traj.ok()) return traj.status();
+      ATENA_ASSIGN_OR_RETURN(auto traj, agent.Navigate(ep, persistent ? store->View(ep.scan) : nullptr));
       if (persistent) {
-        auto seen = agent.Observe(*traj, (static_cast<uint64_t>(pass) << 32) | static_cast<uint64_t>(i + 1));
-        if (!seen.ok()) return seen.status();
-        const memory::BuildingMemory* changed = store->FeedOwn(*seen);
+        ATENA_ASSIGN_OR_RETURN(auto seen, agent.Observe(traj, (static_cast<uint64_t>(pass) << 32) |
+                                                                  static_cast<uint64_t>(i + 1)));
+        const memory::BuildingMemory* changed = store->FeedOwn(seen);
         if (changed != nullptr && cfg.memory == ExperimentMemory::kShared)
           for (auto& other : stores)
             if (other.get() != store) other->PutPeer(store->writer_id(), *changed);
@@ -165,22 +164,21 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
 
       auto t1 = std::chrono::steady_clock::now();
       std::optional<bool> label;
-      const bool ask = (*learner)->WantsHuman(*traj, index);
-      auto answer = oracle.Answer(*traj);
-      if (!answer.ok()) return answer.status();
+      const bool ask = learner->WantsHuman(traj, index);
+      ATENA_ASSIGN_OR_RETURN(auto answer, oracle.Answer(traj));
       if (ask) {
-        label = answer->success;
+        label = answer.success;
         ++pr.human_episodes;
-        pr.person_seconds += answer->latency_s;
-        res.human_steps += static_cast<long>(traj->steps.size());
-        if (answer->success != answer->truth) ++res.human_label_errors;
+        pr.person_seconds += answer.latency_s;
+        res.human_steps += static_cast<long>(traj.steps.size());
+        if (answer.success != answer.truth) ++res.human_label_errors;
       }
-      auto upd = (*learner)->Apply(*traj, label);
+      auto upd = learner->Apply(traj, label);
       if (upd.updated) ++res.updated_episodes;
       if (upd.rolled_back) ++pr.rollbacks;
       // A rollback changes the weights even when the label itself updated nothing.
       if (upd.updated || upd.rolled_back) {
-        (*learner)->ExportWeights(&weights);
+        learner->ExportWeights(&weights);
         auto st = agent.ApplyWeights(weights);  // sync mode: before the next episode
         if (!st.ok()) return st;
       }
@@ -189,33 +187,32 @@ Result<ExperimentResult> RunExperiment(const model::Policy<float>& base, const N
       if (upd.route == adapt::Route::kSelf) ++res.self_episodes;
       if (upd.gated) ++res.gated_episodes;
       if (upd.has_self_prediction) {
-        Count(&res.self_all, upd.self_prediction, answer->truth);
-        if (self_used) Count(&res.self_routed, upd.self_prediction, answer->truth);
+        Count(&res.self_all, upd.self_prediction, answer.truth);
+        if (self_used) Count(&res.self_routed, upd.self_prediction, answer.truth);
         res.self_prob.push_back(upd.self_prob);
-        res.self_truth.push_back(answer->truth ? 1 : 0);
+        res.self_truth.push_back(answer.truth ? 1 : 0);
       }
-      pr.steps += static_cast<long>(traj->steps.size());
+      pr.steps += static_cast<long>(traj.steps.size());
       const NavGraph* g = ds.graphs.find(ep.scan);
       Prediction p;
       p.instr_id = ep.instr_id;
-      for (int v : traj->path) p.trajectory.push_back(g->id(v));
-      p.pred_obj_id = traj->pred_obj_id;
+      for (int v : traj.path) p.trajectory.push_back(g->id(v));
+      p.pred_obj_id = traj.pred_obj_id;
       preds.push_back(std::move(p));
       if (progress) progress(index + 1, total);
     }
-    auto eval = Evaluate(ds.graphs, split, preds, ds.objects_or_null());
-    if (!eval.ok()) return eval.status();
-    for (const auto& e : eval->episodes) res.success.push_back(e.scores.sr > 0.5 ? 1 : 0);
+    ATENA_ASSIGN_OR_RETURN(auto eval, Evaluate(ds.graphs, split, preds, ds.objects_or_null()));
+    for (const auto& e : eval.episodes) res.success.push_back(e.scores.sr > 0.5 ? 1 : 0);
     pr.episodes = n;
-    pr.eval.task = eval->task;
-    pr.eval.count = eval->count;
-    pr.eval.mean = eval->mean;
+    pr.eval.task = eval.task;
+    pr.eval.count = eval.count;
+    pr.eval.mean = eval.mean;
     res.human_episodes += pr.human_episodes;
     res.rollbacks += pr.rollbacks;
     res.total_steps += pr.steps;
     res.person_seconds += pr.person_seconds;
     res.passes.push_back(std::move(pr));
-    pass_evals.push_back(std::move(eval).value());
+    pass_evals.push_back(std::move(eval));
   }
   if (persistent) {
     int buildings = 0;

@@ -20,9 +20,8 @@ Result<memory::ViewpointObservation> ObserveViewpoint(const ObservationEncoder& 
       if (so.views != 0) o.objects.push_back(std::move(so));
     }
   if (const ViewFeatureCache* images = enc.images(); images != nullptr) {
-    auto got = images->Get(g.scan(), o.vp);
-    if (!got.ok()) return got.status();
-    o.image_summary.assign((*got)->summary(), (*got)->summary() + images->dim());
+    ATENA_ASSIGN_OR_RETURN(auto got, images->Get(g.scan(), o.vp));
+    o.image_summary.assign(got->summary(), got->summary() + images->dim());
   }
   return o;
 }
@@ -34,10 +33,9 @@ Result<memory::EpisodeObservations> ObserveEpisode(const ObservationEncoder& enc
   ep.scan = traj.scan;
   ep.steps.reserve(traj.path.size());
   for (size_t i = 0; i < traj.path.size(); ++i) {
-    auto o = ObserveViewpoint(enc, g, traj.path[i]);
-    if (!o.ok()) return o.status().WithContext("episode " + traj.instr_id);
-    if (i + 1 < traj.path.size()) o->moved_to = g.id(traj.path[i + 1]);
-    ep.steps.push_back(std::move(o).value());
+    ATENA_ASSIGN_OR_RETURN_WITH(auto o, ObserveViewpoint(enc, g, traj.path[i]), "episode " + traj.instr_id);
+    if (i + 1 < traj.path.size()) o.moved_to = g.id(traj.path[i + 1]);
+    ep.steps.push_back(std::move(o));
   }
   return ep;
 }

@@ -58,9 +58,8 @@ Result<Observation> ObservationEncoder::Encode(const NavGraph& g, int vp, double
   const int k = static_cast<int>(nb.size()) + 1;
   std::shared_ptr<const ViewFeatureCache::Entry> image;
   if (images_ != nullptr) {
-    auto got = images_->Get(g.scan(), g.id(vp));
-    if (!got.ok()) return got.status();
-    image = std::move(got).value();
+    ATENA_ASSIGN_OR_RETURN(auto got, images_->Get(g.scan(), g.id(vp)));
+    image = std::move(got);
   }
   Observation obs;
   obs.cand_vp.assign(nb.begin(), nb.end());

@@ -15,9 +15,8 @@ Result<std::vector<const NavGraph*>> EpisodeGraphs(const GraphSet& graphs, const
   std::vector<const NavGraph*> g(n);
   for (int i = 0; i < n; ++i) {
     const Episode& ep = episodes.episodes[i];
-    auto got = graphs.get(ep.scan);
-    if (!got.ok()) return got.status().WithContext("episode " + ep.instr_id);
-    g[i] = *got;
+    ATENA_ASSIGN_OR_RETURN_WITH(auto got, graphs.get(ep.scan), "episode " + ep.instr_id);
+    g[i] = got;
     if (g[i]->index_of(ep.path.front()) < 0 || g[i]->index_of(ep.path.back()) < 0)
       return Status::Corruption("episode " + ep.instr_id + ": path viewpoint not in scan " + ep.scan);
   }
@@ -31,9 +30,8 @@ Result<EvalResult> EvaluatePolicy(const model::Policy<float>& policy, const NavC
   int n = static_cast<int>(episodes.episodes.size());
   if (opt.max_episodes > 0) n = std::min(n, opt.max_episodes);
   if (n == 0) return Status::InvalidArgument("no episodes to evaluate");
-  auto graphs_of = EpisodeGraphs(graphs, episodes, n);
-  if (!graphs_of.ok()) return graphs_of.status();
-  const std::vector<const NavGraph*> g = std::move(graphs_of).value();
+  ATENA_ASSIGN_OR_RETURN(auto graphs_of, EpisodeGraphs(graphs, episodes, n));
+  const std::vector<const NavGraph*> g = std::move(graphs_of);
   std::vector<Prediction> preds(n);
   std::vector<Status> errors(n);
   // Work units: single episodes, or (persistent memory) a building's episodes in file order.

@@ -20,9 +20,8 @@ AgentCore::AgentCore(const model::Policy<float>& initial, const NavContext& ctx,
     : policy_(ClonePolicy(initial)), ctx_(ctx), graphs_(graphs), max_steps_(max_steps) {}
 
 Result<Trajectory> AgentCore::Navigate(const Episode& episode, const memory::BuildingMemory* mem) {
-  auto g = graphs_->get(episode.scan);
-  if (!g.ok()) return g.status().WithContext("episode " + episode.instr_id);
-  if ((*g)->index_of(episode.path.front()) < 0 || (*g)->index_of(episode.path.back()) < 0)
+  ATENA_ASSIGN_OR_RETURN_WITH(auto g, graphs_->get(episode.scan), "episode " + episode.instr_id);
+  if (g->index_of(episode.path.front()) < 0 || g->index_of(episode.path.back()) < 0)
     return Status::NotFound("episode " + episode.instr_id + ": path viewpoint not in scan " + episode.scan);
   Trajectory traj;
   RolloutOptions ro;
@@ -33,16 +32,15 @@ Result<Trajectory> AgentCore::Navigate(const Episode& episode, const memory::Bui
                &world::CatalogObjectNames());
     ro.memory = &*em;
   }
-  ATENA_RETURN_IF_ERROR(Rollout(*policy_, ctx_, **g, episode, ro, nullptr, &cache_, &traj));
+  ATENA_RETURN_IF_ERROR(Rollout(*policy_, ctx_, *g, episode, ro, nullptr, &cache_, &traj));
   traj.policy_version = version_;
   traj.memory_version = uses_memory() && mem != nullptr ? mem->version() : 0;
   return traj;
 }
 
 Result<memory::EpisodeObservations> AgentCore::Observe(const Trajectory& traj, uint64_t episode_uid) const {
-  auto g = graphs_->get(traj.scan);
-  if (!g.ok()) return g.status();
-  return ObserveEpisode(*ctx_.encoder, **g, traj, episode_uid);
+  ATENA_ASSIGN_OR_RETURN(auto g, graphs_->get(traj.scan));
+  return ObserveEpisode(*ctx_.encoder, *g, traj, episode_uid);
 }
 
 Status AgentCore::ApplyWeights(const WeightsUpdate& w) {
@@ -73,9 +71,8 @@ Result<std::unique_ptr<LearnerCore>> LearnerCore::Create(const model::Policy<flo
   std::unique_ptr<LearnerCore> l(new LearnerCore());
   l->adapt_ = adapt;
   l->policy_ = ClonePolicy(initial);
-  auto a = adapt::MakeAdapter(adapt, l->policy_.get(), pretrained_head);
-  if (!a.ok()) return a.status();
-  l->adapter_ = std::move(a).value();
+  ATENA_ASSIGN_OR_RETURN(auto a, adapt::MakeAdapter(adapt, l->policy_.get(), pretrained_head));
+  l->adapter_ = std::move(a);
   l->sampler_ = std::make_unique<adapt::FeedbackSampler>(sampling);
   l->adapted_ = l->adapter_->AdaptedParams();
   return l;

@@ -17,15 +17,9 @@
 #include "common/memory/house_memory.h"
 #include "common/model/policy.h"
 #include "common/nav/rollout.h"
+#include "common/service/messages.h"  // WeightsUpdate
 
 namespace atena {
-
-// The adapted tensors, as a Weights message carries them.
-struct WeightsUpdate {
-  uint64_t version = 0;
-  std::vector<std::string> names;
-  std::vector<model::Mat<float>> values;
-};
 
 class AgentCore {
  public:

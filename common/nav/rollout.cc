@@ -63,9 +63,9 @@ Status Rollout(const model::Policy<float>& policy, const NavContext& ctx, const 
   std::vector<std::string> cand_ids;
   std::vector<double> cand_lengths;
   for (int t = 0; t < opt.max_steps; ++t) {
-    auto encoded = ctx.encoder->Encode(g, vp, heading);
-    if (!encoded.ok()) return encoded.status().WithContext("episode " + episode.instr_id);
-    Observation obs = std::move(encoded).value();
+    ATENA_ASSIGN_OR_RETURN_WITH(auto encoded, ctx.encoder->Encode(g, vp, heading),
+                                "episode " + episode.instr_id);
+    Observation obs = std::move(encoded);
     if (layout.cols() > 0) {
       cand_ids.clear();
       cand_lengths.clear();

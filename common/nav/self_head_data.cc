@@ -25,9 +25,8 @@ Result<HeadRollouts> CollectHeadRollouts(const model::Policy<float>& policy, con
   if (n == 0) return Status::InvalidArgument("self head data: no episodes");
   if (episodes.task == Task::kReverie && objects == nullptr)
     return Status::InvalidArgument("self head data: REVERIE needs object annotations");
-  auto graphs_of = EpisodeGraphs(graphs, episodes, n);
-  if (!graphs_of.ok()) return graphs_of.status();
-  const std::vector<const NavGraph*> g = std::move(graphs_of).value();
+  ATENA_ASSIGN_OR_RETURN(auto graphs_of, EpisodeGraphs(graphs, episodes, n));
+  const std::vector<const NavGraph*> g = std::move(graphs_of);
   const ScriptedOracle oracle(&graphs, &episodes, objects, OracleConfig{});
   HeadRollouts out;
   out.data.states.resize(n, policy.config().dim);
@@ -118,9 +117,8 @@ Result<HeadRollouts> CollectHeadRollouts(const model::Policy<float>& policy, con
   for (auto& t : pool) t.join();
   for (const auto& e : errors)
     if (!e.ok()) return e;
-  auto eval = Evaluate(graphs, episodes, preds, objects);
-  if (!eval.ok()) return eval.status();
-  out.eval = std::move(eval).value();
+  ATENA_ASSIGN_OR_RETURN(auto eval, Evaluate(graphs, episodes, preds, objects));
+  out.eval = std::move(eval);
   for (int i = 0; i < n; ++i)
     if ((out.eval.episodes[i].scores.sr > 0.5) != static_cast<bool>(out.data.success[i]))
       return Status::Internal("self head data: episode " + out.instr_ids[i] +

@@ -9,10 +9,17 @@
 #include <vector>
 
 #include "common/data/episodes.h"
+#include "common/model/layers/tensor.h"
 #include "common/model/trajectory.h"
-#include "common/nav/roles.h"
 
 namespace atena {
+
+// The adapted tensors, as a Weights message carries them.
+struct WeightsUpdate {
+  uint64_t version = 0;
+  std::vector<std::string> names;
+  std::vector<model::Mat<float>> values;
+};
 
 // Wire schema version carried by every sample (see idl/atena.idl).
 // 4: Trajectory.memory_version and the HouseMemory topic (every process upgrades together).

@@ -276,10 +276,10 @@ Status RunGnuplot(const std::string& program, const fs::path& dir) {
   while (waitpid(pid, &status, 0) < 0)
     if (errno != EINTR) return Status::Internal(std::string("waiting for gnuplot: ") + std::strerror(errno));
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
-    return Status::Error(program + " failed (" +
-                         (WIFEXITED(status) ? "exit code " + std::to_string(WEXITSTATUS(status))
-                                            : std::string("killed by a signal")) +
-                         ") on " + (dir / "plots.gp").string() + ": " + Tail(log, 600));
+    return Status::Unavailable(program + " failed (" +
+                               (WIFEXITED(status) ? "exit code " + std::to_string(WEXITSTATUS(status))
+                                                  : std::string("killed by a signal")) +
+                               ") on " + (dir / "plots.gp").string() + ": " + Tail(log, 600));
   return Status::Ok();
 }
 
@@ -352,7 +352,7 @@ Result<std::vector<std::string>> WritePlots(const std::vector<PlotRow>& rows, co
   ATENA_RETURN_IF_ERROR(RunGnuplot(*gnuplot, dir));
   for (const auto& p : pngs)
     if (!fs::exists(p) || fs::file_size(p, ec) == 0)
-      return Status::Error("gnuplot wrote no " + p + " (see " + (dir / "gnuplot.log").string() + ")");
+      return Status::IoError("gnuplot wrote no " + p + " (see " + (dir / "gnuplot.log").string() + ")");
   return pngs;
 }
 

@@ -9,6 +9,7 @@
 
 #include "common/core/json_file.h"
 #include "common/data/view_features.h"
+#include "common/data/view_features_hdf5.h"
 #include "common/world/object_catalog.h"
 #include "common/world/view_feature_synth.h"
 #include "common/world/visibility.h"

@@ -44,9 +44,8 @@ Result<HouseGraph> BuildHouseGraph(const House& h) {
   std::vector<std::pair<int, int>> edges;
   for (auto [a, b] : h.edges)
     if (g.to_graph[a] >= 0 && g.to_graph[b] >= 0) edges.emplace_back(g.to_graph[a], g.to_graph[b]);
-  auto built = NavGraph::Build(h.scan, std::move(vps), edges);
-  if (!built.ok()) return built.status();
-  g.graph = std::move(built).value();
+  ATENA_ASSIGN_OR_RETURN(auto built, NavGraph::Build(h.scan, std::move(vps), edges));
+  g.graph = std::move(built);
   return g;
 }
 

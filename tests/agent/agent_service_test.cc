@@ -138,7 +138,7 @@ struct AckingLearner final : Writer<TrajectoryMsg> {
   void Release() {
     std::lock_guard<std::mutex> lock(mu);
     holding = false;
-    for (const auto& m : held) Ack(m, 1);
+    for (const auto& m : held) EXPECT_TRUE(Ack(m, 1).ok());
     held.clear();
   }
   Status Ack(const TrajectoryMsg& m, int n) {

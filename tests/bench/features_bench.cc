@@ -19,6 +19,7 @@
 
 #include "common/data/view_feature_cache.h"
 #include "common/data/view_features.h"
+#include "common/data/view_features_hdf5.h"
 
 namespace atena {
 namespace {

@@ -68,7 +68,10 @@ void Navigate(benchmark::State& state, bool record) {
   long steps = 0;
   for (auto _ : state) {
     const Episode& ep = eps[i++ % eps.size()];
-    Rollout(*env.policy, ctx, *env.ds.graphs.find(ep.scan), ep, ro, nullptr, &cache, &traj);
+    if (!Rollout(*env.policy, ctx, *env.ds.graphs.find(ep.scan), ep, ro, nullptr, &cache, &traj).ok()) {
+      state.SkipWithError("rollout failed");
+      break;
+    }
     steps += static_cast<long>(traj.path.size());
   }
   state.counters["steps/episode"] = static_cast<double>(steps) / state.iterations();

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <random>
 
+#include "common/data/view_features_hdf5.h"
 #include "common/nav/dataset.h"
 #include "common/nav/roles.h"
 #include "tests/support/test_util.h"

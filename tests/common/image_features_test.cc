@@ -12,6 +12,7 @@
 #include "common/app/process_flags.h"
 #include "common/checkpoint/checkpoint.h"
 #include "common/data/view_feature_cache.h"
+#include "common/data/view_features_hdf5.h"
 #include "common/graph/geometry.h"
 #include "common/nav/pretrain.h"
 #include "common/nav/roles.h"

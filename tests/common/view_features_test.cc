@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "common/core/base64.h"
+#include "common/data/view_features_hdf5.h"
 #include "tests/support/test_util.h"
 
 namespace atena {

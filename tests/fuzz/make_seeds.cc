@@ -27,6 +27,7 @@
 #include "common/core/record_log.h"
 #include "common/data/objects.h"
 #include "common/data/view_features.h"
+#include "common/data/view_features_hdf5.h"
 #include "common/dds/convert.h"
 #include "common/dds/weights_parts.h"
 #include "common/graph/nav_graph.h"
