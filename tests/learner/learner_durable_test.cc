@@ -5,6 +5,8 @@
 // an episode waiting for a label survives the restart; a torn log tail loses only what was never
 // acknowledged; a journal of other settings is refused.
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ringbuffer_sink.h>
+#include <spdlog/spdlog.h>
 
 #include <filesystem>
 #include <fstream>
@@ -250,6 +252,35 @@ TEST_F(LearnerDurableTest, DuplicateTrajectoriesAndLabelsAreAcknowledgedNotAppli
   EXPECT_EQ(replayed.duplicate_labels, before.human_answered);
   EXPECT_EQ(replayed.labels_unmatched, 1);
   EXPECT_EQ(replayed.updates, before.updates);
+}
+
+// A peer resending labels cannot flood the log: 70 duplicates of one labelled episode are all
+// answered and counted, but logged as refusals are (the first ten, then every power of ten).
+TEST_F(LearnerDurableTest, DuplicateLabelsAreAllAnsweredButTheirLogLinesAreRateLimited) {
+  testing::TempDir dir;
+  Bus bus;
+  auto l = Start(&bus, dir.file("j"));
+  ASSERT_TRUE(l.ok()) << l.message();
+  Feed(l->get(), &bus, 0, 10);
+  auto label_acks = TakeAll(bus.label_ack_tap);
+  ASSERT_FALSE(label_acks.empty());
+  const LearnerStats before = (*l)->stats();
+  auto saved = spdlog::default_logger();
+  auto sink = std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(1000);
+  spdlog::set_default_logger(std::make_shared<spdlog::logger>("dup-test", sink));
+  const LabelAckMsg& a = label_acks.front();
+  for (int i = 0; i < 70; ++i) {
+    ASSERT_TRUE(bus.console->Write(LabelMsg{a.agent_id, a.episode_uid, true, "console-2", 0}).ok());
+    (*l)->Poll();
+  }
+  spdlog::set_default_logger(saved);
+  int lines = 0;
+  for (const auto& m : sink->last_formatted()) lines += m.find("is a duplicate") != std::string::npos;
+  EXPECT_EQ(lines, 10);  // the 1st to the 10th; the next would be the 100th
+  EXPECT_EQ((*l)->stats().duplicate_labels, before.duplicate_labels + 70);
+  const auto again = TakeAll(bus.label_ack_tap);
+  ASSERT_EQ(again.size(), 70u);
+  for (const auto& b : again) EXPECT_EQ(b.outcome, LabelOutcome::kDuplicate);
 }
 
 // A trajectory refused at decoding still gets its answer (not applied), so that its sender moves
