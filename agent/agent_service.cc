@@ -469,20 +469,44 @@ void AgentService::AwaitInitialWeights(double timeout_s, const std::atomic<bool>
   }
 }
 
-Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episode*>& episodes,
-                                                  const std::atomic<bool>& stop,
-                                                  const std::function<void(int, int)>& progress) {
-  ATENA_RETURN_IF_ERROR(ValidateAgentOptions(options_));
-  ATENA_RETURN_IF_ERROR(CheckUnique(stop));
-  const int n = static_cast<int>(episodes.size());
-  PublishStatus("ok", true);
-  stats_.initial_version = core_->version();
-  const int first = static_cast<int>(outbox_->predictions().size());
-  stats_.resumed_at = first;
-  next_index_ = static_cast<uint64_t>(first);  // a resumed run published those before
-  if (first > n)
-    return Status::FailedPrecondition("the outbox holds " + std::to_string(first) +
-                                      " finished episodes, the stream " + std::to_string(n));
+namespace {
+// The navigation thread's time between two navigations (see AgentStats): the gap after an episode
+// is closed when the next navigation starts (or the loop ends); what explains part of it (a
+// backlog pause, the sync wait) is subtracted to give the stall, and the scheduler's accounting
+// splits the stall into waiting for a CPU and being blocked.
+class StallClock {
+ public:
+  explicit StallClock(AgentStats* stats) : stats_(stats) {}
+  void Open(Clock::time_point t) {
+    from_ = t;
+    sched_from_ = ThreadSched();
+    explained_ms_ = 0;
+  }
+  void Explain(double ms) { explained_ms_ += ms; }
+  void Close(Clock::time_point now) {
+    if (!from_) return;
+    const double gap = MsBetween(*from_, now);
+    stats_->gap_ms.push_back(gap);
+    stats_->stall_ms.push_back(std::max(0.0, gap - explained_ms_));
+    stats_->max_stall_ms = std::max(stats_->max_stall_ms, stats_->stall_ms.back());
+    if (auto sched = ThreadSched(); sched && sched_from_) {
+      const double queued = sched->queued - sched_from_->queued;
+      stats_->cpu_wait_ms.push_back(queued);
+      stats_->blocked_ms.push_back(
+          std::max(0.0, stats_->stall_ms.back() - (sched->run - sched_from_->run) - queued));
+    }
+    from_.reset();
+  }
+
+ private:
+  AgentStats* stats_;
+  std::optional<Clock::time_point> from_;
+  std::optional<SchedMs> sched_from_;
+  double explained_ms_ = 0;
+};
+}  // namespace
+
+void AgentService::ResumeUnacked(const std::atomic<bool>& stop) {
   // A resumed run: what the previous process never had acknowledged goes out first; in sync mode
   // its updates are awaited, so the next episode runs with the weights it would have had.
   if (outbox_->unacked() > 0) {
@@ -505,126 +529,85 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
         published_memory_bytes_.fetch_add(static_cast<long>(m.state.size()), std::memory_order_relaxed);
       }
     }
-  // The gap after an episode is closed when the next navigation starts (or the loop ends); what
-  // explains part of it (a backlog pause, the sync wait) is subtracted to give the stall.
-  std::optional<Clock::time_point> gap_from;
-  std::optional<SchedMs> sched_from;
-  double gap_explained_ms = 0;
-  auto close_gap = [&](Clock::time_point now) {
-    if (!gap_from) return;
-    const double gap = MsBetween(*gap_from, now);
-    stats_.gap_ms.push_back(gap);
-    stats_.stall_ms.push_back(std::max(0.0, gap - gap_explained_ms));
-    stats_.max_stall_ms = std::max(stats_.max_stall_ms, stats_.stall_ms.back());
-    if (auto sched = ThreadSched(); sched && sched_from) {
-      const double queued = sched->queued - sched_from->queued;
-      stats_.cpu_wait_ms.push_back(queued);
-      stats_.blocked_ms.push_back(
-          std::max(0.0, stats_.stall_ms.back() - (sched->run - sched_from->run) - queued));
-    }
-    gap_from.reset();
-  };
-  for (int i = first; i < n && !stop.load(); ++i) {
-    const Episode& ep = *episodes[i];
-    const auto t_drain = Clock::now();
+}
+
+double AgentService::PauseForBacklog(const std::atomic<bool>& stop) {
+  if (static_cast<int>(outbox_->unacked()) < options_.max_backlog || stop.load()) return 0;
+  const auto t_pause = Clock::now();
+  ++stats_.outbox_full_waits;  // bounded outbox: pause, never drop
+  while (static_cast<int>(outbox_->unacked()) >= options_.max_backlog && !stop.load()) {
+    wake_.WaitUntil(Clock::now() + std::chrono::milliseconds(100));
     DrainAcks();
-    DrainWeights();  // between episodes: the newest complete weights, or none
-    stats_.weights_ms.push_back(MsBetween(t_drain, Clock::now()));
-    if (static_cast<int>(outbox_->unacked()) >= options_.max_backlog && !stop.load()) {
-      const auto t_pause = Clock::now();
-      ++stats_.outbox_full_waits;  // bounded outbox: pause, never drop
-      while (static_cast<int>(outbox_->unacked()) >= options_.max_backlog && !stop.load()) {
-        wake_.WaitUntil(Clock::now() + std::chrono::milliseconds(100));
-        DrainAcks();
-        DrainWeights();
-      }
-      stats_.backlog_ms.push_back(MsBetween(t_pause, Clock::now()));
-      gap_explained_ms += stats_.backlog_ms.back();
-    }
-    DrainMemory();
-    const auto t0 = Clock::now();
-    close_gap(t0);
-    auto traj = core_->Navigate(ep, memory_ != nullptr ? memory_->View(ep.scan) : nullptr);
-    if (!traj.ok()) return traj.status();
-    const uint64_t uid = EpisodeUid(outbox_->run_id(), static_cast<uint64_t>(i));
-    std::shared_ptr<const memory::EpisodeObservations> seen;
-    if (memory_ != nullptr) {
-      auto obs = core_->Observe(*traj, uid);
-      if (!obs.ok()) return obs.status().WithContext("episode " + ep.instr_id);
-      seen = std::make_shared<const memory::EpisodeObservations>(std::move(obs).value());
-      const memory::BuildingMemory* changed = memory_->FeedOwn(*seen);
-      if (changed != nullptr && options_.memory == memory::MemoryMode::kShared) {
-        HouseMemoryMsg m{changed->scan(), options_.agent_id, changed->version(),
-                         memory::EncodeBuildingMemory(*changed)};
-        std::lock_guard<std::mutex> lock(mu_);
-        // An unpublished older state of the building is contained in this one, which goes out once
-        // its own (later) episode is durable: the older one need not go out at all.
-        for (auto it = memory_pending_.begin(); it != memory_pending_.end();)
-          it = it->second.scan == m.scan ? memory_pending_.erase(it) : std::next(it);
-        memory_pending_[uid] = std::move(m);
-      }
-    }
-    const auto t1 = Clock::now();
-    gap_from = t1;
-    sched_from = ThreadSched();
-    gap_explained_ms = 0;
-    stats_.nav_ms.push_back(MsBetween(t0, t1));
-
-    const NavGraph* g = graphs_->find(ep.scan);
-    TrajectoryMsg msg;
-    msg.agent_id = options_.agent_id;
-    msg.model_id = options_.model_id;
-    msg.episode_uid = uid;
-    msg.episode_index = static_cast<uint64_t>(i);
-    msg.dataset = options_.dataset;
-    msg.instruction = ep.instruction;
-    msg.path_ids.clear();
-    for (int v : traj->path) msg.path_ids.push_back(g->id(v));
-    msg.candidate_ids.resize(traj->steps.size());
-    for (size_t s = 0; s < traj->steps.size(); ++s) {
-      auto& ids = msg.candidate_ids[s];
-      ids.clear();
-      for (int v : traj->steps[s].cand_vp) ids.push_back(v < 0 ? std::string() : g->id(v));
-    }
-    msg.traj = std::move(traj).value();
-    Prediction p;
-    p.instr_id = ep.instr_id;
-    p.trajectory = msg.path_ids;
-    p.pred_obj_id = msg.traj.pred_obj_id;
-    const auto t_pub = Clock::now();
-    // A hand-off, no I/O: the outbox's writer makes it durable, then the sender publishes it.
-    if (Status st = outbox_->Add(std::move(msg), p, std::move(seen)); !st.ok())
-      return st.WithContext("recording episode " + ep.instr_id);
-    stats_.handoff_ms.push_back(MsBetween(t_pub, Clock::now()));
-    ++stats_.episodes;
-    next_index_ = static_cast<uint64_t>(i) + 1;
-
-    if (options_.sync) {
-      const uint64_t before = core_->version();
-      if (!AwaitUpdate(uid, stop)) {
-        if (stop.load()) break;
-        ++stats_.sync_timeouts;
-        spdlog::warn("{}: no update for episode {} within {} s; going on with v{}", options_.agent_id,
-                     ep.instr_id, options_.sync_timeout_s, core_->version());
-      }
-      const auto t_done = Clock::now();
-      stats_.wait_ms.push_back(MsBetween(t_pub, t_done));
-      gap_explained_ms += stats_.wait_ms.back();
-      if (core_->version() != before)
-        stats_.update_ms.push_back(MsBetween(t1, t_done));  // episode end → applied
-    } else {
-      stats_.wait_ms.push_back(0.0);
-    }
-    PublishStatus("ok", false);
-    if (progress) progress(i + 1, n);
+    DrainWeights();
   }
-  close_gap(Clock::now());
-  // What was navigated is made durable before the drain and before a stop returns (a clean stop
-  // loses nothing; a kill loses only what was never published).
-  if (Status st = outbox_->Flush(); !st.ok()) return st.WithContext("outbox");
-  // Drain: wait for the learner to acknowledge everything, for up to drain_timeout_s of time
-  // with a learner matched (a partition does not use it up: the agent waits for a learner to
-  // come back, until stopped). What is left stays in the outbox for a resumed run.
+  stats_.backlog_ms.push_back(MsBetween(t_pause, Clock::now()));
+  return stats_.backlog_ms.back();
+}
+
+Result<std::shared_ptr<const memory::EpisodeObservations>> AgentService::Remember(const Episode& ep,
+                                                                                  const Trajectory& traj,
+                                                                                  uint64_t uid) {
+  if (memory_ == nullptr) return std::shared_ptr<const memory::EpisodeObservations>();
+  ATENA_ASSIGN_OR_RETURN_WITH(auto obs, core_->Observe(traj, uid), "episode " + ep.instr_id);
+  auto seen = std::make_shared<const memory::EpisodeObservations>(std::move(obs));
+  const memory::BuildingMemory* changed = memory_->FeedOwn(*seen);
+  if (changed != nullptr && options_.memory == memory::MemoryMode::kShared) {
+    HouseMemoryMsg m{changed->scan(), options_.agent_id, changed->version(),
+                     memory::EncodeBuildingMemory(*changed)};
+    std::lock_guard<std::mutex> lock(mu_);
+    // An unpublished older state of the building is contained in this one, which goes out once
+    // its own (later) episode is durable: the older one need not go out at all.
+    for (auto it = memory_pending_.begin(); it != memory_pending_.end();)
+      it = it->second.scan == m.scan ? memory_pending_.erase(it) : std::next(it);
+    memory_pending_[uid] = std::move(m);
+  }
+  return seen;
+}
+
+TrajectoryMsg AgentService::MakeTrajectoryMsg(const Episode& ep, int index, uint64_t uid,
+                                              Trajectory&& traj) const {
+  const NavGraph* g = graphs_->find(ep.scan);
+  TrajectoryMsg msg;
+  msg.agent_id = options_.agent_id;
+  msg.model_id = options_.model_id;
+  msg.episode_uid = uid;
+  msg.episode_index = static_cast<uint64_t>(index);
+  msg.dataset = options_.dataset;
+  msg.instruction = ep.instruction;
+  msg.path_ids.clear();
+  for (int v : traj.path) msg.path_ids.push_back(g->id(v));
+  msg.candidate_ids.resize(traj.steps.size());
+  for (size_t s = 0; s < traj.steps.size(); ++s) {
+    auto& ids = msg.candidate_ids[s];
+    ids.clear();
+    for (int v : traj.steps[s].cand_vp) ids.push_back(v < 0 ? std::string() : g->id(v));
+  }
+  msg.traj = std::move(traj);
+  return msg;
+}
+
+bool AgentService::AwaitEpisodeUpdate(const Episode& ep, uint64_t uid, Clock::time_point t_end,
+                                      Clock::time_point t_pub, const std::atomic<bool>& stop,
+                                      double* waited_ms) {
+  const uint64_t before = core_->version();
+  if (!AwaitUpdate(uid, stop)) {
+    if (stop.load()) return false;
+    ++stats_.sync_timeouts;
+    spdlog::warn("{}: no update for episode {} within {} s; going on with v{}", options_.agent_id,
+                 ep.instr_id, options_.sync_timeout_s, core_->version());
+  }
+  const auto t_done = Clock::now();
+  stats_.wait_ms.push_back(MsBetween(t_pub, t_done));
+  *waited_ms = stats_.wait_ms.back();
+  if (core_->version() != before)
+    stats_.update_ms.push_back(MsBetween(t_end, t_done));  // episode end → applied
+  return true;
+}
+
+void AgentService::DrainToLearner(const std::atomic<bool>& stop) {
+  // Wait for the learner to acknowledge everything, for up to drain_timeout_s of time with a
+  // learner matched (a partition does not use it up: the agent waits for a learner to come back,
+  // until stopped). What is left stays in the outbox for a resumed run.
   Clock::duration drain_left = Seconds(options_.drain_timeout_s);
   bool waiting_reported = false;
   for (auto last = Clock::now();
@@ -646,6 +629,9 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
   }
   DrainAcks();
   DrainWeights();
+}
+
+void AgentService::FinalStats() {
   stats_.backlog_left = static_cast<long>(outbox_->unacked());
   stats_.unacknowledged = stats_.backlog_left > 0;
   stats_.publish_retries = publish_retries_.load();
@@ -656,6 +642,71 @@ Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episod
                  outbox_->dir().empty() ? "memory (lost: no state directory)" : outbox_->dir());
   stats_.version = core_->version();
   stats_.memory_published = stats_published_memory_.load();
+}
+
+Result<std::vector<Prediction>> AgentService::Run(const std::vector<const Episode*>& episodes,
+                                                  const std::atomic<bool>& stop,
+                                                  const std::function<void(int, int)>& progress) {
+  ATENA_RETURN_IF_ERROR(ValidateAgentOptions(options_));
+  ATENA_RETURN_IF_ERROR(CheckUnique(stop));
+  const int n = static_cast<int>(episodes.size());
+  PublishStatus("ok", true);
+  stats_.initial_version = core_->version();
+  const int first = static_cast<int>(outbox_->predictions().size());
+  stats_.resumed_at = first;
+  next_index_ = static_cast<uint64_t>(first);  // a resumed run published those before
+  if (first > n)
+    return Status::FailedPrecondition("the outbox holds " + std::to_string(first) +
+                                      " finished episodes, the stream " + std::to_string(n));
+  ResumeUnacked(stop);
+  StallClock stall(&stats_);
+  for (int i = first; i < n && !stop.load(); ++i) {
+    const Episode& ep = *episodes[i];
+    const auto t_drain = Clock::now();
+    DrainAcks();
+    DrainWeights();  // between episodes: the newest complete weights, or none
+    stats_.weights_ms.push_back(MsBetween(t_drain, Clock::now()));
+    stall.Explain(PauseForBacklog(stop));
+    DrainMemory();
+    const auto t0 = Clock::now();
+    stall.Close(t0);
+    ATENA_ASSIGN_OR_RETURN(auto traj,
+                           core_->Navigate(ep, memory_ != nullptr ? memory_->View(ep.scan) : nullptr));
+    const uint64_t uid = EpisodeUid(outbox_->run_id(), static_cast<uint64_t>(i));
+    ATENA_ASSIGN_OR_RETURN(auto seen, Remember(ep, traj, uid));
+    const auto t1 = Clock::now();
+    stall.Open(t1);
+    stats_.nav_ms.push_back(MsBetween(t0, t1));
+
+    TrajectoryMsg msg = MakeTrajectoryMsg(ep, i, uid, std::move(traj));
+    Prediction p;
+    p.instr_id = ep.instr_id;
+    p.trajectory = msg.path_ids;
+    p.pred_obj_id = msg.traj.pred_obj_id;
+    const auto t_pub = Clock::now();
+    // A hand-off, no I/O: the outbox's writer makes it durable, then the sender publishes it.
+    if (Status st = outbox_->Add(std::move(msg), p, std::move(seen)); !st.ok())
+      return st.WithContext("recording episode " + ep.instr_id);
+    stats_.handoff_ms.push_back(MsBetween(t_pub, Clock::now()));
+    ++stats_.episodes;
+    next_index_ = static_cast<uint64_t>(i) + 1;
+
+    if (options_.sync) {
+      double waited_ms = 0;
+      if (!AwaitEpisodeUpdate(ep, uid, t1, t_pub, stop, &waited_ms)) break;
+      stall.Explain(waited_ms);
+    } else {
+      stats_.wait_ms.push_back(0.0);
+    }
+    PublishStatus("ok", false);
+    if (progress) progress(i + 1, n);
+  }
+  stall.Close(Clock::now());
+  // What was navigated is made durable before the drain and before a stop returns (a clean stop
+  // loses nothing; a kill loses only what was never published).
+  if (Status st = outbox_->Flush(); !st.ok()) return st.WithContext("outbox");
+  DrainToLearner(stop);
+  FinalStats();
   PublishStatus("stopping", true);
   return outbox_->predictions();
 }

@@ -121,7 +121,7 @@ struct AgentStats {
   // blocked" is about this time, so it is wall time, whatever spent it:
   std::vector<double> gap_ms;      // all of it (sync: includes the wait for the update)
   std::vector<double> stall_ms;    // gap_ms less backlog pauses and the sync wait: what no
-                                   // documented rule explains (the issue's "blocked" time)
+                                   // documented rule explains: the time "never blocked" bounds
   std::vector<double> handoff_ms;  // handing the finished episode to the outbox and the sender
   std::vector<double> weights_ms;  // reading acks and weights and applying new weights
   std::vector<double> backlog_ms;  // one sample per pause at max_backlog (its whole length)
@@ -181,6 +181,23 @@ class AgentService {
   bool HaveWeights(uint64_t epoch, uint64_t version) const;
   // Waits for the final ack of `uid` (and then its weights); false on timeout or stop.
   bool AwaitUpdate(uint64_t uid, const std::atomic<bool>& stop);
+  // Run's steps. A resumed run's unacknowledged trajectories first (sync: their updates awaited),
+  // and the remembered memory republished.
+  void ResumeUnacked(const std::atomic<bool>& stop);
+  // Waits while the outbox holds max_backlog unacknowledged trajectories; the ms paused.
+  double PauseForBacklog(const std::atomic<bool>& stop);
+  // The episode's observations fed to the house memory (null without one); a shared building's
+  // new state is queued to go out once the episode is durable.
+  Result<std::shared_ptr<const memory::EpisodeObservations>> Remember(const Episode& ep,
+                                                                      const Trajectory& traj, uint64_t uid);
+  TrajectoryMsg MakeTrajectoryMsg(const Episode& ep, int index, uint64_t uid, Trajectory&& traj) const;
+  // Sync mode: waits for the episode's update (timing it); false when stopped meanwhile.
+  bool AwaitEpisodeUpdate(const Episode& ep, uint64_t uid, std::chrono::steady_clock::time_point t_end,
+                          std::chrono::steady_clock::time_point t_pub, const std::atomic<bool>& stop,
+                          double* waited_ms);
+  // After the last episode: waits for the learner to acknowledge what is left.
+  void DrainToLearner(const std::atomic<bool>& stop);
+  void FinalStats();
 
   AgentCore* core_;
   const GraphSet* graphs_;

@@ -15,10 +15,9 @@
 #include <optional>
 
 #include "common/app/exit_codes.h"
-#include "common/app/heap.h"
-#include "common/app/logging.h"
+#include "common/app/labeler_endpoints.h"
 #include "common/app/process_flags.h"
-#include "common/app/signals.h"
+#include "common/app/process_main.h"
 #include "common/config/config_flags.h"
 #include "common/config/convert.h"
 #include "common/config/state_dir.h"
@@ -52,8 +51,6 @@ const FlagTable kConsoleFlags = atena::config::Concat(
      atena::config::DdsFlagRows(),
      atena::config::LogFlagRows()});
 
-int Fail(const atena::Status& s) { return app::Fail("atena-console", s); }
-
 // What a run needs: the effective configuration, and what only the command line says.
 struct ConsoleRun {
   atena::proto::Deployment cfg;
@@ -62,22 +59,11 @@ struct ConsoleRun {
   bool grace_given = false;  // console.grace_s came from the file or a flag, not the default
 };
 
-// Parses the command line over the configuration into `r`. Returns the exit code when the
-// process ends here: 0 after --help, 2 (usage) for a bad flag or configuration.
-std::optional<int> ParseFlags(int argc, char** argv, ConsoleRun* r) {
-  CLI::App cli{"ATENA oracle console: label the episodes the agent was unsure of"};
-  atena::config::ConfigFlags flags;
-  if (atena::Status st = flags.Register(cli, kConsoleFlags); !st.ok()) return Fail(st);
+// What only the command line says, beside the configuration.
+void AddConsoleFlags(CLI::App& cli, ConsoleRun* r) {
   cli.add_flag("--print-keys", r->print_keys, "Print the key list as a Markdown table and exit");
   cli.add_flag("--scripted", r->scripted,
                "Answer from ground truth without a terminal (needs --world or real data)");
-  if (auto code = app::ParseCommandLine(cli, argc, argv)) return *code;
-  auto cfg = flags.Resolve();
-  if (!cfg.ok()) return Fail(cfg.status());
-  r->cfg = std::move(cfg).value();
-  r->print_config = flags.print_config();
-  r->grace_given = flags.origins().count("console.grace_s") != 0;
-  return std::nullopt;
 }
 
 // Real data without episode files: what the interactive console shows needs only the scans'
@@ -97,13 +83,13 @@ atena::Result<atena::Dataset> LoadMapsAndObjects(const atena::proto::Data& d) {
     connectivity = w.connectivity_dir;
     bbox = w.bbox;
   }
-  auto graphs = atena::GraphSet::LoadDir(connectivity);
-  if (!graphs.ok()) return graphs.status().WithContext(d.world().empty() ? "--connectivity" : "--world");
-  ds.graphs = std::move(graphs).value();
+  ATENA_ASSIGN_OR_RETURN_WITH(auto graphs, atena::GraphSet::LoadDir(connectivity),
+                              d.world().empty() ? "--connectivity" : "--world");
+  ds.graphs = std::move(graphs);
   if (!bbox.empty()) {
-    auto objects = atena::ObjectIndex::Load(bbox);
-    if (!objects.ok()) return objects.status().WithContext(d.world().empty() ? "--bbox" : "--world");
-    ds.objects = std::move(objects).value();
+    ATENA_ASSIGN_OR_RETURN_WITH(auto objects, atena::ObjectIndex::Load(bbox),
+                                d.world().empty() ? "--bbox" : "--world");
+    ds.objects = std::move(objects);
     ds.has_objects = true;
   }
   return ds;
@@ -139,8 +125,8 @@ void PrintKeys() {
   for (const auto& b : console::kKeymap) std::printf("| `%s` | %s |\n", b.name, b.help);
 }
 
-int RunScripted(const ConsoleRun& r, const atena::Dataset& ds, const atena::OraclePorts& ports,
-                const std::atomic<bool>& stop) {
+atena::Status RunScripted(const ConsoleRun& r, const atena::Dataset& ds, const atena::OraclePorts& ports,
+                          const std::atomic<bool>& stop) {
   const atena::OracleConfig oc = atena::config::ToOracleConfig(r.cfg.oracle(), r.cfg.seed());
   // The console's journal and grace, as an interactive console would use them; only the grace's
   // default differs (a script does not change its mind, so it waits only when asked to).
@@ -150,19 +136,18 @@ int RunScripted(const ConsoleRun& r, const atena::Dataset& ds, const atena::Orac
   oo.grace_s = r.grace_given ? r.desk.grace_s : 0;
   oo.resend_s = r.desk.resend_s;
   oo.history = r.desk.history;
-  auto run = atena::RunScriptedOracle(ds, r.cfg.data().split(), oc, oo, ports, stop);
-  if (!run.ok()) return Fail(run.status());
-  const atena::OracleStats s = *run;
+  ATENA_ASSIGN_OR_RETURN(const atena::OracleStats s,
+                         atena::RunScriptedOracle(ds, r.cfg.data().split(), oc, oo, ports, stop));
   std::printf("%s: %ld requests, %ld answered, %ld confirmed by the learner\n", oo.labeler_id.c_str(),
               s.requests, s.answered, s.confirmed);
-  return app::kExitOk;
+  return atena::Status::Ok();
 }
 
-int RunInteractive(const ConsoleRun& r, const atena::Dataset* ds, int domain, const atena::OraclePorts& ports,
-                   atena::Reader<atena::StatusMsg>* learner_status, const std::atomic<bool>& stop) {
-  auto desk = console::LabelDesk::Open(r.desk, console::Clock::now());
-  if (!desk.ok()) return Fail(desk.status());
-  for (const auto& w : (*desk)->warnings()) spdlog::warn("journal: {}", w);
+atena::Status RunInteractive(const ConsoleRun& r, const atena::Dataset* ds, int domain,
+                             const atena::OraclePorts& ports, atena::Reader<atena::StatusMsg>* learner_status,
+                             const std::atomic<bool>& stop) {
+  ATENA_ASSIGN_OR_RETURN(auto desk, console::LabelDesk::Open(r.desk, console::Clock::now()));
+  for (const auto& w : desk->warnings()) spdlog::warn("journal: {}", w);
   console::ConsoleAppOptions o;
   o.domain = domain;
   o.graphs = ds ? &ds->graphs : nullptr;
@@ -170,50 +155,48 @@ int RunInteractive(const ConsoleRun& r, const atena::Dataset* ds, int domain, co
   o.summary_path = atena::config::PathOrDefault("", r.cfg.state_dir(),
                                                 "atena-console-" + r.desk.labeler_id + ".labeler.json");
   console::Screen screen;  // restores the terminal when it goes, before anything is printed
-  console::ConsoleApp loop(o, desk->get(), ports, learner_status, &screen);
+  console::ConsoleApp loop(o, desk.get(), ports, learner_status, &screen);
   loop.Run(&stop);
-  return app::kExitOk;
+  return atena::Status::Ok();
+}
+
+// The map needs the scans' connectivity; the labeler never needs (or sees) the episodes' goals;
+// the scripted oracle reads them for the truth.
+atena::Result<std::optional<atena::Dataset>> LoadForConsole(const ConsoleRun& r) {
+  if (r.cfg.data().world().empty() && r.cfg.data().connectivity().empty())
+    return std::optional<atena::Dataset>();
+  ATENA_ASSIGN_OR_RETURN(
+      auto loaded, r.scripted ? atena::config::LoadData(r.cfg.data()) : LoadMapsAndObjects(r.cfg.data()));
+  return std::optional<atena::Dataset>(std::move(loaded));
+}
+
+atena::Status Run(app::ProcessMain& pm, const ConsoleRun& r) {
+  ATENA_RETURN_IF_ERROR(pm.StartLogging("console"));
+  ATENA_ASSIGN_OR_RETURN(std::optional<atena::Dataset> ds, LoadForConsole(r));
+  ATENA_ASSIGN_OR_RETURN(atena::dds::NodeOptions node, pm.NodeOptionsFor(r.desk.labeler_id));
+  ATENA_ASSIGN_OR_RETURN(app::LabelerEndpoints e, app::OpenLabelerEndpoints(node, true));
+  const atena::OraclePorts ports{e.requests, e.labels, e.status, e.label_acks};
+  if (r.scripted) return RunScripted(r, *ds, ports, pm.stop());
+  return RunInteractive(r, ds ? &*ds : nullptr, node.domain_id, ports, e.peers, pm.stop());
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  app::BoundHeapGrowth();
-  app::SignalStop signals;  // first: before any thread
+  app::ProcessMain pm("atena-console", "ATENA oracle console: label the episodes the agent was unsure of");
   ConsoleRun r;
-  if (auto rc = ParseFlags(argc, argv, &r)) return *rc;
+  AddConsoleFlags(pm.cli(), &r);
+  if (auto code = pm.Parse(kConsoleFlags, argc, argv)) return *code;
+  r.cfg = pm.cfg();
+  r.print_config = pm.print_config();
+  r.grace_given = pm.flags().origins().count("console.grace_s") != 0;
   if (r.print_keys) {
     PrintKeys();
     return app::kExitOk;
   }
-  if (atena::Status st = CompleteFlags(&r); !st.ok()) return Fail(st);
-  if (r.print_config)
-    return app::PrintConfig("atena-console", r.cfg, {"data", "dds", "log", "oracle", "console"});
-  if (atena::Status st = atena::config::CreateStateDir(r.cfg.state_dir()); !st.ok()) return Fail(st);
-  if (atena::Status st = app::SetupLogging("console", r.cfg.log()); !st.ok()) return Fail(st);
-
-  // The map needs the scans' connectivity; the labeler never needs (or sees) the episodes' goals;
-  // the scripted oracle reads them for the truth.
-  std::optional<atena::Dataset> ds;
-  if (!r.cfg.data().world().empty() || !r.cfg.data().connectivity().empty()) {
-    auto loaded = r.scripted ? atena::config::LoadData(r.cfg.data()) : LoadMapsAndObjects(r.cfg.data());
-    if (!loaded.ok()) return Fail(loaded.status());
-    ds = std::move(loaded).value();
-  }
-
-  auto nopt = app::ToNodeOptions(r.cfg.dds(), "atena-console " + r.desk.labeler_id);
-  if (!nopt.ok()) return Fail(nopt.status());
-  auto node = atena::dds::Node::Create(*nopt);
-  if (!node.ok()) return Fail(node.status());
-  auto rr = atena::dds::DdsReader<atena::LabelRequestMsg>::Create(node->get());
-  auto lw = atena::dds::DdsWriter<atena::LabelMsg>::Create(node->get());
-  auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
-  auto sr = atena::dds::DdsReader<atena::StatusMsg>::Create(node->get());
-  auto ar = atena::dds::DdsReader<atena::LabelAckMsg>::Create(node->get());
-  for (const atena::Status& s : {rr.status(), lw.status(), sw.status(), sr.status(), ar.status()})
-    if (!s.ok()) return Fail(s);
-  const atena::OraclePorts ports{*rr, *lw, *sw, *ar};
-
-  if (r.scripted) return RunScripted(r, *ds, ports, signals.flag());
-  return RunInteractive(r, ds ? &*ds : nullptr, nopt->domain_id, ports, *sr, signals.flag());
+  if (atena::Status st = CompleteFlags(&r); !st.ok()) return pm.Exit(st);
+  pm.cfg() = r.cfg;  // the completed configuration (id, journal, log file) is what the run uses
+  if (auto node = pm.NodeOptionsFor(r.desk.labeler_id); !node.ok()) return pm.Exit(node.status());
+  if (r.print_config) return pm.PrintConfig({"data", "dds", "log", "oracle", "console"});
+  return pm.Exit(Run(pm, r));
 }

@@ -6,10 +6,9 @@
 #include <nlohmann/json.hpp>
 
 #include "common/app/exit_codes.h"
-#include "common/app/heap.h"
-#include "common/app/logging.h"
+#include "common/app/labeler_endpoints.h"
 #include "common/app/process_flags.h"
-#include "common/app/signals.h"
+#include "common/app/process_main.h"
 #include "common/config/config_flags.h"
 #include "common/config/convert.h"
 #include "common/config/state_dir.h"
@@ -20,8 +19,6 @@
 #include "oracle_console/oracle_service.h"
 
 namespace {
-
-int Fail(const atena::Status& s) { return atena::app::Fail("atena-oracle", s); }
 
 using atena::config::FlagTable;
 const FlagTable kOracleFlags = atena::config::Concat(
@@ -42,69 +39,74 @@ const FlagTable kOracleFlags = atena::config::Concat(
      atena::config::DdsFlagRows(),
      atena::config::LogFlagRows()});
 
-}  // namespace
+namespace a = atena;
 
-int main(int argc, char** argv) {
-  atena::app::BoundHeapGrowth();
-  atena::app::SignalStop signals;  // first: before any thread
-  CLI::App app{"ATENA scripted oracle: answers label requests from ground truth over DDS"};
-  atena::config::ConfigFlags flags;
-  if (auto st = flags.Register(app, kOracleFlags); !st.ok()) return Fail(st);
-  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
-  auto cfg = flags.Resolve();
-  if (!cfg.ok()) return Fail(cfg.status());
-  const atena::OracleConfig oc = atena::config::ToOracleConfig(cfg->oracle(), cfg->seed());
-  atena::OracleServiceOptions oo = atena::ToOracleServiceOptions(cfg->oracle());
-  if (auto st = atena::ValidateOracleConfig(oc); !st.ok()) return Fail(st);
-  if (auto spec = atena::config::ToDatasetSpec(cfg->data()); !spec.ok()) return Fail(spec.status());
-  if (flags.print_config())
-    return atena::app::PrintConfig("atena-oracle", *cfg, {"data", "dds", "log", "oracle"});
-  if (auto st = atena::config::CreateStateDir(cfg->state_dir()); !st.ok()) return Fail(st);
-  const std::string summary_out = atena::config::PathOrDefault(
-      cfg->oracle().summary(), cfg->state_dir(), "atena-oracle-" + oo.labeler_id + ".summary.json");
+// What the configuration asks for, checked before the dataset is loaded (a bad value exits 2).
+struct OraclePlan {
+  a::OracleConfig oc;
+  a::OracleServiceOptions oo;
+  a::dds::NodeOptions node;
+};
+
+a::Result<OraclePlan> Plan(const a::app::ProcessMain& pm) {
+  const a::proto::Deployment& cfg = pm.cfg();
+  OraclePlan p;
+  p.oc = a::config::ToOracleConfig(cfg.oracle(), cfg.seed());
+  p.oo = a::ToOracleServiceOptions(cfg.oracle());
+  ATENA_RETURN_IF_ERROR(a::ValidateOracleConfig(p.oc));
+  ATENA_RETURN_IF_ERROR(a::config::ToDatasetSpec(cfg.data()).status());
+  ATENA_ASSIGN_OR_RETURN(p.node, pm.NodeOptionsFor(p.oo.labeler_id));
   // Journaled by default, like the console: a killed oracle resends what the learner has not
   // confirmed instead of leaving those episodes waiting for a label until they time out.
-  oo.journal_path = atena::config::PathOrDefault(oo.journal_path, cfg->state_dir(),
-                                                 "atena-oracle-" + oo.labeler_id + ".journal");
+  p.oo.journal_path = a::config::PathOrDefault(p.oo.journal_path, cfg.state_dir(),
+                                               "atena-oracle-" + p.oo.labeler_id + ".journal");
+  return p;
+}
 
-  auto st = atena::app::SetupLogging("oracle", cfg->log());
-  if (!st.ok()) return Fail(st);
-  auto ds = atena::config::LoadData(cfg->data());
-  if (!ds.ok()) return Fail(ds.status());
+a::Status WriteSummary(const std::string& path, const a::OracleStats& s, const a::app::LabelerEndpoints& e) {
+  nlohmann::json by_reason = nlohmann::json::object();
+  for (const auto& [name, n] : s.rejected_by_reason) by_reason[name] = n;
+  return a::WriteJsonFile(path,
+                          {{"requests", s.requests},
+                           {"answered", s.answered},
+                           {"confirmed", s.confirmed},
+                           {"ack_duplicate", s.ack_duplicate},
+                           {"ack_unknown", s.ack_unknown},
+                           {"resent", s.resent},
+                           {"flipped", s.flipped},
+                           {"withdrawn", s.withdrawn},
+                           {"unknown", s.unknown},
+                           {"rejected", e.requests->rejected() + e.label_acks->rejected()},
+                           {"rejected_by_reason", by_reason}},
+                          2);
+}
 
-  auto nopt = atena::app::ToNodeOptions(cfg->dds(), "atena-oracle " + oo.labeler_id);
-  if (!nopt.ok()) return Fail(nopt.status());
-  auto node = atena::dds::Node::Create(*nopt);
-  if (!node.ok()) return Fail(node.status());
-  auto rr = atena::dds::DdsReader<atena::LabelRequestMsg>::Create(node->get());
-  auto lw = atena::dds::DdsWriter<atena::LabelMsg>::Create(node->get());
-  auto sw = atena::dds::DdsWriter<atena::StatusMsg>::Create(node->get());
-  auto ar = atena::dds::DdsReader<atena::LabelAckMsg>::Create(node->get());
-  for (const atena::Status& s : {rr.status(), lw.status(), sw.status(), ar.status()})
-    if (!s.ok()) return Fail(s);
-  auto run = atena::RunScriptedOracle(*ds, cfg->data().split(), oc, oo,
-                                      atena::OraclePorts{*rr, *lw, *sw, *ar}, signals.flag());
-  if (!run.ok()) return Fail(run.status());
-  const atena::OracleStats s = *run;
+a::Status Run(a::app::ProcessMain& pm, const OraclePlan& p) {
+  const a::proto::Deployment& cfg = pm.cfg();
+  ATENA_RETURN_IF_ERROR(pm.StartLogging("oracle"));
+  ATENA_ASSIGN_OR_RETURN(auto ds, a::config::LoadData(cfg.data()));
+  ATENA_ASSIGN_OR_RETURN(a::app::LabelerEndpoints e, a::app::OpenLabelerEndpoints(p.node, false));
+  ATENA_ASSIGN_OR_RETURN(
+      const a::OracleStats s,
+      a::RunScriptedOracle(ds, cfg.data().split(), p.oc, p.oo,
+                           a::OraclePorts{e.requests, e.labels, e.status, e.label_acks}, pm.stop()));
   std::printf(
       "%s: %ld requests, %ld answered (%ld flipped, %ld confirmed by the learner), %ld withdrawn, "
       "%ld unanswerable\n",
-      oo.labeler_id.c_str(), s.requests, s.answered, s.flipped, s.confirmed, s.withdrawn, s.unknown);
-  nlohmann::json by_reason = nlohmann::json::object();
-  for (const auto& [name, n] : s.rejected_by_reason) by_reason[name] = n;
-  st = atena::WriteJsonFile(summary_out,
-                            {{"requests", s.requests},
-                             {"answered", s.answered},
-                             {"confirmed", s.confirmed},
-                             {"ack_duplicate", s.ack_duplicate},
-                             {"ack_unknown", s.ack_unknown},
-                             {"resent", s.resent},
-                             {"flipped", s.flipped},
-                             {"withdrawn", s.withdrawn},
-                             {"unknown", s.unknown},
-                             {"rejected", (*rr)->rejected() + (*ar)->rejected()},
-                             {"rejected_by_reason", by_reason}},
-                            2);
-  if (!st.ok()) return Fail(st);
-  return atena::app::kExitOk;
+      p.oo.labeler_id.c_str(), s.requests, s.answered, s.flipped, s.confirmed, s.withdrawn, s.unknown);
+  return WriteSummary(a::config::PathOrDefault(cfg.oracle().summary(), cfg.state_dir(),
+                                               "atena-oracle-" + p.oo.labeler_id + ".summary.json"),
+                      s, e);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  atena::app::ProcessMain pm("atena-oracle",
+                             "ATENA scripted oracle: answers label requests from ground truth over DDS");
+  if (auto code = pm.Parse(kOracleFlags, argc, argv)) return *code;
+  auto plan = Plan(pm);
+  if (!plan.ok()) return pm.Exit(plan.status());
+  if (pm.print_config()) return pm.PrintConfig({"data", "dds", "log", "oracle"});
+  return pm.Exit(Run(pm, *plan));
 }

@@ -99,6 +99,24 @@ TEST_F(ConfigProcessTest, UsageErrorsExitTwoAndRuntimeErrorsOne) {
   EXPECT_TRUE(Contains(out, "Exit codes: 0 done")) << out;
 }
 
+// A value that only the whole configuration can judge (here: the multi-host profile without its
+// discovery) is a usage error too: every process refuses it with 2, naming the flags to give,
+// before it loads a checkpoint or data (the missing checkpoint below would be a runtime error, 1).
+TEST_F(ConfigProcessTest, EveryProcessRefusesABadValueWithTwoBeforeAnyWork) {
+  const std::vector<std::string> bad{"--dds-profile", "atena_multihost", "--checkpoint",
+                                     dir_.file("missing.ckpt")};
+  for (const char* bin : {"atena-agent", "atena-learner", "atena-oracle", "atena-console"}) {
+    std::vector<std::string> args = bad;
+    if (std::string(bin) == "atena-oracle" || std::string(bin) == "atena-console") args.resize(2);
+    if (std::string(bin) != "atena-learner") args.insert(args.end(), {"--world", "w"});
+    if (std::string(bin) == "atena-console") args.push_back("--scripted");
+    std::string out;
+    EXPECT_EQ(Run(bin, args, &out), app::kExitUsage) << bin << ": " << out;
+    EXPECT_TRUE(Contains(out, "--peers")) << bin << ": " << out;
+    EXPECT_TRUE(Contains(out, std::string(bin) + ": ")) << bin << ": " << out;
+  }
+}
+
 TEST(ConfigDefaults, RoleOptionsEqualTheSchema) {
   proto::Deployment d;
   config::FillDefaults(&d);
