@@ -18,9 +18,13 @@ Status SetupLogging(const std::string& process, const std::string& level, const 
     else
       logger = spdlog::basic_logger_mt(process, file);
     logger->set_level(lvl);
+    // Warnings reach the file at once; info lines at most kFlushPeriod later, so that a process
+    // killed with SIGKILL leaves what it logged up to about a second before (a buffered line is
+    // otherwise lost with the process). One write per second at most: nothing on the hot path.
     logger->flush_on(spdlog::level::warn);
     logger->set_pattern("%Y-%m-%d %H:%M:%S.%e [%n] %l: %v");
     spdlog::set_default_logger(logger);
+    spdlog::flush_every(kLogFlushPeriod);
   } catch (const spdlog::spdlog_ex& e) {
     return Status::IoError("cannot open log file " + file + ": " + e.what());
   }
