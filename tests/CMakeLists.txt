@@ -28,8 +28,13 @@ target_include_directories(view_features_test SYSTEM PRIVATE ${ATENA_HDF5_INCLUD
 
 # The layout rules on the source tree (deploy/check-layout.sh names every violation).
 add_test(NAME Layout.DependencyRules COMMAND ${PROJECT_SOURCE_DIR}/deploy/check-layout.sh)
+# README.md and docs/*.md: every binary, flag and deploy script they document still exists
+# (--help of each binary, --print-config of each documented process command line).
+add_test(NAME Deploy.DocsCommands COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/docs_commands.sh
+  ${PROJECT_SOURCE_DIR} ${ATENA_BIN_DIR})
+set_tests_properties(Deploy.DocsCommands PROPERTIES TIMEOUT 120)
 
-# deploy/adapt-experiment.sh (issue 12's experiment in one command): its smoke version end to end,
+# deploy/adapt-experiment.sh (the adaptation experiment in one command): its smoke version end to end,
 # and bad flags refused before any work (the checks are scripts in tests/deploy).
 add_test(NAME Deploy.AdaptExperimentQuick COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/adapt_experiment_quick.sh
   ${CMAKE_BINARY_DIR}/adapt-experiment-quick ${PROJECT_SOURCE_DIR}/deploy/adapt-experiment.sh ${ATENA_BIN_DIR})
@@ -45,13 +50,13 @@ add_test(NAME Deploy.MemoryExperimentBadFlags COMMAND ${PROJECT_SOURCE_DIR}/test
   ${PROJECT_SOURCE_DIR}/deploy/memory-experiment.sh ${ATENA_BIN_DIR})
 set_tests_properties(Deploy.MemoryExperimentBadFlags PROPERTIES TIMEOUT 60)
 
-# deploy/console-typist.sh (issue 13, section 4): 5 episodes decided by the scripted typist reading
-# a console in tmux; skipped (77) where tmux is absent.
+# deploy/console-typist.sh (can a person decide from the console's evidence?): 5 episodes decided
+# by the scripted typist reading a console in tmux; skipped (77) where tmux is absent.
 add_test(NAME Deploy.ConsoleTypist COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/console_typist_check.sh
   ${CMAKE_BINARY_DIR}/console-typist ${PROJECT_SOURCE_DIR}/deploy/console-typist.sh ${ATENA_BIN_DIR})
 set_tests_properties(Deploy.ConsoleTypist PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)
 
-# deploy/hostile-soak.sh (issue 14, section 3, at length): bad arguments refused before any run.
+# deploy/hostile-soak.sh (the hostile-participant test at length): bad arguments refused before any run.
 add_test(NAME Deploy.HostileSoakBadArgs COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/hostile_soak_bad_args.sh
   ${PROJECT_SOURCE_DIR}/deploy/hostile-soak.sh)
 set_tests_properties(Deploy.HostileSoakBadArgs PROPERTIES TIMEOUT 30)
