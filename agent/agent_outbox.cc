@@ -83,25 +83,14 @@ AgentOutbox::~AgentOutbox() {
   if (preds_fd_ >= 0) ::close(preds_fd_);
 }
 
-Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, const std::string& agent_id,
-                                                       uint64_t stream_fingerprint, long total_episodes,
-                                                       OutboxStart start,
-                                                       const memory::MemoryBounds* memory) {
-  std::unique_ptr<AgentOutbox> o(new AgentOutbox());
-  o->dir_ = dir;
-  if (memory != nullptr) {
-    o->has_memory_ = true;
-    o->memory_bounds_ = *memory;
-  }
-  std::random_device rd;
-  o->run_id_ = static_cast<uint32_t>(rd());
-  if (dir.empty()) return o;
-
+namespace {
+// A finished run (every episode done and acknowledged) is history, not something to resume; an
+// unfinished one is resumed, refused, or moved aside, as `start` says. Creates the directory.
+Status PrepareRunDir(const std::string& dir, const std::string& agent_id, OutboxStart start) {
   namespace fs = std::filesystem;
   const std::string run_path = dir + "/run.json";
   std::error_code ec;
   if (fs::exists(run_path)) {
-    // A finished run (every episode done and acknowledged) is history, not something to resume.
     auto old = ReadJsonFile(run_path);
     // Checked by type: json::value() throws on a run.json that is not an object (a number, a
     // string: found by tests/fuzz/records_fuzz.cc) or whose "finished" is not a bool, and an
@@ -121,37 +110,45 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
   }
   fs::create_directories(dir, ec);
   if (ec) return Status::IoError(dir + ": cannot create the agent state directory: " + ec.message());
-  if (fs::exists(run_path)) {
+  return Status::Ok();
+}
+}  // namespace
+
+Status AgentOutbox::OpenRun(const std::string& agent_id, uint64_t stream_fingerprint, long total_episodes) {
+  const std::string run_path = dir_ + "/run.json";
+  if (std::filesystem::exists(run_path)) {
     ATENA_ASSIGN_OR_RETURN(auto j, ReadJsonFile(run_path));
     try {
       if (j.at("agent_id").get<std::string>() != agent_id)
-        return Status::FailedPrecondition(run_path + " belongs to agent '" +
-                                          j.at("agent_id").get<std::string>() + "', not '" + agent_id + "'");
+        return Status::FailedPrecondition(run_path + " belongs to agent '" + j.at("agent_id").get<std::string>() +
+                                          "', not '" + agent_id + "'");
       if (j.at("stream_fingerprint").get<uint64_t>() != stream_fingerprint)
         return Status::FailedPrecondition(
             run_path +
             ": the interrupted run streamed other episodes (seed, split, data or --max-episodes "
             "changed); resume with the same settings, or pass --fresh");
-      o->run_id_ = j.at("run_id").get<uint32_t>();
+      run_id_ = j.at("run_id").get<uint32_t>();
     } catch (const std::exception& e) {
       return Status::Corruption(run_path + ": " + e.what());
     }
-    o->resumed_ = true;
-    o->run_json_ = std::move(j);
-  } else {
-    nlohmann::json j{{"agent_id", agent_id},
-                     {"run_id", o->run_id_},
-                     {"stream_fingerprint", stream_fingerprint},
-                     {"episodes", total_episodes},
-                     {"created_unix_ms", UnixMs()}};
-    ATENA_RETURN_IF_ERROR(WriteFileAtomically(run_path, j.dump(2) + "\n"));
-    o->run_json_ = std::move(j);
+    resumed_ = true;
+    run_json_ = std::move(j);
+    return Status::Ok();
   }
+  nlohmann::json j{{"agent_id", agent_id},
+                   {"run_id", run_id_},
+                   {"stream_fingerprint", stream_fingerprint},
+                   {"episodes", total_episodes},
+                   {"created_unix_ms", UnixMs()}};
+  ATENA_RETURN_IF_ERROR(WriteFileAtomically(run_path, j.dump(2) + "\n"));
+  run_json_ = std::move(j);
+  return Status::Ok();
+}
 
-  // Predictions: every complete line; a torn last line (kill -9 mid-write) is cut.
-  const std::string preds_path = dir + "/predictions.jsonl";
+Status AgentOutbox::OpenPredictions(const std::string& preds_path) {
+  // Every complete line; a torn last line (kill -9 mid-write) is cut.
   uint64_t good = 0;
-  if (fs::exists(preds_path)) {
+  if (std::filesystem::exists(preds_path)) {
     std::ifstream in(preds_path, std::ios::binary);
     std::string line;
     nlohmann::json arr = nlohmann::json::array();
@@ -165,65 +162,83 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
       arr.push_back(std::move(j));
       good = off;
     }
-    ATENA_ASSIGN_OR_RETURN(auto preds, ParsePredictions(arr, preds_path));
-    o->preds_ = std::move(preds);
+    ATENA_ASSIGN_OR_RETURN(preds_, ParsePredictions(arr, preds_path));
   }
-  o->preds_fd_ = ::open(preds_path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
-  if (o->preds_fd_ < 0) return Status::IoError(preds_path + ": cannot open: " + std::strerror(errno));
-  if (::ftruncate(o->preds_fd_, static_cast<off_t>(good)) != 0 || ::lseek(o->preds_fd_, 0, SEEK_END) < 0)
+  preds_fd_ = ::open(preds_path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+  if (preds_fd_ < 0) return Status::IoError(preds_path + ": cannot open: " + std::strerror(errno));
+  if (::ftruncate(preds_fd_, static_cast<off_t>(good)) != 0 || ::lseek(preds_fd_, 0, SEEK_END) < 0)
     return Status::IoError(preds_path + ": cannot cut a torn tail: " + std::strerror(errno));
+  return Status::Ok();
+}
 
+Status AgentOutbox::ReplayLog(std::map<uint64_t, Prediction>* logged) {
+  const std::string where = dir_ + "/outbox.log";
   std::vector<LogRecord> records;
-  auto log = RecordLog::Open(dir + "/outbox.log", &records);
-  if (!log.ok()) return log.status();
-  o->log_ = std::move(log).value();
-  std::map<uint64_t, Prediction> logged;  // episode index → prediction, for every trajectory in the log
+  ATENA_ASSIGN_OR_RETURN(log_, RecordLog::Open(where, &records));
   // An episode's observations count only with its trajectory, the record after them: a kill
   // between the two appends leaves observations of an episode that is not in the outbox, which
   // the resumed run navigates again — with a memory that must not already hold it.
   std::optional<memory::EpisodeObservations> observed;
   for (const auto& r : records) {
     if (r.type == kRecTrajectory) {
-      ATENA_ASSIGN_OR_RETURN_WITH(auto m, DecodeTrajectory(r.payload), dir + "/outbox.log");
+      ATENA_ASSIGN_OR_RETURN_WITH(auto m, DecodeTrajectory(r.payload), where);
       const uint64_t uid = m.episode_uid;
       if (observed.has_value() && observed->episode_uid == uid) {
-        o->FeedMemory(*observed);
-        ++o->memory_records_;
+        FeedMemory(*observed);
+        ++memory_records_;
       }
       observed.reset();
-      logged[m.episode_index] = PredictionOf(m);
-      o->unacked_[uid] = Entry{std::make_shared<const TrajectoryMsg>(std::move(m)), true};
+      (*logged)[m.episode_index] = PredictionOf(m);
+      unacked_[uid] = Entry{std::make_shared<const TrajectoryMsg>(std::move(m)), true};
     } else if (r.type == kRecAcked) {
-      o->unacked_.erase(GetU64(r.payload));
-      ++o->acked_records_;
+      unacked_.erase(GetU64(r.payload));
+      ++acked_records_;
     } else if (r.type == kRecObservations || r.type == kRecMemoryState) {
-      if (!o->has_memory_)
-        return Status::FailedPrecondition(dir +
-                                          "/outbox.log: the run kept a house memory; resume it with one "
+      if (!has_memory_)
+        return Status::FailedPrecondition(where +
+                                          ": the run kept a house memory; resume it with one "
                                           "(agent.memory local or shared)");
       if (r.type == kRecObservations) {
-        ATENA_ASSIGN_OR_RETURN_WITH(auto e, memory::DecodeEpisodeObservations(r.payload, o->memory_bounds_),
-                                    dir + "/outbox.log");
-        observed = std::move(e);
+        ATENA_ASSIGN_OR_RETURN_WITH(observed, memory::DecodeEpisodeObservations(r.payload, memory_bounds_), where);
       } else {
-        ATENA_ASSIGN_OR_RETURN_WITH(auto m, memory::DecodeBuildingMemory(r.payload, o->memory_bounds_),
-                                    dir + "/outbox.log");
+        ATENA_ASSIGN_OR_RETURN_WITH(auto m, memory::DecodeBuildingMemory(r.payload, memory_bounds_), where);
         std::string scan = m.scan();
-        o->memory_.insert_or_assign(std::move(scan), std::move(m));
+        memory_.insert_or_assign(std::move(scan), std::move(m));
       }
     } else {
-      return Status::Corruption(dir + "/outbox.log: unknown record type " + std::to_string(r.type));
+      return Status::Corruption(where + ": unknown record type " + std::to_string(r.type));
     }
   }
+  return Status::Ok();
+}
+
+Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, const std::string& agent_id,
+                                                       uint64_t stream_fingerprint, long total_episodes,
+                                                       OutboxStart start,
+                                                       const memory::MemoryBounds* memory) {
+  std::unique_ptr<AgentOutbox> o(new AgentOutbox());
+  o->dir_ = dir;
+  if (memory != nullptr) {
+    o->has_memory_ = true;
+    o->memory_bounds_ = *memory;
+  }
+  std::random_device rd;
+  o->run_id_ = static_cast<uint32_t>(rd());
+  if (dir.empty()) return o;
+
+  ATENA_RETURN_IF_ERROR(PrepareRunDir(dir, agent_id, start));
+  ATENA_RETURN_IF_ERROR(o->OpenRun(agent_id, stream_fingerprint, total_episodes));
+  const std::string preds_path = dir + "/predictions.jsonl";
+  ATENA_RETURN_IF_ERROR(o->OpenPredictions(preds_path));
+  std::map<uint64_t, Prediction> logged;  // episode index → prediction, for every trajectory in the log
+  ATENA_RETURN_IF_ERROR(o->ReplayLog(&logged));
   // A trajectory made durable just before a kill (or a power loss), whose prediction line never
   // was: the prediction follows from the trajectory.
   for (auto it = logged.find(o->preds_.size()); it != logged.end(); it = logged.find(o->preds_.size())) {
-    ATENA_RETURN_IF_ERROR(
-        WriteAll(o->preds_fd_, PredictionsToJson({it->second})[0].dump() + "\n", preds_path));
+    ATENA_RETURN_IF_ERROR(WriteAll(o->preds_fd_, PredictionsToJson({it->second})[0].dump() + "\n", preds_path));
     o->preds_.push_back(it->second);
   }
-  if (::fdatasync(o->preds_fd_) != 0)
-    return Status::IoError(preds_path + ": sync failed: " + std::strerror(errno));
+  if (::fdatasync(o->preds_fd_) != 0) return Status::IoError(preds_path + ": sync failed: " + std::strerror(errno));
   // A kill -9 between an append and its sync leaves records that the page cache kept but no sync
   // covered; they are about to be published (for the first time), so they must be durable first.
   ATENA_RETURN_IF_ERROR(o->log_->Sync());

@@ -96,6 +96,11 @@ class AgentOutbox {
   void SetBeforeSyncHookForTest(std::function<void()> hook);
 
  private:
+  // Open's steps: run.json (this run's id, or the interrupted one's), the predictions file (its
+  // torn tail cut), and the log's records replayed (`logged`: the prediction of every trajectory).
+  Status OpenRun(const std::string& agent_id, uint64_t stream_fingerprint, long total_episodes);
+  Status OpenPredictions(const std::string& preds_path);
+  Status ReplayLog(std::map<uint64_t, Prediction>* logged);
   struct Entry {
     std::shared_ptr<const TrajectoryMsg> m;
     bool durable = false;

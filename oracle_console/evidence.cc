@@ -113,43 +113,26 @@ const std::vector<std::string>& Synonyms(const std::string& object_name) {
   return world::ObjectPhrasings(object_name, /*include_unseen=*/true);
 }
 
-Evidence BuildEvidence(const LabelRequestMsg& r, const GraphSet* graphs, const ObjectIndex* objects) {
-  Evidence e;
-  e.final_heading = r.start_heading;
-  const NavGraph* g = graphs ? graphs->find(r.scan) : nullptr;
-  e.has_map = g != nullptr;
-  e.has_objects = objects != nullptr;
-  if (graphs == nullptr)
-    e.notes.push_back("no map: start the console with --world or --connectivity for steps and directions");
-  else if (g == nullptr)
-    e.notes.push_back("scan " + r.scan + " is not in the loaded connectivity");
-  if (objects == nullptr)
-    e.notes.push_back("no object annotations: start the console with --world, or --bbox for real data");
-
+namespace {
+// The path as viewpoint indices of `g` (empty, with a note, when a viewpoint is not in the scan).
+std::vector<int> PathIndices(const LabelRequestMsg& r, const NavGraph* g, Evidence* e) {
   std::vector<int> path;
-  if (g != nullptr) {
-    for (const auto& id : r.path_ids) {
-      const int v = g->index_of(id);
-      if (v < 0) {
-        e.notes.push_back("viewpoint " + id + " is not in scan " + r.scan + ": no steps shown");
-        path.clear();
-        break;
-      }
-      path.push_back(v);
+  if (g == nullptr) return path;
+  for (const auto& id : r.path_ids) {
+    const int v = g->index_of(id);
+    if (v < 0) {
+      e->notes.push_back("viewpoint " + id + " is not in scan " + r.scan + ": no steps shown");
+      return {};
     }
+    path.push_back(v);
   }
-  // Headings along the path: the agent faces the way it last moved.
-  std::vector<double> heading{r.start_heading};
-  for (size_t i = 1; i < path.size(); ++i)
-    heading.push_back(HeadingTo(g->position(path[i - 1]), g->position(path[i])));
-  e.final_heading = heading.back();
+  return path;
+}
 
-  const std::string& final_vp = r.path_ids.empty() ? std::string() : r.path_ids.back();
-  const std::vector<ObjectView> no_objects;
-  const auto& at_final = objects && !final_vp.empty() ? objects->objects_at(r.scan, final_vp) : no_objects;
-
-  // Words of the instruction naming what is visible at the final viewpoint.
-  const std::vector<world::TextWord> words = world::SplitWords(r.instruction);
+// What is visible at the final viewpoint: the instruction's words naming it highlighted, the
+// objects by direction, and (REVERIE) the object the agent picked.
+void DescribeFinalView(const LabelRequestMsg& r, const std::vector<world::TextWord>& words,
+                       const std::vector<ObjectView>& at_final, Evidence* e) {
   std::set<std::string> named;
   std::vector<Span> spans;
   for (const auto& o : at_final) {
@@ -159,24 +142,26 @@ Evidence BuildEvidence(const LabelRequestMsg& r, const GraphSet* graphs, const O
     named.insert(o.name);
     spans.insert(spans.end(), occ.begin(), occ.end());
   }
-  e.highlights = Merge(std::move(spans));
-
+  e->highlights = Merge(std::move(spans));
   std::array<std::vector<const ObjectView*>, 4> by_dir;
   for (const auto& o : at_final)
-    if (auto h = ObjectHeading(o)) by_dir[static_cast<int>(DirectionOf(*h, e.final_heading))].push_back(&o);
-  for (int d = 0; d < 4; ++d) e.final_view[d] = Tally(by_dir[d], named);
+    if (auto h = ObjectHeading(o)) by_dir[static_cast<int>(DirectionOf(*h, e->final_heading))].push_back(&o);
+  for (int d = 0; d < 4; ++d) e->final_view[d] = Tally(by_dir[d], named);
+  if (r.dataset != Task::kReverie) return;
+  PickedObject p;
+  p.obj_id = r.pred_obj_id;
+  for (const auto& o : at_final)
+    if (o.obj_id == r.pred_obj_id && r.pred_obj_id >= 0) {
+      p.name = o.name;
+      if (auto h = ObjectHeading(o)) p.direction = DirectionOf(*h, e->final_heading);
+    }
+  e->picked = p;
+}
 
-  if (r.dataset == Task::kReverie) {
-    PickedObject p;
-    p.obj_id = r.pred_obj_id;
-    for (const auto& o : at_final)
-      if (o.obj_id == r.pred_obj_id && r.pred_obj_id >= 0) {
-        p.name = o.name;
-        if (auto h = ObjectHeading(o)) p.direction = DirectionOf(*h, e.final_heading);
-      }
-    e.picked = p;
-  }
-
+// One account per move: the turn, distance and climb, and what the agent faced as it moved.
+void DescribeSteps(const LabelRequestMsg& r, const NavGraph* g, const ObjectIndex* objects,
+                   const std::vector<int>& path, const std::vector<double>& heading,
+                   const std::vector<world::TextWord>& words, Evidence* e) {
   for (size_t i = 1; i < path.size(); ++i) {
     const auto& a = g->position(path[i - 1]);
     const auto& b = g->position(path[i]);
@@ -194,8 +179,36 @@ Evidence BuildEvidence(const LabelRequestMsg& r, const GraphSet* graphs, const O
         if (!Occurrences(words, o->name).empty()) faced_named.insert(o->name);
       s.faced = Tally(faced, faced_named);
     }
-    e.steps.push_back(std::move(s));
+    e->steps.push_back(std::move(s));
   }
+}
+}  // namespace
+
+Evidence BuildEvidence(const LabelRequestMsg& r, const GraphSet* graphs, const ObjectIndex* objects) {
+  Evidence e;
+  e.final_heading = r.start_heading;
+  const NavGraph* g = graphs ? graphs->find(r.scan) : nullptr;
+  e.has_map = g != nullptr;
+  e.has_objects = objects != nullptr;
+  if (graphs == nullptr)
+    e.notes.push_back("no map: start the console with --world or --connectivity for steps and directions");
+  else if (g == nullptr)
+    e.notes.push_back("scan " + r.scan + " is not in the loaded connectivity");
+  if (objects == nullptr)
+    e.notes.push_back("no object annotations: start the console with --world, or --bbox for real data");
+
+  const std::vector<int> path = PathIndices(r, g, &e);
+  // Headings along the path: the agent faces the way it last moved.
+  std::vector<double> heading{r.start_heading};
+  for (size_t i = 1; i < path.size(); ++i) heading.push_back(HeadingTo(g->position(path[i - 1]), g->position(path[i])));
+  e.final_heading = heading.back();
+
+  const std::string& final_vp = r.path_ids.empty() ? std::string() : r.path_ids.back();
+  const std::vector<ObjectView> no_objects;
+  const auto& at_final = objects && !final_vp.empty() ? objects->objects_at(r.scan, final_vp) : no_objects;
+  const std::vector<world::TextWord> words = world::SplitWords(r.instruction);
+  DescribeFinalView(r, words, at_final, &e);
+  DescribeSteps(r, g, objects, path, heading, words, &e);
   return e;
 }
 
