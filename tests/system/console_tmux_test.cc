@@ -102,15 +102,15 @@ namespace {
 
 using testing::Shell;
 
-// One keymap drives the handler, the help screen and the README: the README's table must be
-// exactly what the binary prints.
+// One keymap drives the handler, the help screen and the console's documentation
+// (docs/console.md): its table must be exactly what the binary prints.
 TEST(ConsoleKeys, ReadmeListsTheKeymap) {
   const std::string keys = Shell(std::string(ATENA_BIN_DIR) + "/atena-console --print-keys");
   ASSERT_NE(keys.find("| `s` |"), std::string::npos) << keys;
-  std::ifstream in(std::string(ATENA_SOURCE_DIR) + "/README.md");
+  std::ifstream in(std::string(ATENA_SOURCE_DIR) + "/docs/console.md");
   std::stringstream readme;
   readme << in.rdbuf();
-  EXPECT_NE(readme.str().find(keys), std::string::npos) << "README.md's key list differs from:\n" << keys;
+  EXPECT_NE(readme.str().find(keys), std::string::npos) << "docs/console.md's key list differs from:\n" << keys;
 }
 
 }  // namespace
