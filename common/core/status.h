@@ -27,7 +27,7 @@ enum class StatusCode {
 };
 const char* StatusCodeName(StatusCode c);
 
-class Status {
+class [[nodiscard]] Status {
  public:
   Status() = default;  // OK
   static Status Ok() { return Status(); }
@@ -96,7 +96,7 @@ inline const char* StatusCodeName(StatusCode c) {
 
 // A value or an error (an expected-style result).
 template <typename T>
-class Result {
+class [[nodiscard]] Result {
  public:
   Result(T value) : v_(std::move(value)) {}      // NOLINT: implicit by design
   Result(Status error) : v_(std::move(error)) {  // NOLINT
