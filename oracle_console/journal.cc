@@ -8,126 +8,81 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <string_view>
+#include <utility>
 
 #include "common/core/hash.h"
+#include "oracle_console/journal_legacy.h"
 #include "proto/journal.pb.h"
 
 namespace atena::console {
 
 namespace {
 
-constexpr uint64_t kMaxRecordBytes = 1 << 20;  // a record longer than this is damage, not data
-constexpr size_t kChecksumBytes = 8;
+using journal_internal::Frame;
+using journal_internal::kMaxRecordBytes;
+
+// The record-log format, as common/core/record_log.h's file comment states it: RecordLog::Open
+// locks, creates and repairs a file, and a reader must do none of that, so the scan parses it here.
+constexpr char kLogMagic[8] = {'A', 'T', 'E', 'N', 'A', 'L', 'O', 'G'};
+constexpr unsigned char kLogVersion = 1;
+constexpr size_t kLogHeaderBytes = sizeof(kLogMagic) + 1;
+constexpr size_t kLogFrameHead = 5;  // u32 length, u8 type
+constexpr size_t kLogFrameTail = 8;  // u64 checksum
 
 std::string ErrnoText(int err) { return std::strerror(err); }
 
-// Decodes a base-128 varint at data[*pos, n). Returns false (pos unchanged) when it runs off the
-// end (`*truncated` set) or is longer than 10 bytes / overflows 64 bits (`*truncated` clear).
-bool ReadVarint(const unsigned char* data, size_t n, size_t* pos, uint64_t* value, bool* truncated) {
-  uint64_t v = 0;
-  size_t p = *pos;
-  for (int i = 0; i < 10; ++i) {
-    if (p >= n) {
-      *truncated = true;
-      return false;
-    }
-    const unsigned char b = data[p++];
-    if (i == 9 && b > 1) break;  // bits beyond 64
-    v |= static_cast<uint64_t>(b & 0x7f) << (7 * i);
-    if ((b & 0x80) == 0) {
-      *pos = p;
-      *value = v;
-      return true;
-    }
-  }
-  *truncated = false;
-  return false;
+// An OS call's failure: NotFound for a missing file or directory, else IoError.
+Status OsFailure(const std::string& what, int err) {
+  const std::string m = what + ": " + ErrnoText(err);
+  return err == ENOENT ? Status::NotFound(m) : Status::IoError(m);
 }
 
-void AppendVarint(uint64_t v, std::string* out) {
-  while (v >= 0x80) {
-    out->push_back(static_cast<char>((v & 0x7f) | 0x80));
-    v >>= 7;
-  }
-  out->push_back(static_cast<char>(v));
-}
-
-uint64_t LoadLe64(const unsigned char* p) {
+uint64_t LoadLe(const unsigned char* p, int bytes) {
   uint64_t v = 0;
-  for (int i = 7; i >= 0; --i) v = (v << 8) | p[i];
+  for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | p[i];
   return v;
 }
 
-void AppendLe64(uint64_t v, std::string* out) {
-  for (int i = 0; i < 8; ++i) out->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
-}
-
-Status WriteAll(int fd, const std::string& bytes) {
-  size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      return Status::Error(ErrnoText(errno));
-    }
-    if (w == 0) return Status::Error("write returned 0");
-    done += static_cast<size_t>(w);
-  }
-  return Status::Ok();
-}
-
-// One record parsed from the front of a buffer.
-struct Parsed {
-  enum { kRecord, kNeedMore, kBad } what = kBad;
-  size_t consumed = 0;  // kRecord: its frame's length
-  std::string why;      // kNeedMore: what is missing should the file end here; kBad: what is wrong
-  proto::JournalRecord rec;
-};
-
-Parsed ParseFrame(const unsigned char* data, size_t n) {
-  Parsed out;
-  size_t p = 0;
-  uint64_t len = 0;
-  bool truncated = false;
-  if (!ReadVarint(data, n, &p, &len, &truncated)) {
-    out.what = truncated ? Parsed::kNeedMore : Parsed::kBad;
-    out.why = truncated ? "truncated record length" : "malformed record length";
+// One record-log frame at data[0, n): u32 length, u8 type, payload, u64 checksum over both.
+Frame ParseLogFrame(const unsigned char* data, size_t n) {
+  Frame out;
+  if (n < kLogFrameHead) {
+    out.what = Frame::kNeedMore;
+    out.why = "truncated record header (" + std::to_string(n) + " of " + std::to_string(kLogFrameHead) +
+              " bytes)";
     return out;
   }
+  const uint64_t len = LoadLe(data, 4);
   if (len > kMaxRecordBytes) {
     out.why = "absurd record length " + std::to_string(len);
     return out;
   }
-  if (n - p < len) {
-    out.what = Parsed::kNeedMore;
-    out.why = "truncated record (" + std::to_string(len) + " bytes announced, " + std::to_string(n - p) +
+  const size_t left = n - kLogFrameHead;
+  if (left < len) {
+    out.what = Frame::kNeedMore;
+    out.why = "truncated record (" + std::to_string(len) + " bytes announced, " + std::to_string(left) +
               " present)";
     return out;
   }
-  const unsigned char* body = data + p;
-  p += len;
-  if (n - p < kChecksumBytes) {
-    out.what = Parsed::kNeedMore;
+  if (left - len < kLogFrameTail) {
+    out.what = Frame::kNeedMore;
     out.why = "truncated checksum";
     return out;
   }
-  const uint64_t stored = LoadLe64(data + p);
-  p += kChecksumBytes;
-  if (stored != Checksum64(body, len)) {
+  const unsigned char* body = data + kLogFrameHead;
+  if (LoadLe(body + len, 8) != Checksum64(body, len, Checksum64(data, kLogFrameHead))) {
     out.why = "checksum mismatch";
     return out;
   }
-  if (!out.rec.ParseFromArray(body, static_cast<int>(len))) {
-    out.why = "unparsable record";
+  if (data[4] != kJournalRecordType) {
+    out.why = "unknown record type " + std::to_string(data[4]);
     return out;
   }
-  const int kind = static_cast<int>(out.rec.kind());
-  if (kind < proto::JOURNAL_DECIDED || kind > proto::JOURNAL_CANCELLED) {
-    out.why = "unknown record kind " + std::to_string(kind);
-    return out;
-  }
-  out.what = Parsed::kRecord;
-  out.consumed = p;
+  out.what = Frame::kRecord;
+  out.consumed = kLogFrameHead + len + kLogFrameTail;
+  out.body = body;
+  out.body_len = static_cast<size_t>(len);
   return out;
 }
 
@@ -146,8 +101,24 @@ JournalEntry FromRecord(const proto::JournalRecord& rec) {
   return e;
 }
 
-// The framed bytes of one record: varint length, the record, its checksum.
-Result<std::string> Frame(const JournalEntry& e) {
+// A frame's bytes as a record; false (and why) when they are not one.
+bool Decode(const unsigned char* body, size_t len, JournalEntry* e, std::string* why) {
+  proto::JournalRecord rec;
+  if (!rec.ParseFromArray(body, static_cast<int>(len))) {
+    *why = "unparsable record";
+    return false;
+  }
+  const int kind = static_cast<int>(rec.kind());
+  if (kind < proto::JOURNAL_DECIDED || kind > proto::JOURNAL_CANCELLED) {
+    *why = "unknown record kind " + std::to_string(kind);
+    return false;
+  }
+  *e = FromRecord(rec);
+  return true;
+}
+
+// A record's bytes (a record-log payload).
+Result<std::string> Encode(const JournalEntry& e) {
   proto::JournalRecord rec;
   rec.set_kind(static_cast<proto::JournalKind>(e.kind));
   rec.set_seq(e.seq);
@@ -160,15 +131,10 @@ Result<std::string> Frame(const JournalEntry& e) {
   rec.set_learner_epoch(e.learner_epoch);
   rec.set_compacted(e.compacted);
   std::string body;
-  if (!rec.SerializeToString(&body)) return Status::Error("cannot serialize record");
+  if (!rec.SerializeToString(&body)) return Status::Internal("cannot serialize record");
   if (body.size() > kMaxRecordBytes)
-    return Status::Error("record of " + std::to_string(body.size()) + " bytes is too long");
-  std::string frame;
-  frame.reserve(body.size() + 10 + kChecksumBytes);
-  AppendVarint(body.size(), &frame);
-  frame += body;
-  AppendLe64(Checksum64(body.data(), body.size()), &frame);
-  return frame;
+    return Status::InvalidArgument("record of " + std::to_string(body.size()) + " bytes is too long");
+  return body;
 }
 
 std::string DirOf(const std::string& path) {
@@ -177,72 +143,137 @@ std::string DirOf(const std::string& path) {
   return slash == 0 ? "/" : path.substr(0, slash);
 }
 
+// Closes a descriptor on every way out.
+struct Fd {
+  int fd = -1;
+  ~Fd() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+// The scan of either format: each good record with its bytes and where its frame ends.
+using RecordVisitor = std::function<void(const JournalEntry&, std::string_view body, uint64_t end)>;
+using FrameParser = Frame (*)(const unsigned char* data, size_t n);
+
+class Scanner {
+ public:
+  Scanner(const std::string& path, int fd) : path_(path), fd_(fd) {}
+
+  Result<JournalScan> Run(const RecordVisitor& visit) {
+    ATENA_ASSIGN_OR_RETURN(const FrameParser parse, Format());
+    while (why_.empty()) {
+      const auto* data = reinterpret_cast<const unsigned char*>(buf_.data()) + pos_;
+      const size_t n = buf_.size() - pos_;
+      if (n == 0 && eof_) break;
+      Frame f;
+      if (n == 0)
+        f.what = Frame::kNeedMore;
+      else
+        f = parse(data, n);
+      if (f.what == Frame::kRecord) {
+        JournalEntry e;
+        if (!Decode(f.body, f.body_len, &e, &why_)) break;
+        pos_ += f.consumed;
+        out_.good_bytes += f.consumed;
+        ++out_.records;
+        visit(e, std::string_view(reinterpret_cast<const char*>(f.body), f.body_len), out_.good_bytes);
+        continue;
+      }
+      if (f.what == Frame::kBad || eof_) {
+        why_ = f.why;
+        break;
+      }
+      ATENA_RETURN_IF_ERROR(Fill());
+    }
+    return Report();
+  }
+
+ private:
+  // Reads the next chunk onto what is not parsed yet (the buffer stays at most one record and a
+  // chunk long).
+  Status Fill() {
+    buf_.erase(0, pos_);
+    pos_ = 0;
+    char chunk[1 << 16];
+    for (;;) {
+      const ssize_t got = ::read(fd_, chunk, sizeof chunk);
+      if (got < 0 && errno == EINTR) continue;
+      if (got < 0) return OsFailure("journal " + path_ + ": read failed", errno);
+      if (got == 0)
+        eof_ = true;
+      else
+        buf_.append(chunk, static_cast<size_t>(got));
+      return Status::Ok();
+    }
+  }
+
+  // A record log starts with its magic; anything else is the first format.
+  Result<FrameParser> Format() {
+    while (!eof_ && buf_.size() < kLogHeaderBytes) ATENA_RETURN_IF_ERROR(Fill());
+    if (buf_.size() < sizeof(kLogMagic) || std::memcmp(buf_.data(), kLogMagic, sizeof(kLogMagic)) != 0) {
+      out_.legacy = !buf_.empty();
+      return journal_internal::ParseLegacyFrame;
+    }
+    if (buf_.size() < kLogHeaderBytes) {
+      why_ = "truncated record-log header";
+    } else if (static_cast<unsigned char>(buf_[sizeof(kLogMagic)]) != kLogVersion) {
+      return Status::Corruption("journal " + path_ + ": record log format version " +
+                                std::to_string(static_cast<unsigned char>(buf_[sizeof(kLogMagic)])) +
+                                ", this build reads " + std::to_string(kLogVersion));
+    } else {
+      pos_ = kLogHeaderBytes;
+      out_.good_bytes = kLogHeaderBytes;
+    }
+    return ParseLogFrame;
+  }
+
+  JournalScan Report() {
+    // What lies beyond the damage is not read: its length is the file's size minus the good prefix.
+    struct stat st;
+    const uint64_t size = ::fstat(fd_, &st) == 0 ? static_cast<uint64_t>(st.st_size) : out_.good_bytes;
+    if (!why_.empty()) {
+      out_.damage = "journal " + path_ + ": record " + std::to_string(out_.records + 1) + " at byte offset " +
+                    std::to_string(out_.good_bytes) + ": " + why_ + "; the " +
+                    std::to_string(size - std::min(size, out_.good_bytes)) +
+                    " bytes from there on are ignored, the " + std::to_string(out_.records) +
+                    " records before it kept";
+    }
+    return out_;
+  }
+
+  const std::string& path_;
+  const int fd_;
+  std::string buf_;  // unparsed bytes; buf_[pos_] is at file offset out_.good_bytes
+  size_t pos_ = 0;   // parsed prefix of buf_
+  bool eof_ = false;
+  std::string why_;  // the damage found, if any
+  JournalScan out_;
+};
+
+Result<JournalScan> ScanRecords(const std::string& path, const RecordVisitor& visit) {
+  Fd fd{::open(path.c_str(), O_RDONLY | O_CLOEXEC)};
+  if (fd.fd < 0) {
+    const int err = errno;
+    if (err == ENOENT) return JournalScan{};
+    return OsFailure("journal " + path + ": cannot open for reading", err);
+  }
+  return Scanner(path, fd.fd).Run(visit);
+}
+
 }  // namespace
 
 Result<JournalScan> ScanJournal(const std::string& path,
                                 const std::function<void(const JournalEntry&)>& visit) {
-  JournalScan out;
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    const int err = errno;
-    if (err == ENOENT) return out;
-    return Status::Error("journal " + path + ": cannot open for reading: " + ErrnoText(err));
-  }
-  std::string buf;  // unparsed bytes; buf[0] is at file offset out.good_bytes
-  size_t pos = 0;   // parsed prefix of buf
-  bool eof = false;
-  std::string why;
-  char chunk[1 << 16];
-  for (;;) {
-    const auto* data = reinterpret_cast<const unsigned char*>(buf.data()) + pos;
-    const size_t n = buf.size() - pos;
-    if (n == 0 && eof) break;
-    Parsed r = n == 0 ? Parsed{Parsed::kNeedMore, 0, "", {}} : ParseFrame(data, n);
-    if (r.what == Parsed::kRecord) {
-      visit(FromRecord(r.rec));
-      ++out.records;
-      pos += r.consumed;
-      out.good_bytes += r.consumed;
-      continue;
-    }
-    if (r.what == Parsed::kBad || eof) {
-      why = r.why;
-      break;
-    }
-    buf.erase(0, pos);  // keeps the buffer at most one record (and a chunk) long
-    pos = 0;
-    const ssize_t got = ::read(fd, chunk, sizeof chunk);
-    if (got < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      return Status::Error("journal " + path + ": read failed: " + ErrnoText(err));
-    }
-    if (got == 0)
-      eof = true;
-    else
-      buf.append(chunk, static_cast<size_t>(got));
-  }
-  // What lies beyond the damage is not read: its length is the file's size minus the good prefix.
-  struct stat st;
-  const uint64_t size = ::fstat(fd, &st) == 0 ? static_cast<uint64_t>(st.st_size) : out.good_bytes;
-  ::close(fd);
-  if (!why.empty()) {
-    out.damage = "journal " + path + ": record " + std::to_string(out.records + 1) + " at byte offset " +
-                 std::to_string(out.good_bytes) + ": " + why + "; the " +
-                 std::to_string(size - std::min(size, out.good_bytes)) +
-                 " bytes from there on are ignored, the " + std::to_string(out.records) +
-                 " records before it kept";
-  }
-  return out;
+  return ScanRecords(path, [&](const JournalEntry& e, std::string_view, uint64_t) { visit(e); });
 }
 
 Result<JournalContents> ReadJournal(const std::string& path) {
   JournalContents out;
-  auto scan = ScanJournal(path, [&](const JournalEntry& e) { out.entries.push_back(e); });
-  if (!scan.ok()) return scan.status();
-  out.good_bytes = scan->good_bytes;
-  out.damage = scan->damage;
+  ATENA_ASSIGN_OR_RETURN(const JournalScan scan,
+                         ScanJournal(path, [&](const JournalEntry& e) { out.entries.push_back(e); }));
+  out.good_bytes = scan.good_bytes;
+  out.damage = scan.damage;
+  out.legacy = scan.legacy;
   return out;
 }
 
@@ -251,20 +282,21 @@ Result<std::unique_ptr<JournalWriter>> JournalWriter::Lock(const std::string& pa
   // then is on a file that is no longer the journal, and we look again.
   for (int attempt = 0; attempt < 5; ++attempt) {
     const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (fd < 0) return Status::Error("journal " + path + ": cannot open for appending: " + ErrnoText(errno));
+    if (fd < 0) return OsFailure("journal " + path + ": cannot open for appending", errno);
     std::unique_ptr<JournalWriter> w(new JournalWriter());
-    w->fd_ = fd;
+    w->lock_fd_ = fd;
     w->path_ = path;
-    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
-      const int err = errno;
-      if (err == EWOULDBLOCK)
+    int rc;
+    do rc = ::flock(fd, LOCK_EX | LOCK_NB);
+    while (rc != 0 && errno == EINTR);
+    if (rc != 0) {
+      if (errno == EWOULDBLOCK)
         return Status::FailedPrecondition("journal " + path +
                                           ": in use by another process (a second labeler with the same id?)");
-      return Status::Error("journal " + path + ": cannot lock: " + ErrnoText(err));
+      return OsFailure("journal " + path + ": cannot lock", errno);
     }
     struct stat held, named;
-    if (::fstat(fd, &held) != 0)
-      return Status::Error("journal " + path + ": fstat failed: " + ErrnoText(errno));
+    if (::fstat(fd, &held) != 0) return OsFailure("journal " + path + ": fstat failed", errno);
     if (::stat(path.c_str(), &named) != 0 || named.st_ino != held.st_ino || named.st_dev != held.st_dev)
       continue;  // replaced (or removed) meanwhile
     w->size_ = static_cast<uint64_t>(held.st_size);
@@ -274,8 +306,7 @@ Result<std::unique_ptr<JournalWriter>> JournalWriter::Lock(const std::string& pa
     if (::unlink(temp.c_str()) == 0)
       w->removed_temp_ = true;
     else if (errno != ENOENT)
-      return Status::Error("journal " + path + ": cannot remove the leftover " + temp + ": " +
-                           ErrnoText(errno));
+      return OsFailure("journal " + path + ": cannot remove the leftover " + temp, errno);
     return w;
   }
   return Status::FailedPrecondition("journal " + path +
@@ -283,120 +314,132 @@ Result<std::unique_ptr<JournalWriter>> JournalWriter::Lock(const std::string& pa
 }
 
 Result<std::unique_ptr<JournalWriter>> JournalWriter::Open(const std::string& path, uint64_t good_bytes) {
-  auto w = Lock(path);
-  if (!w.ok()) return w.status();
-  ATENA_RETURN_IF_ERROR((*w)->CutTail(good_bytes));
+  ATENA_ASSIGN_OR_RETURN(std::unique_ptr<JournalWriter> w, Lock(path));
+  ATENA_RETURN_IF_ERROR(w->CutTail(good_bytes));
   return w;
 }
 
-Status JournalWriter::CutTail(uint64_t good_bytes) {
-  struct stat st;
-  if (::fstat(fd_, &st) != 0)
-    return Status::Error("journal " + path_ + ": fstat failed: " + ErrnoText(errno));
-  const auto size = static_cast<uint64_t>(st.st_size);
-  if (size < good_bytes) {
-    return Status::Error("journal " + path_ + ": is " + std::to_string(size) +
-                         " bytes, shorter than the good prefix of " + std::to_string(good_bytes) +
-                         " bytes it was read with (changed meanwhile?)");
-  }
-  if (size > good_bytes) {
-    if (::ftruncate(fd_, static_cast<off_t>(good_bytes)) != 0)
-      return Status::Error("journal " + path_ + ": cannot cut the damaged tail at byte " +
-                           std::to_string(good_bytes) + ": " + ErrnoText(errno));
-    if (::fsync(fd_) != 0) return Status::Error("journal " + path_ + ": fsync failed: " + ErrnoText(errno));
-  }
-  size_ = good_bytes;
-  return Status::Ok();
+JournalWriter::~JournalWriter() {
+  if (lock_fd_ >= 0) ::close(lock_fd_);
 }
 
-JournalWriter::~JournalWriter() {
-  if (fd_ >= 0) ::close(fd_);
+Result<uint64_t> JournalWriter::FileSize() const {
+  if (log_) return log_->size_bytes();  // ours alone since it was renamed into place
+  struct stat st;
+  if (::fstat(lock_fd_, &st) != 0) return OsFailure("journal " + path_ + ": fstat failed", errno);
+  return static_cast<uint64_t>(st.st_size);
+}
+
+Status JournalWriter::CutTail(uint64_t good_bytes, const RewriteHook& hook) {
+  ATENA_ASSIGN_OR_RETURN(const uint64_t size, FileSize());
+  if (size < good_bytes) {
+    return Status::FailedPrecondition("journal " + path_ + ": is " + std::to_string(size) +
+                                      " bytes, shorter than the good prefix of " + std::to_string(good_bytes) +
+                                      " bytes it was read with (changed meanwhile?)");
+  }
+  if (log_ && size == good_bytes) return Status::Ok();
+  // Neither a first-format file nor one we hold only by Lock's descriptor can be appended to: the
+  // kept records go into a new record log (streamed, one record in memory at a time).
+  const char* what = "rewriting its good prefix";
+  ATENA_ASSIGN_OR_RETURN(std::unique_ptr<RecordLog> next, StartRewrite(what));
+  Status copied;
+  auto scan = ScanRecords(path_, [&](const JournalEntry&, std::string_view body, uint64_t end) {
+    if (end <= good_bytes && copied.ok()) copied = next->Append(kJournalRecordType, body);
+  });
+  if (!scan.ok()) return Abandon(std::move(next), what, scan.status());
+  if (!copied.ok()) return Abandon(std::move(next), what, copied);
+  return FinishRewrite(std::move(next), what, hook, /*count=*/false);
 }
 
 Status JournalWriter::Append(const JournalEntry& e) {
-  auto frame_or = Frame(e);
-  if (!frame_or.ok()) return Status::Error("journal " + path_ + ": " + frame_or.message());
-  const std::string& frame = *frame_or;
+  if (!log_) ATENA_RETURN_IF_ERROR(CutTail(size_));
+  ATENA_ASSIGN_OR_RETURN_WITH(const std::string body, Encode(e), "journal " + path_);
   // A rewrite whose rename may not be durable yet: nothing goes on top of it until it is.
   if (dir_unsynced_) ATENA_RETURN_IF_ERROR(SyncDir());
-
-  // Where this record starts, so that a failed write can be cut off again: otherwise its partial
-  // bytes would hide every later record from the reader. A record whose append reported an error
-  // must not be replayed either (the caller did not act on it).
-  const off_t start = ::lseek(fd_, 0, SEEK_END);
-  auto cut = [&] {
-    if (start >= 0 && ::ftruncate(fd_, start) != 0) {
-      // Best effort: the reader stops at a partial record anyway.
-    }
-  };
-  const Status st = WriteAll(fd_, frame);
-  if (!st.ok()) {
-    cut();
-    return Status::Error("journal " + path_ + ": write failed: " + st.message());
+  const uint64_t start = log_->size_bytes();
+  if (const Status st = log_->Append(kJournalRecordType, body); !st.ok()) return Named(st);
+  if (const Status st = log_->Sync(); !st.ok()) {
+    // Not durable, so the caller does not act on it: it must not be replayed either. (The log
+    // refuses every later call: record_log.h.)
+    (void)::truncate(path_.c_str(), static_cast<off_t>(start));
+    return Named(st);
   }
-  if (::fsync(fd_) != 0) {
-    const int err = errno;
-    cut();
-    return Status::Error("journal " + path_ + ": fsync failed: " + ErrnoText(err));
-  }
-  size_ = start >= 0 ? static_cast<uint64_t>(start) + frame.size() : size_ + frame.size();
+  size_ = log_->size_bytes();
   return Status::Ok();
 }
 
 Status JournalWriter::SyncDir() {
   const std::string dir = DirOf(path_);
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd < 0)
-    return Status::Error("journal " + path_ + ": cannot open its directory " + dir + ": " + ErrnoText(errno));
-  const int rc = ::fsync(dfd);
-  const int err = errno;
-  ::close(dfd);
-  if (rc != 0)
-    return Status::Error("journal " + path_ + ": fsync of its directory " + dir +
-                         " failed (the compacted journal may not survive a crash): " + ErrnoText(err));
+  Fd dfd{::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC)};
+  if (dfd.fd < 0) return OsFailure("journal " + path_ + ": cannot open its directory " + dir, errno);
+  if (::fsync(dfd.fd) != 0)
+    return Status::IoError("journal " + path_ + ": fsync of its directory " + dir +
+                           " failed (the compacted journal may not survive a crash): " + ErrnoText(errno));
   dir_unsynced_ = false;
   return Status::Ok();
 }
 
 Status JournalWriter::Rewrite(const std::vector<JournalEntry>& records, const RewriteHook& hook) {
-  std::string bytes;
+  const char* what = "compaction";
+  ATENA_ASSIGN_OR_RETURN(std::unique_ptr<RecordLog> next, StartRewrite(what));
   for (const JournalEntry& e : records) {
-    auto f = Frame(e);
-    if (!f.ok()) return Status::Error("journal " + path_ + ": compaction: " + f.message());
-    bytes += *f;
+    Result<std::string> body = Encode(e);
+    if (!body.ok()) return Abandon(std::move(next), what, body.status());
+    if (const Status st = next->Append(kJournalRecordType, *body); !st.ok())
+      return Abandon(std::move(next), what, st);
   }
+  return FinishRewrite(std::move(next), what, hook, /*count=*/true);
+}
+
+Result<std::unique_ptr<RecordLog>> JournalWriter::StartRewrite(const char* what) {
   const std::string temp = TempPath(path_);
   if (::unlink(temp.c_str()) != 0 && errno != ENOENT)
-    return Status::Error("journal " + path_ + ": cannot remove an old " + temp + ": " + ErrnoText(errno));
-  const int tfd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_APPEND | O_CLOEXEC, 0644);
-  if (tfd < 0) return Status::Error("journal " + path_ + ": cannot create " + temp + ": " + ErrnoText(errno));
-  auto abandon = [&](const std::string& what, int err) {
-    ::close(tfd);
-    ::unlink(temp.c_str());
-    return Status::Error("journal " + path_ + ": compaction: " + what +
-                         (err != 0 ? ": " + ErrnoText(err) : "") + " (the journal is unchanged)");
-  };
+    return OsFailure("journal " + path_ + ": " + what + ": cannot remove an old " + temp, errno);
   // Locked before it becomes the journal: from the rename on, whoever opens the path finds the
   // new file locked, and one that opened the old file and locks it after we let go of it sees
   // that it is no longer the journal (Lock compares inodes).
-  if (::flock(tfd, LOCK_EX | LOCK_NB) != 0) return abandon("cannot lock " + temp, errno);
-  if (const Status st = WriteAll(tfd, bytes); !st.ok())
-    return abandon("write of " + temp + " failed: " + st.message(), 0);
+  auto log = RecordLog::Open(temp, nullptr);
+  if (!log.ok()) {
+    (void)::unlink(temp.c_str());
+    return Status(log.code(), "journal " + path_ + ": " + what + ": " + log.message() + " (the journal is unchanged)");
+  }
+  return std::move(log).value();
+}
+
+Status JournalWriter::FinishRewrite(std::unique_ptr<RecordLog> next, const char* what, const RewriteHook& hook,
+                                    bool count) {
+  const std::string temp = TempPath(path_);
   if (hook) hook(RewriteStep::kWritten, temp);
-  if (::fsync(tfd) != 0) return abandon("fsync of " + temp + " failed", errno);
+  if (const Status st = next->Sync(); !st.ok()) return Abandon(std::move(next), what, st);
   if (hook) hook(RewriteStep::kSynced, temp);
-  if (::rename(temp.c_str(), path_.c_str()) != 0) return abandon("rename of " + temp + " failed", errno);
+  if (::rename(temp.c_str(), path_.c_str()) != 0)
+    return Abandon(std::move(next), what, OsFailure("rename of " + temp + " failed", errno));
   if (hook) hook(RewriteStep::kRenamed, temp);
   // The path names the new file now: it is the journal whatever happens next.
-  const int old = fd_;
-  fd_ = tfd;
-  size_ = bytes.size();
-  ++rewrites_;
+  std::unique_ptr<RecordLog> old_log = std::exchange(log_, std::move(next));
+  const int old_fd = std::exchange(lock_fd_, -1);
+  size_ = log_->size_bytes();
+  if (count) ++rewrites_;
   dir_unsynced_ = true;
   const Status synced = SyncDir();
   if (synced.ok() && hook) hook(RewriteStep::kDirSynced, temp);
-  ::close(old);
+  old_log.reset();
+  if (old_fd >= 0) ::close(old_fd);
   return synced;
+}
+
+Status JournalWriter::Abandon(std::unique_ptr<RecordLog> next, const char* what, const Status& why) {
+  next.reset();
+  (void)::unlink(TempPath(path_).c_str());
+  return Status(why.code(), "journal " + path_ + ": " + what + ": " + why.message() + " (the journal is unchanged)");
+}
+
+Status JournalWriter::Named(const Status& st) const {
+  // The log was opened as TempPath and renamed: its messages start with a name that is gone.
+  std::string m = st.message();
+  const std::string opened_as = TempPath(path_) + ": ";
+  if (m.compare(0, opened_as.size(), opened_as) == 0) m.erase(0, opened_as.size());
+  return Status(st.code(), "journal " + path_ + ": " + m);
 }
 
 // ---- JournalDigest ----
