@@ -8,6 +8,7 @@
 
 #include "common/core/hash.h"
 #include "oracle_console/journal.h"
+#include "tests/oracle_console/journal_formats.h"
 #include "tests/oracle_console/label_fakes.h"
 #include "tests/support/test_util.h"
 
@@ -442,17 +443,27 @@ TEST(LabelDesk, UndoOfAReplayedDecisionRequeuesIt) {
 }
 
 // Writes three decisions and returns the byte offsets where each record starts (and the end).
-std::vector<uint64_t> ThreeDecisions(const std::string& journal, Clock::time_point t0) {
+// `legacy`: the same records rewritten in the journal's first format (as a console before the
+// record-log format wrote them), the offsets theirs.
+std::vector<uint64_t> ThreeDecisions(const std::string& journal, Clock::time_point t0, bool legacy = false) {
   std::vector<uint64_t> offsets;
-  auto desk = MustOpen(Options("console", 5.0, journal), t0);
-  if (desk == nullptr) return offsets;
-  offsets.push_back(GoodBytes(journal));
-  for (uint64_t uid : {1, 2, 3}) {
-    desk->OnRequest(Request("agent", uid), t0);
-    EXPECT_TRUE(desk->Decide({"agent", uid}, uid % 2 == 1, t0).ok());
+  {
+    auto desk = MustOpen(Options("console", 5.0, journal), t0);
+    if (desk == nullptr) return offsets;
     offsets.push_back(GoodBytes(journal));
+    for (uint64_t uid : {1, 2, 3}) {
+      desk->OnRequest(Request("agent", uid), t0);
+      EXPECT_TRUE(desk->Decide({"agent", uid}, uid % 2 == 1, t0).ok());
+      offsets.push_back(GoodBytes(journal));
+    }
   }
-  return offsets;
+  if (!legacy) return offsets;
+  auto c = ReadJournal(journal);
+  EXPECT_TRUE(c.ok()) << c.message();
+  if (!c.ok()) return {};
+  WriteBytes(journal, testing::LegacyJournalBytes(c->entries));
+  EXPECT_EQ(GoodBytes(journal), std::filesystem::file_size(journal));
+  return testing::RecordStarts(journal);
 }
 
 // After damage: a new decision lands right after the good prefix and a further reopen reads it.
@@ -477,13 +488,14 @@ void AppendAfterDamageAndReopen(const std::string& journal, std::unique_ptr<Labe
   EXPECT_EQ(DueKeys(*again, now + seconds(1)), want);
 }
 
-TEST(LabelDesk, TruncatedJournalKeepsTheGoodPrefix) {
+// `legacy`: the journal is in the first format; the desk converts it as it cuts the damage off.
+void TruncatedJournalKeepsTheGoodPrefix(bool legacy) {
   testing::TempDir dir;
   const std::string journal = dir.file("desk.journal");
   const Clock::time_point t0 = Clock::now();
-  const auto off = ThreeDecisions(journal, t0);
+  const auto off = ThreeDecisions(journal, t0, legacy);
   ASSERT_EQ(off.size(), 4u);
-  EXPECT_EQ(off[0], 0u);
+  EXPECT_EQ(off[0], legacy ? 0u : testing::kLogHeader.size());
   // Cut the third record in the middle (a crash during its write).
   std::filesystem::resize_file(journal, off[2] + (off[3] - off[2]) / 2);
 
@@ -501,20 +513,30 @@ TEST(LabelDesk, TruncatedJournalKeepsTheGoodPrefix) {
   EXPECT_TRUE(due[0].success);
   EXPECT_EQ(due[1].episode_uid, 2u);
   EXPECT_FALSE(due[1].success);
-  // The damaged tail was cut off on open.
-  EXPECT_EQ(std::filesystem::file_size(journal), off[2]);
+  // The damaged tail was cut off on open (a first-format journal: rewritten as a record log of
+  // the two good records).
+  EXPECT_TRUE(testing::IsRecordLogFile(journal));
+  if (!legacy) {
+    EXPECT_EQ(std::filesystem::file_size(journal), off[2]);
+  }
+  EXPECT_EQ(ReadJournal(journal)->entries.size(), 2u);
+  EXPECT_EQ(GoodBytes(journal), std::filesystem::file_size(journal));
   AppendAfterDamageAndReopen(journal, std::move(desk), off[2], 2, t1);
 }
 
-TEST(LabelDesk, CorruptedMiddleRecordKeepsTheGoodPrefix) {
+TEST(LabelDesk, TruncatedJournalKeepsTheGoodPrefix) { TruncatedJournalKeepsTheGoodPrefix(false); }
+TEST(LabelDesk, TruncatedLegacyJournalKeepsTheGoodPrefix) { TruncatedJournalKeepsTheGoodPrefix(true); }
+
+void CorruptedMiddleRecordKeepsTheGoodPrefix(bool legacy) {
   testing::TempDir dir;
   const std::string journal = dir.file("desk.journal");
   const Clock::time_point t0 = Clock::now();
-  const auto off = ThreeDecisions(journal, t0);
+  const auto off = ThreeDecisions(journal, t0, legacy);
   ASSERT_EQ(off.size(), 4u);
   std::string bytes = ReadBytes(journal);
   ASSERT_EQ(bytes.size(), off[3]);
-  bytes[off[1] + 3] ^= 0x20;  // inside the second record's body
+  // Inside the second record's body (past its 1-byte varint length, or its 5-byte length and type).
+  bytes[off[1] + (legacy ? 3 : 5 + 3)] ^= 0x20;
   WriteBytes(journal, bytes);
 
   const Clock::time_point t1 = t0 + seconds(100);
@@ -526,8 +548,17 @@ TEST(LabelDesk, CorruptedMiddleRecordKeepsTheGoodPrefix) {
       << desk->warnings()[0];
   EXPECT_NE(desk->warnings()[0].find("checksum"), std::string::npos) << desk->warnings()[0];
   EXPECT_EQ(DueKeys(*desk, t1), (std::vector<Key>{{"agent", 1}}));
-  EXPECT_EQ(std::filesystem::file_size(journal), off[1]);
+  EXPECT_TRUE(testing::IsRecordLogFile(journal));
+  if (!legacy) {
+    EXPECT_EQ(std::filesystem::file_size(journal), off[1]);
+  }
+  EXPECT_EQ(ReadJournal(journal)->entries.size(), 1u);
   AppendAfterDamageAndReopen(journal, std::move(desk), off[1], 1, t1);
+}
+
+TEST(LabelDesk, CorruptedMiddleRecordKeepsTheGoodPrefix) { CorruptedMiddleRecordKeepsTheGoodPrefix(false); }
+TEST(LabelDesk, CorruptedMiddleRecordOfALegacyJournalKeepsTheGoodPrefix) {
+  CorruptedMiddleRecordKeepsTheGoodPrefix(true);
 }
 
 TEST(Journal, RoundTripsEntriesAndReadsAMissingFileAsEmpty) {
@@ -602,6 +633,89 @@ TEST(Journal, ReportsBadFramesAndWriterErrors) {
   EXPECT_FALSE(LabelDesk::Open(Options("console", 5.0, dir.file("no/such/dir/j")), Clock::now()).ok());
 }
 
+// The same for the record-log format: each way a frame after the header can be bad, and a header
+// of another version (refused, not read as damage: a newer build's journal is not cut).
+TEST(Journal, ReportsBadRecordLogFrames) {
+  testing::TempDir dir;
+  const std::string path = dir.file("j");
+  JournalEntry e;
+  e.kind = JournalEntry::Kind::kDecided;
+  e.seq = 1;
+  e.agent_id = "agent";
+  const std::string good = testing::LogFrame(testing::RecordBody(e));
+  const uint64_t after_good = testing::kLogHeader.size() + good.size();
+  struct Case {
+    std::string bytes, what;
+    uint64_t offset;
+  };
+  std::string absurd;
+  testing::AppendLe(uint64_t{1} << 21, 4, &absurd);
+  absurd += std::string(64, 'x');
+  std::string bad_sum = testing::LogFrame(testing::RecordBody(e));
+  bad_sum.back() ^= 1;
+  const std::vector<Case> cases = {
+      {absurd, "absurd record length 2097152", testing::kLogHeader.size()},
+      {good + std::string("\x10\0\0", 3), "truncated record header", after_good},
+      {good + good.substr(0, good.size() - 9), "truncated record (", after_good},
+      {good + good.substr(0, good.size() - 3), "truncated checksum", after_good},
+      {good + bad_sum, "checksum mismatch", after_good},
+      {good + testing::LogFrame(testing::RecordBody(e), 7), "unknown record type 7", after_good},
+      {good + testing::LogFrame("\xff\xff\xff"), "unparsable record", after_good},
+      {good + testing::LogFrame(std::string("\x08\x09", 2)), "unknown record kind 9", after_good},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    WriteBytes(path, testing::kLogHeader + c.bytes);
+    auto r = ReadJournal(path);
+    ASSERT_TRUE(r.ok()) << r.message();
+    EXPECT_FALSE(r->legacy);
+    EXPECT_NE(r->damage.find(c.what), std::string::npos) << r->damage;
+    EXPECT_NE(r->damage.find("offset " + std::to_string(c.offset)), std::string::npos) << r->damage;
+    EXPECT_EQ(r->good_bytes, c.offset);
+    EXPECT_EQ(r->entries.size(), c.offset == after_good ? 1u : 0u);
+  }
+  // The magic alone: a header cut short (RecordLog never leaves one: it creates the file whole).
+  WriteBytes(path, "ATENALOG");
+  auto r = ReadJournal(path);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_NE(r->damage.find("truncated record-log header"), std::string::npos) << r->damage;
+  EXPECT_EQ(r->good_bytes, 0u);
+  // Another version: refused with Corruption, and the desk refuses to open it (the file is kept).
+  WriteBytes(path, std::string("ATENALOG\2", 9) + good);
+  r = ReadJournal(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.code(), StatusCode::kCorruption);
+  EXPECT_NE(r.message().find("version 2"), std::string::npos) << r.message();
+  auto desk = LabelDesk::Open(Options("console", 5.0, path), Clock::now());
+  ASSERT_FALSE(desk.ok());
+  EXPECT_EQ(desk.code(), StatusCode::kCorruption);
+  EXPECT_EQ(ReadBytes(path), std::string("ATENALOG\2", 9) + good);
+}
+
+// A writer's errors carry their kind: a missing directory is NotFound, a held journal
+// FailedPrecondition, a record too long to be one InvalidArgument.
+TEST(Journal, WriterErrorsHaveTheirCodes) {
+  testing::TempDir dir;
+  auto missing = JournalWriter::Open(dir.file("no/such/dir/j"), 0);
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.code(), StatusCode::kNotFound) << missing.message();
+  const std::string path = dir.file("j");
+  auto w = JournalWriter::Open(path, 0);
+  ASSERT_TRUE(w.ok()) << w.message();
+  auto second = JournalWriter::Lock(path);
+  ASSERT_FALSE(second.ok());
+  EXPECT_EQ(second.code(), StatusCode::kFailedPrecondition) << second.message();
+  JournalEntry e;
+  e.instr_id = std::string((1 << 20) + 1, 'x');
+  const Status st = (*w)->Append(e);
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument) << st.message();
+  EXPECT_NE(st.message().find(path), std::string::npos) << st.message();
+  EXPECT_EQ((*w)->size(), testing::kLogHeader.size());
+  const Status cut = (*w)->CutTail(100);
+  EXPECT_EQ(cut.code(), StatusCode::kFailedPrecondition) << cut.message();
+}
+
 TEST(LabelDesk, ASecondDeskOnTheSameJournalIsRefused) {
   testing::TempDir dir;
   const std::string journal = dir.file("desk.journal");
@@ -616,7 +730,9 @@ TEST(LabelDesk, ASecondDeskOnTheSameJournalIsRefused) {
   EXPECT_TRUE(LabelDesk::Open(Options("console", 5.0, journal), t0).ok()) << "the lock goes with the desk";
 }
 
-TEST(LabelDesk, RandomGarbageJournalNeverCrashes) {
+// `legacy`: the valid prefix and the well-framed records in the first format; else in the
+// record-log format (the empty prefix then the header alone).
+void RandomGarbageJournalNeverCrashes(bool legacy) {
   testing::TempDir dir;
   const std::string journal = dir.file("desk.journal");
   std::mt19937_64 rng(12345);
@@ -630,18 +746,17 @@ TEST(LabelDesk, RandomGarbageJournalNeverCrashes) {
     ASSERT_TRUE(desk->Decide({"agent", 1}, true, t0).ok());
     valid = ReadBytes(journal);
   }
+  if (legacy) valid = testing::LegacyJournalBytes(ReadJournal(journal)->entries);
+  const std::string empty = legacy ? "" : testing::kLogHeader;
   for (int trial = 0; trial < 200; ++trial) {
-    std::string bytes = trial % 2 == 0 ? valid : "";
+    std::string bytes = trial % 2 == 0 ? valid : empty;
     const size_t n = rng() % 300;
     std::string garbage;
     for (size_t i = 0; i < n; ++i) garbage.push_back(static_cast<char>(rng() & 0xff));
     if (trial % 3 == 0 && n > 0 && n < 128) {
       // A well-framed record (right length, right checksum) around a random body: protobuf
       // parsing of garbage must not crash either.
-      bytes.push_back(static_cast<char>(n));
-      bytes += garbage;
-      const uint64_t sum = Checksum64(garbage.data(), garbage.size());
-      for (int i = 0; i < 8; ++i) bytes.push_back(static_cast<char>((sum >> (8 * i)) & 0xff));
+      bytes += legacy ? testing::LegacyFrame(garbage) : testing::LogFrame(garbage);
     } else {
       bytes += garbage;
     }
@@ -661,8 +776,12 @@ TEST(LabelDesk, RandomGarbageJournalNeverCrashes) {
       EXPECT_EQ(c->entries[0].episode_uid, 1u);
       EXPECT_GE((*desk)->pending(), 1u);
     }
+    EXPECT_TRUE(testing::IsRecordLogFile(journal));  // whatever it was, the desk left a record log
   }
 }
+
+TEST(LabelDesk, RandomGarbageJournalNeverCrashes) { RandomGarbageJournalNeverCrashes(false); }
+TEST(LabelDesk, RandomGarbageLegacyJournalNeverCrashes) { RandomGarbageJournalNeverCrashes(true); }
 
 TEST(LabelDesk, LabelsPerMinute) {
   const Clock::time_point t0 = Clock::now();

@@ -18,12 +18,24 @@
 
 namespace atena::testing {
 
-// Offsets where each record of a console journal starts (varint length, bytes, 8-byte
-// checksum), and the file's end.
+// Offsets where each record of a console journal starts, and the file's end: after the
+// record-log header, u32 length, type, bytes, 8-byte checksum; in a first-format journal (no
+// header), varint length, bytes, 8-byte checksum.
 inline std::vector<uint64_t> RecordStarts(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   const std::string b((std::istreambuf_iterator<char>(in)), {});
   std::vector<uint64_t> out;
+  const std::string header = std::string("ATENALOG") + '\1';
+  if (b.compare(0, header.size(), header) == 0) {
+    for (size_t p = header.size(); p < b.size();) {
+      out.push_back(p);
+      uint64_t len = 0;
+      for (int i = 3; i >= 0; --i) len = (len << 8) | static_cast<unsigned char>(p + i < b.size() ? b[p + i] : 0);
+      p += 4 + 1 + len + 8;
+    }
+    out.push_back(b.size());
+    return out;
+  }
   size_t p = 0;
   while (p < b.size()) {
     out.push_back(p);
