@@ -3,36 +3,29 @@
 // tail cut and kept aside, the journal compacted), and ReadJournal on what that left.
 //
 // Input: the first byte chooses raw (even: the rest is the file) or framed (odd: each further
-// part is one record's protobuf body, framed here as the journal writes it: varint length, body,
-// 64-bit checksum, so the replay sees the records and not only the framing).
-// Invariants checked: the compacted journal reads back whole (no damage), and a second open of it
-// replays the same unfinished decisions.
+// part is one record's protobuf body, framed here so that the replay sees the records and not only
+// the framing: with bit 1 set as the journal writes it, in the record-log format behind its
+// header; with bit 1 clear in the first format, varint length, body, 64-bit checksum, which the
+// readers still accept and a desk converts).
+// Invariants checked: the journal a desk left is in the record-log format and reads back whole
+// (no damage), and a second open of it replays the same unfinished decisions.
 #include <optional>
 #include <string>
 #include <vector>
 
-#include "common/core/hash.h"
 #include "oracle_console/journal.h"
 #include "oracle_console/label_desk.h"
 #include "tests/fuzz/fuzz_util.h"
+#include "tests/oracle_console/journal_formats.h"
 
 namespace {
 
 using atena::fuzz::Fail;
 namespace console = atena::console;
 
-std::string Framed(const std::vector<std::string>& bodies) {
-  std::string out;
-  for (const std::string& b : bodies) {
-    uint64_t n = b.size();
-    do {
-      out.push_back(static_cast<char>((n & 0x7f) | (n >= 0x80 ? 0x80 : 0)));
-      n >>= 7;
-    } while (n != 0);
-    out += b;
-    const uint64_t sum = atena::Checksum64(b.data(), b.size());
-    for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>((sum >> (8 * i)) & 0xff));
-  }
+std::string Framed(const std::vector<std::string>& bodies, bool record_log) {
+  std::string out = record_log ? atena::testing::kLogHeader : "";
+  for (const std::string& b : bodies) out += record_log ? atena::testing::LogFrame(b) : atena::testing::LegacyFrame(b);
   return out;
 }
 
@@ -65,7 +58,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const bool framed = data[0] & 1;
   const std::string path = (scratch.Fresh() / "journal.bin").string();
   if (framed) {
-    atena::fuzz::WriteBytes(path, Framed(atena::fuzz::SplitParts(data + 1, size - 1, 4096)));
+    atena::fuzz::WriteBytes(path, Framed(atena::fuzz::SplitParts(data + 1, size - 1, 4096), (data[0] & 2) != 0));
   } else {
     atena::fuzz::WriteBytes(path, std::string_view(reinterpret_cast<const char*>(data) + 1, size - 1));
   }
@@ -74,6 +67,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   auto read = console::ReadJournal(path);
   if (!read.ok()) Fail("the journal a desk left cannot be read: " + read.message());
   if (!read->damage.empty()) Fail("the journal a desk left is damaged: " + read->damage);
+  if (read->legacy || !atena::testing::IsRecordLogFile(path))
+    Fail("the journal a desk left is not in the record-log format");
   const auto second = OpenDesk(path);
   if (!second) Fail("the journal a desk left is refused by the next desk");
   if (second->pending != first->pending || second->unconfirmed != first->unconfirmed)

@@ -1,6 +1,7 @@
 // Writes the harnesses' seed inputs, every one made by the project's own writers: wire samples
 // serialised by the generated type supports from real messages, a learner journal and an agent
-// outbox written by their classes, a console journal written by a LabelDesk, checkpoints and a
+// outbox written by their classes, a console journal written by a LabelDesk (and the same records
+// in the journal's first format, which readers still accept), checkpoints and a
 // learner state encoded by the checkpoint code, a tiny synthetic world from the world generator,
 // the house memory an agent would keep of that world's episodes (its observations, its building
 // state, and the HouseMemory sample it publishes), and the deployment configurations (the
@@ -38,9 +39,11 @@
 #include "common/world/world_generator.h"
 #include "learner/learner_journal.h"
 #include "learner/validate.h"
+#include "oracle_console/journal.h"
 #include "oracle_console/label_desk.h"
 #include "proto/learner_state.pb.h"
 #include "tests/fuzz/fuzz_util.h"
+#include "tests/oracle_console/journal_formats.h"
 
 namespace {
 
@@ -338,24 +341,18 @@ void ConsoleJournalSeeds(const fs::path& scratch) {
   }
   const std::string file = Slurp(path);
   Seed("console_journal", "raw", std::string(1, '\0') + file);
-  // The framed form: each record's body (varint length, body, 8-byte checksum in the file).
+  // The framed forms: each record's body (record-log payloads), framed by the harness in either
+  // format; and the same records as a console before the record-log format wrote them.
+  auto read = console::ReadJournal(path);
+  Check(read.status(), "console journal read back");
+  if (!read.ok()) return;
+  Check(!read->legacy && read->damage.empty(), "the console journal is in the record-log format, whole");
   std::vector<std::string> bodies;
-  size_t p = 0;
-  while (p < file.size()) {
-    uint64_t len = 0;
-    int shift = 0;
-    while (p < file.size()) {
-      const auto b = static_cast<unsigned char>(file[p++]);
-      len |= static_cast<uint64_t>(b & 0x7f) << shift;
-      shift += 7;
-      if (!(b & 0x80)) break;
-    }
-    if (p + len + 8 > file.size()) break;
-    bodies.push_back(file.substr(p, len));
-    p += len + 8;
-  }
+  for (const console::JournalEntry& e : read->entries) bodies.push_back(testing::RecordBody(e));
   Check(!bodies.empty(), "the console journal has no records");
-  Seed("console_journal", "framed", std::string(1, '\1') + fuzz::JoinParts(bodies));
+  Seed("console_journal", "framed", std::string(1, '\3') + fuzz::JoinParts(bodies));
+  Seed("console_journal", "framed_legacy", std::string(1, '\1') + fuzz::JoinParts(bodies));
+  Seed("console_journal", "raw_legacy", std::string(1, '\0') + testing::LegacyJournalBytes(read->entries));
 }
 
 void CheckpointSeeds(const Model& model) {
