@@ -297,52 +297,55 @@ std::vector<Variant> WithAblations(const std::vector<Variant>& variants, bool ha
   return out;
 }
 
-}  // namespace
+// ---- variants: the rows to run ----
 
-int main(int argc, char** argv) {
-  CLI::App app{"ATENA experiment runner: test-time adaptation methods on a stream of episodes"};
-  atena::config::ConfigFlags flags;
-  if (auto st = flags.Register(app, kBenchFlags); !st.ok()) return Fail(st);
-  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
-  auto cfg = flags.Resolve();
-  if (!cfg.ok()) return Fail(cfg.status());
+// The effective lists: empty means every method, and the deployment seed's three runs.
+void FillDefaultLists(atena::proto::Deployment* cfg) {
   atena::proto::Bench& bc = *cfg->mutable_bench();
-  // The effective lists: empty means every method, and the deployment seed's three runs.
   if (bc.methods().empty())
     for (int i = 0; i < atena::proto::Method_descriptor()->value_count(); ++i)
       bc.add_methods(
           static_cast<atena::proto::Method>(atena::proto::Method_descriptor()->value(i)->number()));
   if (bc.seeds().empty())
     for (uint64_t k = 0; k < 3; ++k) bc.add_seeds(cfg->seed() + k);
-  {
-    std::vector<std::string> sweeps;
-    if (!bc.sweep_lambda().empty()) sweeps.push_back(flags.FlagFor("bench.sweep_lambda"));
-    if (!bc.sweep_delta().empty()) sweeps.push_back(flags.FlagFor("bench.sweep_delta"));
-    if (!bc.sweep_budget().empty()) sweeps.push_back(flags.FlagFor("bench.sweep_budget"));
-    if (sweeps.size() > 1)
-      return Fail(atena::Status::InvalidArgument(
-          sweeps[0] + " and " + sweeps[1] + " were both given: one sweep per run (rows vary one setting)"));
-  }
+}
 
-  const atena::Task task = atena::config::ToTask(cfg->data().task());
+atena::Status CheckOneSweep(const atena::proto::Bench& bc, const atena::config::ConfigFlags& flags) {
+  std::vector<std::string> sweeps;
+  if (!bc.sweep_lambda().empty()) sweeps.push_back(flags.FlagFor("bench.sweep_lambda"));
+  if (!bc.sweep_delta().empty()) sweeps.push_back(flags.FlagFor("bench.sweep_delta"));
+  if (!bc.sweep_budget().empty()) sweeps.push_back(flags.FlagFor("bench.sweep_budget"));
+  if (sweeps.size() > 1)
+    return atena::Status::InvalidArgument(sweeps[0] + " and " + sweeps[1] +
+                                          " were both given: one sweep per run (rows vary one setting)");
+  return atena::Status::Ok();
+}
+
+// What every row starts from.
+atena::Result<ExperimentConfig> BaseConfig(const atena::proto::Deployment& cfg,
+                                           const atena::config::ConfigFlags& flags) {
+  const atena::proto::Bench& bc = cfg.bench();
   ExperimentConfig base_cfg;
-  base_cfg.adapt = atena::config::ToAdaptConfig(cfg->learner().adaptation());
-  base_cfg.sampling = atena::config::ToSamplingConfig(cfg->learner().sampling(), cfg->seed());
-  base_cfg.oracle = atena::config::ToOracleConfig(cfg->oracle(), cfg->seed());
+  base_cfg.adapt = atena::config::ToAdaptConfig(cfg.learner().adaptation());
+  base_cfg.sampling = atena::config::ToSamplingConfig(cfg.learner().sampling(), cfg.seed());
+  base_cfg.oracle = atena::config::ToOracleConfig(cfg.oracle(), cfg.seed());
   base_cfg.max_episodes = bc.max_episodes();
-  base_cfg.max_steps = cfg->agent().max_steps();
+  base_cfg.max_steps = cfg.agent().max_steps();
   base_cfg.passes = bc.passes();
   base_cfg.memory = atena::config::ToExperimentMemory(bc.memory());
   base_cfg.memory_agents = bc.memory_agents();
-  base_cfg.memory_bounds = atena::config::ToMemoryBounds(cfg->agent().memory_bounds());
+  base_cfg.memory_bounds = atena::config::ToMemoryBounds(cfg.agent().memory_bounds());
   if (base_cfg.memory_agents > 1 && base_cfg.memory != ExperimentConfig().memory &&
-      base_cfg.memory != atena::ExperimentMemory::kLocal &&
-      base_cfg.memory != atena::ExperimentMemory::kShared)
-    return Fail(atena::Status::InvalidArgument(flags.FlagFor("bench.memory_agents") +
-                                               " needs --memory local or shared"));
+      base_cfg.memory != atena::ExperimentMemory::kLocal && base_cfg.memory != atena::ExperimentMemory::kShared)
+    return atena::Status::InvalidArgument(flags.FlagFor("bench.memory_agents") + " needs --memory local or shared");
+  return base_cfg;
+}
 
-  // Row variants: methods × (λ sweep | δ sweep | budget sweep | single), then the ablations.
-  atena::proto::Learner given = cfg->learner();
+// Row variants: methods × (λ sweep | δ sweep | budget sweep | single); the ablations come later.
+std::vector<Variant> MethodVariants(const atena::proto::Deployment& cfg, const atena::config::ConfigFlags& flags,
+                                    const ExperimentConfig& base_cfg) {
+  const atena::proto::Bench& bc = cfg.bench();
+  atena::proto::Learner given = cfg.learner();
   atena::config::KeepGiven(&given, "learner.", flags.origins());
   std::vector<Variant> variants;
   for (int mi : bc.methods()) {
@@ -377,353 +380,471 @@ int main(int argc, char** argv) {
       variants.push_back(m);
     }
   }
-  if (bc.ablations()) {
-    if (std::none_of(variants.begin(), variants.end(),
-                     [](const Variant& v) { return v.cfg.adapt.method == atena::adapt::Method::kAtenaPlus; }))
-      return Fail(atena::Status::InvalidArgument(flags.FlagFor("bench.ablations") +
-                                                 ": no atena+ row to ablate; add atena+ to " +
-                                                 flags.FlagFor("bench.methods")));
-  }
-  for (auto& v : variants)
-    for (const atena::Status& s :
-         {atena::adapt::ValidateAdaptConfig(v.cfg.adapt),
-          atena::adapt::ValidateSamplingConfig(v.cfg.sampling), atena::ValidateOracleConfig(v.cfg.oracle)})
-      if (!s.ok()) return Fail(s.WithContext(v.label));
-  if (auto spec = atena::config::ToDatasetSpec(cfg->data()); !spec.ok()) return Fail(spec.status());
-  if (flags.print_config())
-    return atena::app::PrintConfig("atena-bench", *cfg, {"data", "learner", "agent", "oracle", "bench"});
-  const std::string& checkpoint = cfg->learner().checkpoint();
-  if (checkpoint.empty())
-    return Fail(atena::Status::InvalidArgument("no checkpoint: give --checkpoint or learner.checkpoint"));
-  // Charts come last: a missing gnuplot must stop the run before its hours of work, not after.
-  if (!bc.plots().empty())
-    if (auto g = atena::bench::FindGnuplot(bc.gnuplot()); !g.ok()) return Fail(g.status());
-  const int threads = bc.threads();
-  const bool compare_sampling = bc.compare_sampling();
+  return variants;
+}
 
-  auto loaded = atena::LoadCheckpoint(checkpoint);
-  if (!loaded.ok()) return Fail(loaded.status());
-  if (bc.ablations()) variants = WithAblations(variants, loaded->self_head != nullptr);
-  if (loaded->self_head == nullptr)
-    for (const auto& v : variants)
+atena::Status ValidateVariants(const std::vector<Variant>& variants, const atena::proto::Bench& bc,
+                               const atena::config::ConfigFlags& flags) {
+  if (bc.ablations() && std::none_of(variants.begin(), variants.end(), [](const Variant& v) {
+        return v.cfg.adapt.method == atena::adapt::Method::kAtenaPlus;
+      }))
+    return atena::Status::InvalidArgument(flags.FlagFor("bench.ablations") + ": no atena+ row to ablate; add atena+ to " +
+                                          flags.FlagFor("bench.methods"));
+  for (const auto& v : variants)
+    for (const atena::Status& s :
+         {atena::adapt::ValidateAdaptConfig(v.cfg.adapt), atena::adapt::ValidateSamplingConfig(v.cfg.sampling),
+          atena::ValidateOracleConfig(v.cfg.oracle)})
+      if (!s.ok()) return s.WithContext(v.label);
+  return atena::Status::Ok();
+}
+
+// The run as the flags and the configuration describe it, every value checked.
+struct Plan {
+  atena::proto::Deployment cfg;
+  atena::Task task = atena::Task::kR2R;
+  ExperimentConfig base_cfg;
+  std::vector<Variant> variants;  // before the ablations (they need the checkpoint)
+};
+
+atena::Result<Plan> MakePlan(atena::proto::Deployment cfg, const atena::config::ConfigFlags& flags) {
+  Plan plan;
+  FillDefaultLists(&cfg);
+  ATENA_RETURN_IF_ERROR(CheckOneSweep(cfg.bench(), flags));
+  plan.task = atena::config::ToTask(cfg.data().task());
+  ATENA_ASSIGN_OR_RETURN(plan.base_cfg, BaseConfig(cfg, flags));
+  plan.variants = MethodVariants(cfg, flags, plan.base_cfg);
+  ATENA_RETURN_IF_ERROR(ValidateVariants(plan.variants, cfg.bench(), flags));
+  if (auto spec = atena::config::ToDatasetSpec(cfg.data()); !spec.ok()) return spec.status();
+  plan.cfg = std::move(cfg);
+  return plan;
+}
+
+// ---- jobs: the runs ----
+
+// What every run reads: the policy, the episodes and their encoder.
+struct Inputs {
+  atena::LoadedPolicy loaded;
+  atena::Dataset ds;
+  atena::EpisodeSet first_only;
+  const atena::EpisodeSet* episodes = nullptr;  // into ds, or first_only
+  std::unique_ptr<atena::ObservationEncoder> enc;
+  atena::NavContext ctx;
+  int per_pass = 0;  // episodes streamed per pass
+};
+
+// Loads the checkpoint (adding the ablation rows it allows), the data and the encoder.
+atena::Result<std::unique_ptr<Inputs>> LoadInputs(Plan* plan) {
+  const atena::proto::Bench& bc = plan->cfg.bench();
+  const std::string& checkpoint = plan->cfg.learner().checkpoint();
+  auto in = std::make_unique<Inputs>();
+  ATENA_ASSIGN_OR_RETURN(in->loaded, atena::LoadCheckpoint(checkpoint));
+  if (bc.ablations()) plan->variants = WithAblations(plan->variants, in->loaded.self_head != nullptr);
+  if (in->loaded.self_head == nullptr)
+    for (const auto& v : plan->variants)
       if (v.cfg.adapt.use_pretrained_head) {
         std::cerr << "atena-bench: " << checkpoint
                   << " has no trained self head (atena-train-head adds one): rows that ask for it use the "
                      "fresh head\n";
         break;
       }
-  auto ds = atena::config::LoadData(cfg->data());
-  if (!ds.ok()) return Fail(ds.status());
-  const atena::EpisodeSet* episodes = ds->split(cfg->data().split());
-  atena::EpisodeSet first_only;
+  ATENA_ASSIGN_OR_RETURN(in->ds, atena::config::LoadData(plan->cfg.data()));
+  in->episodes = in->ds.split(plan->cfg.data().split());
   if (bc.first_instruction()) {
-    first_only = atena::FirstInstructionPerPath(*episodes);
-    std::cerr << "atena-bench: " << first_only.episodes.size() << " of " << episodes->episodes.size()
+    in->first_only = atena::FirstInstructionPerPath(*in->episodes);
+    std::cerr << "atena-bench: " << in->first_only.episodes.size() << " of " << in->episodes->episodes.size()
               << " episodes (the first instruction of each path)\n";
-    episodes = &first_only;
+    in->episodes = &in->first_only;
   }
-  auto enc = atena::app::MakeEncoder(*ds, *loaded, checkpoint, bc.memory() != atena::proto::Bench::OFF);
-  if (!enc.ok()) return Fail(enc.status());
-  atena::NavContext ctx{enc->get(), &loaded->tokenizer};
-  const int per_pass = bc.max_episodes() > 0
-                           ? std::min<int>(bc.max_episodes(), static_cast<int>(episodes->episodes.size()))
-                           : static_cast<int>(episodes->episodes.size());
+  ATENA_ASSIGN_OR_RETURN(in->enc, atena::app::MakeEncoder(in->ds, in->loaded, checkpoint,
+                                                          bc.memory() != atena::proto::Bench::OFF));
+  in->ctx = atena::NavContext{in->enc.get(), &in->loaded.tokenizer};
+  const int n = static_cast<int>(in->episodes->episodes.size());
+  in->per_pass = bc.max_episodes() > 0 ? std::min<int>(bc.max_episodes(), n) : n;
+  return in;
+}
 
-  auto run_all = [&](std::vector<Job>& jobs) -> bool {
-    std::atomic<int> next{0}, done{0};
-    std::atomic<long> streamed{0};
-    const long total = static_cast<long>(jobs.size()) * per_pass * bc.passes();
-    std::mutex mu;
-    atena::ProgressBar bar("episodes");
-    auto work = [&] {
-      for (int i; (i = next.fetch_add(1)) < static_cast<int>(jobs.size());) {
-        auto tick = [&](int, int) {
-          const long s = ++streamed;
-          std::lock_guard<std::mutex> lock(mu);
-          bar.Update(s, total, std::to_string(done.load()) + "/" + std::to_string(jobs.size()) + " runs");
-        };
-        auto r = atena::RunExperiment(*loaded->policy, ctx, *ds, *episodes, jobs[i].v.cfg, tick);
-        if (r.ok())
-          jobs[i].result = std::move(r).value();
-        else
-          jobs[i].error = r.message();
-        ++done;
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
-    bar.Finish();
-    for (const auto& j : jobs)
-      if (!j.error.empty()) {
-        std::cerr << "atena-bench: " << j.v.label << " seed " << j.seed << ": " << j.error << "\n";
-        return false;
-      }
-    return true;
-  };
-  auto make_jobs = [&](const std::vector<Variant>& vs) {
-    std::vector<Job> jobs;
-    for (const auto& v : vs)
-      for (uint64_t s : bc.seeds()) {
-        Job j;
-        j.v = v;
-        j.v.cfg.pretrained_head = loaded->self_head_params();  // used where adapt.use_pretrained_head
-        j.seed = s;
-        const atena::ExperimentSeeds seeds_s = atena::SeedsFor(s);
-        j.v.cfg.order_seed = seeds_s.order;
-        j.v.cfg.oracle.seed = seeds_s.oracle;
-        j.v.cfg.sampling.seed = seeds_s.sampling;
-        jobs.push_back(j);
-      }
-    return jobs;
-  };
-
-  std::vector<Job> jobs = make_jobs(variants);
-  if (!run_all(jobs)) return atena::app::kExitRuntime;
-  if (compare_sampling) {
-    // Match random and consecutive to the uncertainty run's share of human-labeled episodes.
-    double frac = 0;
-    int count = 0;
-    for (const auto& j : jobs)
-      if (j.v.cfg.adapt.method == atena::adapt::Method::kAtena)
-        frac += j.result.active_episodes_pct() / 100.0, ++count;
-    if (count == 0)
-      return Fail(atena::Status::InvalidArgument("--compare-sampling needs atena among --methods"));
-    frac /= count;
-    std::vector<Variant> extra;
-    for (auto kind : {atena::adapt::Sampling::kRandom, atena::adapt::Sampling::kConsecutive}) {
-      Variant v;
-      v.cfg = base_cfg;
-      v.cfg.adapt.method = atena::adapt::Method::kAtena;
-      v.cfg.sampling.kind = kind;
-      v.cfg.sampling.fraction = frac;
-      v.label = v.series = std::string("atena ") + atena::adapt::SamplingName(kind);
-      extra.push_back(v);
+// Each variant once per seed, with that seed's order, oracle and sampling seeds.
+std::vector<Job> MakeJobs(const std::vector<Variant>& vs, const atena::proto::Bench& bc, const Inputs& in) {
+  std::vector<Job> jobs;
+  for (const auto& v : vs)
+    for (uint64_t s : bc.seeds()) {
+      Job j;
+      j.v = v;
+      j.v.cfg.pretrained_head = in.loaded.self_head_params();  // used where adapt.use_pretrained_head
+      j.seed = s;
+      const atena::ExperimentSeeds seeds_s = atena::SeedsFor(s);
+      j.v.cfg.order_seed = seeds_s.order;
+      j.v.cfg.oracle.seed = seeds_s.oracle;
+      j.v.cfg.sampling.seed = seeds_s.sampling;
+      jobs.push_back(j);
     }
-    auto more = make_jobs(extra);
-    if (!run_all(more)) return atena::app::kExitRuntime;
+  return jobs;
+}
+
+// Runs the jobs on `threads` threads with one progress bar; false (each failure told) when any failed.
+bool RunAll(std::vector<Job>& jobs, const Inputs& in, int threads, int passes) {
+  std::atomic<int> next{0}, done{0};
+  std::atomic<long> streamed{0};
+  const long total = static_cast<long>(jobs.size()) * in.per_pass * passes;
+  std::mutex mu;
+  atena::ProgressBar bar("episodes");
+  auto work = [&] {
+    for (int i; (i = next.fetch_add(1)) < static_cast<int>(jobs.size());) {
+      auto tick = [&](int, int) {
+        const long s = ++streamed;
+        std::lock_guard<std::mutex> lock(mu);
+        bar.Update(s, total, std::to_string(done.load()) + "/" + std::to_string(jobs.size()) + " runs");
+      };
+      auto r = atena::RunExperiment(*in.loaded.policy, in.ctx, in.ds, *in.episodes, jobs[i].v.cfg, tick);
+      if (r.ok())
+        jobs[i].result = std::move(r).value();
+      else
+        jobs[i].error = r.message();
+      ++done;
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  bar.Finish();
+  for (const auto& j : jobs)
+    if (!j.error.empty()) {
+      std::cerr << "atena-bench: " << j.v.label << " seed " << j.seed << ": " << j.error << "\n";
+      return false;
+    }
+  return true;
+}
+
+// --compare-sampling: atena with random and consecutive sampling, matched to the uncertainty
+// run's share of human-labeled episodes.
+atena::Result<std::vector<Variant>> SamplingVariants(const std::vector<Job>& jobs, const ExperimentConfig& base_cfg) {
+  double frac = 0;
+  int count = 0;
+  for (const auto& j : jobs)
+    if (j.v.cfg.adapt.method == atena::adapt::Method::kAtena) frac += j.result.active_episodes_pct() / 100.0, ++count;
+  if (count == 0) return atena::Status::InvalidArgument("--compare-sampling needs atena among --methods");
+  frac /= count;
+  std::vector<Variant> extra;
+  for (auto kind : {atena::adapt::Sampling::kRandom, atena::adapt::Sampling::kConsecutive}) {
+    Variant v;
+    v.cfg = base_cfg;
+    v.cfg.adapt.method = atena::adapt::Method::kAtena;
+    v.cfg.sampling.kind = kind;
+    v.cfg.sampling.fraction = frac;
+    v.label = v.series = std::string("atena ") + atena::adapt::SamplingName(kind);
+    extra.push_back(v);
+  }
+  return extra;
+}
+
+// ---- summary: mean ± std over seeds per row ----
+
+// The metrics each view shows: the console table, the JSON summary and CSV, each pass.
+struct Columns {
+  std::vector<std::string> table, all, pass;
+};
+
+Columns ColumnsFor(atena::Task task, bool memory) {
+  Columns c;
+  c.table = atena::HeadlineMetricNames(task);
+  for (const char* k : {"active_episodes_pct", "active_steps_pct", "steps_per_episode", "rollbacks", "human_min",
+                        "self_acc_all", "self_acc_routed", "nav_ms", "adapt_ms"})
+    c.table.push_back(k);
+  const std::string last_bin = RankBinName(std::size(kRankBins) - 1);
+  if (memory)
+    for (const std::string& k : std::vector<std::string>{"sr_" + last_bin, "spl_" + last_bin, "memory_kb"})
+      c.table.push_back(k);
+  c.all = c.table;  // JSON summary and CSV carry these too
+  auto add = [&](const std::string& k) {
+    if (std::find(c.all.begin(), c.all.end(), k) == c.all.end()) c.all.push_back(k);
+  };
+  for (const char* k :
+       {"labels_per_person_hour", "person_seconds", "human_episodes", "self_labeled", "gated", "self_used",
+        "updated", "self_auc", "self_brier", "self_ece", "memory_entries", "memory_entries_max", "memory_kb"})
+    add(k);
+  for (size_t b = 0; b < std::size(kRankBins); ++b) {
+    const std::string k = RankBinName(b);
+    for (const std::string& m : std::vector<std::string>{k + "_episodes", "sr_" + k, "spl_" + k, "tl_" + k, "ne_" + k})
+      add(m);
+    if (task == atena::Task::kReverie) c.all.push_back("rgs_" + k);
+  }
+  c.pass = atena::MetricNames(task);
+  for (const char* k : {"active_episodes_pct", "rollbacks", "steps_per_episode", "person_seconds"})
+    c.pass.push_back(k);
+  return c;
+}
+
+std::string Header(const std::string& c) {
+  if (c == "active_episodes_pct") return "active_ep%";
+  if (c == "active_steps_pct") return "active_st%";
+  if (c == "steps_per_episode") return "steps/ep";
+  if (c == "self_acc_all") return "self_acc%";
+  if (c == "self_acc_routed") return "self_used%";
+  if (c.rfind("sr_r", 0) == 0) return "SR@" + c.substr(4);
+  if (c.rfind("spl_r", 0) == 0) return "SPL@" + c.substr(5);
+  if (c == "memory_kb") return "mem_KB";
+  return c;
+}
+
+// The runs of one row label: their indices in the jobs, and each run's figures (Row).
+struct RowRuns {
+  const std::vector<Job>& jobs;
+  std::vector<json>& rows;  // not const: a figure a run lacks reads as null (and is then there)
+  std::vector<size_t> idx;
+
+  Stat Stats(const std::function<const json&(size_t)>& at) const {
+    std::vector<const json*> v;
+    for (size_t k : idx) v.push_back(&at(k));
+    return StatOf(v);
+  }
+  Stat Of(const std::string& c) const {
+    return Stats([&](size_t k) -> const json& { return rows[k][c]; });
+  }
+  Stat OfPass(int p, const std::string& c) const {
+    return Stats([&](size_t k) -> const json& { return rows[k]["per_pass"][p][c]; });
+  }
+};
+
+// SR and SPL against the episodes already run in the building, in bins of 10, seeds pooled.
+void AddRankBins(const RowRuns& runs, atena::bench::PlotRow* pr) {
+  std::vector<std::array<double, 3>> bins;  // sr, spl, count
+  for (size_t k : runs.idx) {
+    const auto& res = runs.jobs[k].result;
+    for (size_t i = 0; i < res.building_rank.size() && i < res.eval.episodes.size(); ++i) {
+      const size_t b = static_cast<size_t>(res.building_rank[i] / 10);
+      if (bins.size() <= b) bins.resize(b + 1, {0, 0, 0});
+      bins[b][0] += res.eval.episodes[i].scores.sr;
+      bins[b][1] += res.eval.episodes[i].scores.spl;
+      bins[b][2] += 1;
+    }
+  }
+  for (size_t b = 0; b < bins.size(); ++b)
+    if (bins[b][2] > 0)
+      pr->by_rank.push_back({10.0 * b, 100.0 * bins[b][0] / bins[b][2], 100.0 * bins[b][1] / bins[b][2], bins[b][2]});
+}
+
+// The chart figures of one row; the reliability bins also go into its JSON summary `s`.
+atena::bench::PlotRow PlotRowOf(const RowRuns& runs, const Variant& v, atena::bench::PlotRow pr, json* s) {
+  const auto& jobs = runs.jobs;
+  const auto& idx = runs.idx;
+  pr.label = v.label;
+  pr.series = v.series;
+  pr.sweep = v.sweep;
+  pr.x = v.x;
+  const Stat sr = runs.Of("sr"), spl = runs.Of("spl"), human = runs.Of("active_episodes_pct");
+  pr.sr = sr.mean, pr.sr_sd = sr.sd, pr.spl = spl.mean, pr.spl_sd = spl.sd;
+  pr.human_pct = human.mean, pr.human_pct_sd = human.sd;
+  AddRankBins(runs, &pr);
+  pr.success.assign(jobs[idx.front()].result.success.size(), 0.0);
+  for (size_t k : idx)
+    for (size_t i = 0; i < pr.success.size() && i < jobs[k].result.success.size(); ++i)
+      pr.success[i] += jobs[k].result.success[i] / static_cast<double>(idx.size());
+  // The reliability diagram pools the seeds' episodes (each seed alone has few per bin).
+  std::vector<double> prob;
+  std::vector<uint8_t> truth;
+  for (size_t k : idx) {
+    prob.insert(prob.end(), jobs[k].result.self_prob.begin(), jobs[k].result.self_prob.end());
+    truth.insert(truth.end(), jobs[k].result.self_truth.begin(), jobs[k].result.self_truth.end());
+  }
+  if (auto m = atena::adapt::EvaluateHeadPredictions(prob, truth, {}); m.ok()) {
+    json bins = json::array();
+    for (const auto& b : m->bins) {
+      pr.reliability.push_back({b.mean_predicted, b.observed, static_cast<double>(b.count)});
+      bins.push_back({{"lo", b.lo},
+                      {"hi", b.hi},
+                      {"count", b.count},
+                      {"mean_predicted", b.mean_predicted},
+                      {"observed", b.observed}});
+    }
+    (*s)["self_reliability"] = bins;  // pooled over the seeds
+  }
+  return pr;
+}
+
+// Every view of the rows: the console tables, the JSON summary, the charts' rows.
+struct Summary {
+  json summary = json::array();
+  std::vector<std::vector<std::string>> table{{"method"}}, pass_sr{{"SR per pass"}}, pass_spl{{"SPL per pass"}};
+  std::vector<atena::bench::PlotRow> plot_rows;
+};
+
+// One row label's line in every view.
+void SummarizeRow(const RowRuns& runs, const Variant& v, const Columns& cols, int passes, Summary* out) {
+  json s{{"label", v.label}, {"series", v.series}, {"sweep", v.sweep}, {"ablation", v.ablation}};
+  if (!v.sweep.empty()) s["value"] = v.x;
+  std::vector<std::string> line{v.label};
+  for (const auto& c : cols.all) {
+    const Stat st = runs.Of(c);
+    s[c] = StatJson(st);
+    if (std::find(cols.table.begin(), cols.table.end(), c) != cols.table.end()) line.push_back(StatText(st));
+  }
+  out->table.push_back(line);
+  json per = json::array();
+  std::vector<std::string> sr_line{v.label}, spl_line{v.label};
+  atena::bench::PlotRow pr;
+  for (int p = 0; p < passes; ++p) {
+    json e{{"pass", p + 1}};
+    for (const auto& c : cols.pass) e[c] = StatJson(runs.OfPass(p, c));
+    const Stat sr = runs.OfPass(p, "sr"), spl = runs.OfPass(p, "spl");
+    sr_line.push_back(StatText(sr));
+    spl_line.push_back(StatText(spl));
+    pr.per_pass.push_back({sr.mean, sr.sd, spl.mean, spl.sd});
+    per.push_back(e);
+  }
+  s["per_pass"] = per;
+  out->pass_sr.push_back(sr_line);
+  out->pass_spl.push_back(spl_line);
+  out->plot_rows.push_back(PlotRowOf(runs, v, std::move(pr), &s));
+  out->summary.push_back(s);
+}
+
+// Mean ± std over seeds per row label, in first-seen order.
+Summary Summarize(const std::vector<Job>& jobs, std::vector<json>& rows, const Columns& cols, int passes) {
+  Summary out;
+  for (const auto& c : cols.table) out.table[0].push_back(Header(c));
+  for (int p = 1; p <= passes; ++p) {
+    out.pass_sr[0].push_back("pass " + std::to_string(p));
+    out.pass_spl[0].push_back("pass " + std::to_string(p));
+  }
+  std::vector<std::string> labels;
+  for (const auto& j : jobs) {
+    if (std::find(labels.begin(), labels.end(), j.v.label) != labels.end()) continue;
+    labels.push_back(j.v.label);
+    RowRuns runs{jobs, rows, {}};
+    for (size_t k = 0; k < jobs.size(); ++k)
+      if (jobs[k].v.label == j.v.label) runs.idx.push_back(k);
+    SummarizeRow(runs, j.v, cols, passes, &out);
+  }
+  return out;
+}
+
+void PrintTables(const Summary& s, int passes) {
+  PrintTable(s.table);
+  if (passes > 1) {
+    std::printf("\n");
+    PrintTable(s.pass_sr);
+    std::printf("\n");
+    PrintTable(s.pass_spl);
+  }
+  std::fflush(stdout);  // the table before any later message on stderr
+}
+
+// ---- outputs: --json, --csv, --plots ----
+
+atena::Status WriteJson(const Plan& plan, const std::vector<Job>& jobs, const std::vector<json>& rows,
+                        const Summary& s) {
+  json all;
+  all["task"] = atena::TaskName(plan.task);
+  all["split"] = plan.cfg.data().split();
+  all["checkpoint"] = plan.cfg.learner().checkpoint();
+  all["passes"] = plan.cfg.bench().passes();
+  all["summary"] = s.summary;
+  json runs = json::array();
+  for (size_t k = 0; k < jobs.size(); ++k) {
+    json r = rows[k];
+    r.update(Settings(jobs[k]));
+    // Each episode's success in stream order ("0"/"1"), for a running SR of one's own.
+    std::string seq;
+    for (uint8_t x : jobs[k].result.success) seq += x ? '1' : '0';
+    r["success"] = seq;
+    r["building_rank"] = jobs[k].result.building_rank;
+    runs.push_back(r);
+  }
+  all["runs"] = runs;
+  return atena::WriteJsonFile(plan.cfg.bench().json(), all, 2);
+}
+
+atena::Status WriteCsv(const std::string& path, const std::vector<Job>& jobs, const std::vector<json>& rows,
+                       const Columns& cols, int passes) {
+  std::ofstream csv(path);
+  if (!csv) return atena::Status::IoError(path + ": cannot create");
+  auto cell = [&](const json& v) {
+    if (v.is_number())
+      csv << "," << v.get<double>();
+    else
+      csv << ",";  // not measured on this run
+  };
+  csv << "label,seed,method,ablation";
+  for (const auto& c : cols.all) csv << "," << c;
+  if (passes > 1)
+    for (int p = 1; p <= passes; ++p)
+      for (const auto& c : cols.pass) csv << ",p" << p << "_" << c;
+  csv << "\n";
+  for (size_t k = 0; k < jobs.size(); ++k) {
+    const json& r = rows[k];
+    csv << '"' << jobs[k].v.label << "\"," << jobs[k].seed << ","
+        << atena::adapt::MethodName(jobs[k].v.cfg.adapt.method) << "," << jobs[k].v.ablation;
+    for (const auto& c : cols.all) cell(r[c]);
+    if (passes > 1)
+      for (int p = 0; p < passes; ++p)
+        for (const auto& c : cols.pass) cell(r["per_pass"][p][c]);
+    csv << "\n";
+  }
+  if (!csv) return atena::Status::IoError(path + ": cannot write");
+  return atena::Status::Ok();
+}
+
+atena::Status WriteCharts(const atena::proto::Bench& bc, const Summary& s, int per_pass) {
+  atena::bench::PlotOptions po;
+  po.dir = bc.plots();
+  po.gnuplot = bc.gnuplot();
+  po.window = bc.plot_window();
+  po.pass_length = bc.passes() > 1 ? per_pass : 0;
+  ATENA_ASSIGN_OR_RETURN_WITH(const auto pngs, atena::bench::WritePlots(s.plot_rows, po), "--plots");
+  for (const auto& p : pngs) std::fprintf(stderr, "atena-bench: wrote %s\n", p.c_str());
+  return atena::Status::Ok();
+}
+
+atena::Status WriteOutputs(const Plan& plan, const std::vector<Job>& jobs, const std::vector<json>& rows,
+                           const Columns& cols, const Summary& s, int per_pass) {
+  const atena::proto::Bench& bc = plan.cfg.bench();
+  if (!bc.json().empty()) ATENA_RETURN_IF_ERROR(WriteJson(plan, jobs, rows, s));
+  if (!bc.csv().empty()) ATENA_RETURN_IF_ERROR(WriteCsv(bc.csv(), jobs, rows, cols, bc.passes()));
+  if (!bc.plots().empty()) ATENA_RETURN_IF_ERROR(WriteCharts(bc, s, per_pass));
+  return atena::Status::Ok();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"ATENA experiment runner: test-time adaptation methods on a stream of episodes"};
+  atena::config::ConfigFlags flags;
+  if (auto st = flags.Register(app, kBenchFlags); !st.ok()) return Fail(st);
+  if (auto code = atena::app::ParseCommandLine(app, argc, argv)) return *code;
+  auto cfg = flags.Resolve();
+  if (!cfg.ok()) return Fail(cfg.status());
+  auto planned = MakePlan(std::move(cfg).value(), flags);
+  if (!planned.ok()) return Fail(planned.status());
+  Plan& plan = *planned;
+  const atena::proto::Bench& bc = plan.cfg.bench();
+  if (flags.print_config())
+    return atena::app::PrintConfig("atena-bench", plan.cfg, {"data", "learner", "agent", "oracle", "bench"});
+  if (plan.cfg.learner().checkpoint().empty())
+    return Fail(atena::Status::InvalidArgument("no checkpoint: give --checkpoint or learner.checkpoint"));
+  // Charts come last: a missing gnuplot must stop the run before its hours of work, not after.
+  if (!bc.plots().empty())
+    if (auto g = atena::bench::FindGnuplot(bc.gnuplot()); !g.ok()) return Fail(g.status());
+
+  auto inputs = LoadInputs(&plan);
+  if (!inputs.ok()) return Fail(inputs.status());
+  const Inputs& in = **inputs;
+  std::vector<Job> jobs = MakeJobs(plan.variants, bc, in);
+  if (!RunAll(jobs, in, bc.threads(), bc.passes())) return atena::app::kExitRuntime;
+  if (bc.compare_sampling()) {
+    auto extra = SamplingVariants(jobs, plan.base_cfg);
+    if (!extra.ok()) return Fail(extra.status());
+    auto more = MakeJobs(*extra, bc, in);
+    if (!RunAll(more, in, bc.threads(), bc.passes())) return atena::app::kExitRuntime;
     jobs.insert(jobs.end(), more.begin(), more.end());
   }
 
   // Each run's figures once (the summary and the outputs read them).
   std::vector<json> rows;
   for (const auto& j : jobs) rows.push_back(Row(j.result));
-  // Summaries: mean ± std over seeds per row label, in first-seen order.
-  std::vector<std::string> labels;
-  std::vector<const Variant*> label_variant;
-  for (const auto& j : jobs)
-    if (std::find(labels.begin(), labels.end(), j.v.label) == labels.end()) {
-      labels.push_back(j.v.label);
-      label_variant.push_back(&j.v);
-    }
-  auto runs_of = [&](const std::string& label) {
-    std::vector<size_t> idx;
-    for (size_t k = 0; k < jobs.size(); ++k)
-      if (jobs[k].v.label == label) idx.push_back(k);
-    return idx;
-  };
-  std::vector<std::string> cols = atena::HeadlineMetricNames(task);
-  for (const char* c : {"active_episodes_pct", "active_steps_pct", "steps_per_episode", "rollbacks",
-                        "human_min", "self_acc_all", "self_acc_routed", "nav_ms", "adapt_ms"})
-    cols.push_back(c);
-  const std::string last_bin = RankBinName(std::size(kRankBins) - 1);
-  if (bc.memory() != atena::proto::Bench::OFF)
-    for (const std::string& c : std::vector<std::string>{"sr_" + last_bin, "spl_" + last_bin, "memory_kb"})
-      cols.push_back(c);
-  std::vector<std::string> extra_cols = cols;  // JSON summary and CSV carry these too
-  for (const char* c :
-       {"labels_per_person_hour", "person_seconds", "human_episodes", "self_labeled", "gated", "self_used",
-        "updated", "self_auc", "self_brier", "self_ece", "memory_entries", "memory_entries_max", "memory_kb"})
-    if (std::find(extra_cols.begin(), extra_cols.end(), c) == extra_cols.end()) extra_cols.push_back(c);
-  for (size_t b = 0; b < std::size(kRankBins); ++b) {
-    const std::string k = RankBinName(b);
-    for (const std::string& c :
-         std::vector<std::string>{k + "_episodes", "sr_" + k, "spl_" + k, "tl_" + k, "ne_" + k})
-      if (std::find(extra_cols.begin(), extra_cols.end(), c) == extra_cols.end()) extra_cols.push_back(c);
-    if (task == atena::Task::kReverie) extra_cols.push_back("rgs_" + k);
-  }
-  std::vector<std::string> pass_cols = atena::MetricNames(task);
-  for (const char* c : {"active_episodes_pct", "rollbacks", "steps_per_episode", "person_seconds"})
-    pass_cols.push_back(c);
-  auto header = [](const std::string& c) -> std::string {
-    if (c == "active_episodes_pct") return "active_ep%";
-    if (c == "active_steps_pct") return "active_st%";
-    if (c == "steps_per_episode") return "steps/ep";
-    if (c == "self_acc_all") return "self_acc%";
-    if (c == "self_acc_routed") return "self_used%";
-    if (c.rfind("sr_r", 0) == 0) return "SR@" + c.substr(4);
-    if (c.rfind("spl_r", 0) == 0) return "SPL@" + c.substr(5);
-    if (c == "memory_kb") return "mem_KB";
-    return c;
-  };
-  auto stat = [&](const std::vector<size_t>& idx, const std::function<const json&(size_t)>& at) {
-    std::vector<const json*> v;
-    for (size_t k : idx) v.push_back(&at(k));
-    return StatOf(v);
-  };
-
-  json summary = json::array();
-  std::vector<std::vector<std::string>> table{{"method"}};
-  for (const auto& c : cols) table[0].push_back(header(c));
-  const int passes = bc.passes();
-  std::vector<std::vector<std::string>> pass_sr{{"SR per pass"}}, pass_spl{{"SPL per pass"}};
-  for (int p = 1; p <= passes; ++p) {
-    pass_sr[0].push_back("pass " + std::to_string(p));
-    pass_spl[0].push_back("pass " + std::to_string(p));
-  }
-  std::vector<atena::bench::PlotRow> plot_rows;
-  for (size_t li = 0; li < labels.size(); ++li) {
-    const std::string& label = labels[li];
-    const Variant& v = *label_variant[li];
-    const auto idx = runs_of(label);
-    json s{{"label", label}, {"series", v.series}, {"sweep", v.sweep}, {"ablation", v.ablation}};
-    if (!v.sweep.empty()) s["value"] = v.x;
-    std::vector<std::string> line{label};
-    for (const auto& c : extra_cols) {
-      const Stat st = stat(idx, [&](size_t k) -> const json& { return rows[k][c]; });
-      s[c] = StatJson(st);
-      if (std::find(cols.begin(), cols.end(), c) != cols.end()) line.push_back(StatText(st));
-    }
-    table.push_back(line);
-    json per = json::array();
-    std::vector<std::string> sr_line{label}, spl_line{label};
-    atena::bench::PlotRow pr;
-    for (int p = 0; p < passes; ++p) {
-      json e{{"pass", p + 1}};
-      for (const auto& c : pass_cols)
-        e[c] = StatJson(stat(idx, [&](size_t k) -> const json& { return rows[k]["per_pass"][p][c]; }));
-      const Stat sr = stat(idx, [&](size_t k) -> const json& { return rows[k]["per_pass"][p]["sr"]; });
-      const Stat spl = stat(idx, [&](size_t k) -> const json& { return rows[k]["per_pass"][p]["spl"]; });
-      sr_line.push_back(StatText(sr));
-      spl_line.push_back(StatText(spl));
-      pr.per_pass.push_back({sr.mean, sr.sd, spl.mean, spl.sd});
-      per.push_back(e);
-    }
-    s["per_pass"] = per;
-    summary.push_back(s);
-    pass_sr.push_back(sr_line);
-    pass_spl.push_back(spl_line);
-
-    pr.label = label;
-    pr.series = v.series;
-    pr.sweep = v.sweep;
-    pr.x = v.x;
-    const Stat sr = stat(idx, [&](size_t k) -> const json& { return rows[k]["sr"]; });
-    const Stat spl = stat(idx, [&](size_t k) -> const json& { return rows[k]["spl"]; });
-    const Stat human = stat(idx, [&](size_t k) -> const json& { return rows[k]["active_episodes_pct"]; });
-    pr.sr = sr.mean, pr.sr_sd = sr.sd, pr.spl = spl.mean, pr.spl_sd = spl.sd;
-    pr.human_pct = human.mean, pr.human_pct_sd = human.sd;
-    // SR and SPL against the episodes already run in the building, in bins of 10, seeds pooled.
-    {
-      std::vector<std::array<double, 3>> bins;  // sr, spl, count
-      for (size_t k : idx) {
-        const auto& res = jobs[k].result;
-        for (size_t i = 0; i < res.building_rank.size() && i < res.eval.episodes.size(); ++i) {
-          const size_t b = static_cast<size_t>(res.building_rank[i] / 10);
-          if (bins.size() <= b) bins.resize(b + 1, {0, 0, 0});
-          bins[b][0] += res.eval.episodes[i].scores.sr;
-          bins[b][1] += res.eval.episodes[i].scores.spl;
-          bins[b][2] += 1;
-        }
-      }
-      for (size_t b = 0; b < bins.size(); ++b)
-        if (bins[b][2] > 0)
-          pr.by_rank.push_back(
-              {10.0 * b, 100.0 * bins[b][0] / bins[b][2], 100.0 * bins[b][1] / bins[b][2], bins[b][2]});
-    }
-    pr.success.assign(jobs[idx.front()].result.success.size(), 0.0);
-    for (size_t k : idx)
-      for (size_t i = 0; i < pr.success.size() && i < jobs[k].result.success.size(); ++i)
-        pr.success[i] += jobs[k].result.success[i] / static_cast<double>(idx.size());
-    // The reliability diagram pools the seeds' episodes (each seed alone has few per bin).
-    std::vector<double> prob;
-    std::vector<uint8_t> truth;
-    for (size_t k : idx) {
-      prob.insert(prob.end(), jobs[k].result.self_prob.begin(), jobs[k].result.self_prob.end());
-      truth.insert(truth.end(), jobs[k].result.self_truth.begin(), jobs[k].result.self_truth.end());
-    }
-    if (auto m = atena::adapt::EvaluateHeadPredictions(prob, truth, {}); m.ok()) {
-      json bins = json::array();
-      for (const auto& b : m->bins) {
-        pr.reliability.push_back({b.mean_predicted, b.observed, static_cast<double>(b.count)});
-        bins.push_back({{"lo", b.lo},
-                        {"hi", b.hi},
-                        {"count", b.count},
-                        {"mean_predicted", b.mean_predicted},
-                        {"observed", b.observed}});
-      }
-      summary.back()["self_reliability"] = bins;  // pooled over the seeds
-    }
-    plot_rows.push_back(std::move(pr));
-  }
-  PrintTable(table);
-  if (passes > 1) {
-    std::printf("\n");
-    PrintTable(pass_sr);
-    std::printf("\n");
-    PrintTable(pass_spl);
-  }
-  std::fflush(stdout);  // the table before any later message on stderr
-
-  if (!bc.json().empty()) {
-    json all;
-    all["task"] = atena::TaskName(task);
-    all["split"] = cfg->data().split();
-    all["checkpoint"] = checkpoint;
-    all["passes"] = passes;
-    all["summary"] = summary;
-    json runs = json::array();
-    for (size_t k = 0; k < jobs.size(); ++k) {
-      json r = rows[k];
-      r.update(Settings(jobs[k]));
-      // Each episode's success in stream order ("0"/"1"), for a running SR of one's own.
-      std::string seq;
-      for (uint8_t x : jobs[k].result.success) seq += x ? '1' : '0';
-      r["success"] = seq;
-      r["building_rank"] = jobs[k].result.building_rank;
-      runs.push_back(r);
-    }
-    all["runs"] = runs;
-    auto w = atena::WriteJsonFile(bc.json(), all, 2);
-    if (!w.ok()) return Fail(w);
-  }
-  if (!bc.csv().empty()) {
-    std::ofstream csv(bc.csv());
-    if (!csv) return Fail(atena::Status::IoError(bc.csv() + ": cannot create"));
-    auto cell = [&](const json& v) {
-      if (v.is_number())
-        csv << "," << v.get<double>();
-      else
-        csv << ",";  // not measured on this run
-    };
-    csv << "label,seed,method,ablation";
-    for (const auto& c : extra_cols) csv << "," << c;
-    if (passes > 1)
-      for (int p = 1; p <= passes; ++p)
-        for (const auto& c : pass_cols) csv << ",p" << p << "_" << c;
-    csv << "\n";
-    for (size_t k = 0; k < jobs.size(); ++k) {
-      const json& r = rows[k];
-      csv << '"' << jobs[k].v.label << "\"," << jobs[k].seed << ","
-          << atena::adapt::MethodName(jobs[k].v.cfg.adapt.method) << "," << jobs[k].v.ablation;
-      for (const auto& c : extra_cols) cell(r[c]);
-      if (passes > 1)
-        for (int p = 0; p < passes; ++p)
-          for (const auto& c : pass_cols) cell(r["per_pass"][p][c]);
-      csv << "\n";
-    }
-    if (!csv) return Fail(atena::Status::IoError(bc.csv() + ": cannot write"));
-  }
-  if (!bc.plots().empty()) {
-    atena::bench::PlotOptions po;
-    po.dir = bc.plots();
-    po.gnuplot = bc.gnuplot();
-    po.window = bc.plot_window();
-    po.pass_length = passes > 1 ? per_pass : 0;
-    auto pngs = atena::bench::WritePlots(plot_rows, po);
-    if (!pngs.ok()) return Fail(pngs.status().WithContext("--plots"));
-    for (const auto& p : *pngs) std::fprintf(stderr, "atena-bench: wrote %s\n", p.c_str());
-  }
+  const Columns cols = ColumnsFor(plan.task, bc.memory() != atena::proto::Bench::OFF);
+  const Summary summary = Summarize(jobs, rows, cols, bc.passes());
+  PrintTables(summary, bc.passes());
+  if (auto st = WriteOutputs(plan, jobs, rows, cols, summary, in.per_pass); !st.ok()) return Fail(st);
   return atena::app::kExitOk;
 }
