@@ -352,8 +352,8 @@ Status JournalWriter::CutTail(uint64_t good_bytes, const RewriteHook& hook) {
 }
 
 Status JournalWriter::Append(const JournalEntry& e) {
-  if (!log_) ATENA_RETURN_IF_ERROR(CutTail(size_));
   ATENA_ASSIGN_OR_RETURN_WITH(const std::string body, Encode(e), "journal " + path_);
+  if (!log_) ATENA_RETURN_IF_ERROR(CutTail(size_));
   // A rewrite whose rename may not be durable yet: nothing goes on top of it until it is.
   if (dir_unsynced_) ATENA_RETURN_IF_ERROR(SyncDir());
   const uint64_t start = log_->size_bytes();

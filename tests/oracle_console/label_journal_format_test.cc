@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <ostream>
@@ -246,6 +247,79 @@ TEST(LabelJournalFormat, TheWriterConvertsALegacyJournalWithItsGoodPrefix) {
   const auto mtime = std::filesystem::last_write_time(legacy);
   ASSERT_TRUE((*w)->CutTail((*w)->size()).ok());
   EXPECT_EQ(std::filesystem::last_write_time(legacy), mtime);
+}
+
+// The process's peak resident set since the last ResetPeakRss, in KiB (-1 where Linux has no
+// clear_refs).
+long PeakRssKiB() {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+bool ResetPeakRss() { return static_cast<bool>(std::ofstream("/proc/self/clear_refs") << "5"); }
+
+// A long journal (300,000 records, some 17 MB) in either format is scanned, and converted by the
+// writer, in memory bounded by a record and a read chunk, not the file: RecordLog::Open would read
+// every record into a vector, so the writer opens its RecordLog only on a new, empty file.
+TEST(LabelJournalFormat, ScanningAndConvertingALongJournalStaysBoundedInMemory) {
+  testing::FastTempDir dir;
+  for (bool legacy : {false, true}) {
+    SCOPED_TRACE(legacy ? "first format" : "record log");
+    const std::string path = dir.file(legacy ? "legacy.journal" : "log.journal");
+    constexpr int kRecords = 300000;
+    {
+      std::ofstream out(path, std::ios::binary);
+      if (!legacy) out << testing::kLogHeader;
+      JournalEntry e;
+      e.agent_id = "agent";
+      e.instr_id = "agent_123456";
+      e.unix_ms = 1765000000000;
+      for (int i = 0; i < kRecords; ++i) {
+        e.kind = i % 2 == 0 ? JournalEntry::Kind::kDecided : JournalEntry::Kind::kSent;
+        e.seq = static_cast<uint64_t>(i + 1);
+        e.episode_uid = static_cast<uint64_t>(i / 2);
+        const std::string body = testing::RecordBody(e);
+        out << (legacy ? testing::LegacyFrame(body) : testing::LogFrame(body));
+      }
+    }
+    const auto bytes = static_cast<long>(std::filesystem::file_size(path));
+    if (!ResetPeakRss()) GTEST_SKIP() << "no /proc/self/clear_refs";
+    const long base = PeakRssKiB();
+    uint64_t seen = 0;
+    auto scan = ScanJournal(path, [&](const JournalEntry&) { ++seen; });
+    const long scanned = PeakRssKiB();
+    ASSERT_TRUE(scan.ok()) << scan.message();
+    EXPECT_EQ(scan->damage, "");
+    EXPECT_EQ(seen, static_cast<uint64_t>(kRecords));
+    ASSERT_TRUE(ResetPeakRss());
+    const long base2 = PeakRssKiB();
+    {
+      auto w = JournalWriter::Open(path, scan->good_bytes);
+      ASSERT_TRUE(w.ok()) << w.message();
+    }
+    const long converted = PeakRssKiB();
+    EXPECT_TRUE(testing::IsRecordLogFile(path));
+    RecordProperty(legacy ? "legacy_file_kib" : "log_file_kib", static_cast<int>(bytes / 1024));
+    RecordProperty(legacy ? "legacy_scan_peak_growth_kib" : "log_scan_peak_growth_kib",
+                   static_cast<int>(scanned - base));
+    RecordProperty(legacy ? "legacy_convert_peak_growth_kib" : "log_rewrite_peak_growth_kib",
+                   static_cast<int>(converted - base2));
+    // A tenth of the file is far more than a chunk and a record, far less than the file.
+    EXPECT_LT((scanned - base) * 1024, bytes / 10) << scanned << " - " << base << " KiB";
+    EXPECT_LT((converted - base2) * 1024, bytes / 10) << converted << " - " << base2 << " KiB";
+    if (legacy) continue;
+    // What reading it through RecordLog::Open would have cost (for the record; not the journal's way).
+    ASSERT_TRUE(ResetPeakRss());
+    const long base3 = PeakRssKiB();
+    {
+      std::vector<LogRecord> all;
+      auto log = RecordLog::Open(path, &all);
+      ASSERT_TRUE(log.ok()) << log.message();
+      EXPECT_EQ(all.size(), static_cast<size_t>(kRecords));
+    }
+    RecordProperty("record_log_open_peak_growth_kib", static_cast<int>(PeakRssKiB() - base3));
+  }
 }
 
 // Runs `body` in a child process that dies (_exit, no destructors) wherever the test says;
