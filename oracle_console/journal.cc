@@ -49,8 +49,8 @@ Frame ParseLogFrame(const unsigned char* data, size_t n) {
   Frame out;
   if (n < kLogFrameHead) {
     out.what = Frame::kNeedMore;
-    out.why = "truncated record header (" + std::to_string(n) + " of " + std::to_string(kLogFrameHead) +
-              " bytes)";
+    out.why =
+        "truncated record header (" + std::to_string(n) + " of " + std::to_string(kLogFrameHead) + " bytes)";
     return out;
   }
   const uint64_t len = LoadLe(data, 4);
@@ -333,9 +333,9 @@ Result<uint64_t> JournalWriter::FileSize() const {
 Status JournalWriter::CutTail(uint64_t good_bytes, const RewriteHook& hook) {
   ATENA_ASSIGN_OR_RETURN(const uint64_t size, FileSize());
   if (size < good_bytes) {
-    return Status::FailedPrecondition("journal " + path_ + ": is " + std::to_string(size) +
-                                      " bytes, shorter than the good prefix of " + std::to_string(good_bytes) +
-                                      " bytes it was read with (changed meanwhile?)");
+    return Status::FailedPrecondition(
+        "journal " + path_ + ": is " + std::to_string(size) + " bytes, shorter than the good prefix of " +
+        std::to_string(good_bytes) + " bytes it was read with (changed meanwhile?)");
   }
   if (log_ && size == good_bytes) return Status::Ok();
   // Neither a first-format file nor one we hold only by Lock's descriptor can be appended to: the
@@ -401,13 +401,14 @@ Result<std::unique_ptr<RecordLog>> JournalWriter::StartRewrite(const char* what)
   auto log = RecordLog::Open(temp, nullptr);
   if (!log.ok()) {
     (void)::unlink(temp.c_str());
-    return Status(log.code(), "journal " + path_ + ": " + what + ": " + log.message() + " (the journal is unchanged)");
+    return Status(log.code(),
+                  "journal " + path_ + ": " + what + ": " + log.message() + " (the journal is unchanged)");
   }
   return std::move(log).value();
 }
 
-Status JournalWriter::FinishRewrite(std::unique_ptr<RecordLog> next, const char* what, const RewriteHook& hook,
-                                    bool count) {
+Status JournalWriter::FinishRewrite(std::unique_ptr<RecordLog> next, const char* what,
+                                    const RewriteHook& hook, bool count) {
   const std::string temp = TempPath(path_);
   if (hook) hook(RewriteStep::kWritten, temp);
   if (const Status st = next->Sync(); !st.ok()) return Abandon(std::move(next), what, st);
@@ -431,7 +432,8 @@ Status JournalWriter::FinishRewrite(std::unique_ptr<RecordLog> next, const char*
 Status JournalWriter::Abandon(std::unique_ptr<RecordLog> next, const char* what, const Status& why) {
   next.reset();
   (void)::unlink(TempPath(path_).c_str());
-  return Status(why.code(), "journal " + path_ + ": " + what + ": " + why.message() + " (the journal is unchanged)");
+  return Status(why.code(),
+                "journal " + path_ + ": " + what + ": " + why.message() + " (the journal is unchanged)");
 }
 
 Status JournalWriter::Named(const Status& st) const {

@@ -174,7 +174,8 @@ class JournalWriter {
   // Syncs `next`, renames it over the journal, makes it the append target and syncs the
   // directory; on an error before the rename removes it (the journal is unchanged).
   // `count`: a Rewrite (counted in rewrites()).
-  Status FinishRewrite(std::unique_ptr<RecordLog> next, const char* what, const RewriteHook& hook, bool count);
+  Status FinishRewrite(std::unique_ptr<RecordLog> next, const char* what, const RewriteHook& hook,
+                       bool count);
   Status Abandon(std::unique_ptr<RecordLog> next, const char* what, const Status& why);
   // The append target's error as the journal's: its code, the journal's name (not TempPath's).
   Status Named(const Status& st) const;

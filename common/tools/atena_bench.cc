@@ -336,13 +336,16 @@ atena::Result<ExperimentConfig> BaseConfig(const atena::proto::Deployment& cfg,
   base_cfg.memory_agents = bc.memory_agents();
   base_cfg.memory_bounds = atena::config::ToMemoryBounds(cfg.agent().memory_bounds());
   if (base_cfg.memory_agents > 1 && base_cfg.memory != ExperimentConfig().memory &&
-      base_cfg.memory != atena::ExperimentMemory::kLocal && base_cfg.memory != atena::ExperimentMemory::kShared)
-    return atena::Status::InvalidArgument(flags.FlagFor("bench.memory_agents") + " needs --memory local or shared");
+      base_cfg.memory != atena::ExperimentMemory::kLocal &&
+      base_cfg.memory != atena::ExperimentMemory::kShared)
+    return atena::Status::InvalidArgument(flags.FlagFor("bench.memory_agents") +
+                                          " needs --memory local or shared");
   return base_cfg;
 }
 
 // Row variants: methods × (λ sweep | δ sweep | budget sweep | single); the ablations come later.
-std::vector<Variant> MethodVariants(const atena::proto::Deployment& cfg, const atena::config::ConfigFlags& flags,
+std::vector<Variant> MethodVariants(const atena::proto::Deployment& cfg,
+                                    const atena::config::ConfigFlags& flags,
                                     const ExperimentConfig& base_cfg) {
   const atena::proto::Bench& bc = cfg.bench();
   atena::proto::Learner given = cfg.learner();
@@ -388,12 +391,13 @@ atena::Status ValidateVariants(const std::vector<Variant>& variants, const atena
   if (bc.ablations() && std::none_of(variants.begin(), variants.end(), [](const Variant& v) {
         return v.cfg.adapt.method == atena::adapt::Method::kAtenaPlus;
       }))
-    return atena::Status::InvalidArgument(flags.FlagFor("bench.ablations") + ": no atena+ row to ablate; add atena+ to " +
+    return atena::Status::InvalidArgument(flags.FlagFor("bench.ablations") +
+                                          ": no atena+ row to ablate; add atena+ to " +
                                           flags.FlagFor("bench.methods"));
   for (const auto& v : variants)
     for (const atena::Status& s :
-         {atena::adapt::ValidateAdaptConfig(v.cfg.adapt), atena::adapt::ValidateSamplingConfig(v.cfg.sampling),
-          atena::ValidateOracleConfig(v.cfg.oracle)})
+         {atena::adapt::ValidateAdaptConfig(v.cfg.adapt),
+          atena::adapt::ValidateSamplingConfig(v.cfg.sampling), atena::ValidateOracleConfig(v.cfg.oracle)})
       if (!s.ok()) return s.WithContext(v.label);
   return atena::Status::Ok();
 }
@@ -518,11 +522,13 @@ bool RunAll(std::vector<Job>& jobs, const Inputs& in, int threads, int passes) {
 
 // --compare-sampling: atena with random and consecutive sampling, matched to the uncertainty
 // run's share of human-labeled episodes.
-atena::Result<std::vector<Variant>> SamplingVariants(const std::vector<Job>& jobs, const ExperimentConfig& base_cfg) {
+atena::Result<std::vector<Variant>> SamplingVariants(const std::vector<Job>& jobs,
+                                                     const ExperimentConfig& base_cfg) {
   double frac = 0;
   int count = 0;
   for (const auto& j : jobs)
-    if (j.v.cfg.adapt.method == atena::adapt::Method::kAtena) frac += j.result.active_episodes_pct() / 100.0, ++count;
+    if (j.v.cfg.adapt.method == atena::adapt::Method::kAtena)
+      frac += j.result.active_episodes_pct() / 100.0, ++count;
   if (count == 0) return atena::Status::InvalidArgument("--compare-sampling needs atena among --methods");
   frac /= count;
   std::vector<Variant> extra;
@@ -548,8 +554,8 @@ struct Columns {
 Columns ColumnsFor(atena::Task task, bool memory) {
   Columns c;
   c.table = atena::HeadlineMetricNames(task);
-  for (const char* k : {"active_episodes_pct", "active_steps_pct", "steps_per_episode", "rollbacks", "human_min",
-                        "self_acc_all", "self_acc_routed", "nav_ms", "adapt_ms"})
+  for (const char* k : {"active_episodes_pct", "active_steps_pct", "steps_per_episode", "rollbacks",
+                        "human_min", "self_acc_all", "self_acc_routed", "nav_ms", "adapt_ms"})
     c.table.push_back(k);
   const std::string last_bin = RankBinName(std::size(kRankBins) - 1);
   if (memory)
@@ -565,7 +571,8 @@ Columns ColumnsFor(atena::Task task, bool memory) {
     add(k);
   for (size_t b = 0; b < std::size(kRankBins); ++b) {
     const std::string k = RankBinName(b);
-    for (const std::string& m : std::vector<std::string>{k + "_episodes", "sr_" + k, "spl_" + k, "tl_" + k, "ne_" + k})
+    for (const std::string& m :
+         std::vector<std::string>{k + "_episodes", "sr_" + k, "spl_" + k, "tl_" + k, "ne_" + k})
       add(m);
     if (task == atena::Task::kReverie) c.all.push_back("rgs_" + k);
   }
@@ -621,7 +628,8 @@ void AddRankBins(const RowRuns& runs, atena::bench::PlotRow* pr) {
   }
   for (size_t b = 0; b < bins.size(); ++b)
     if (bins[b][2] > 0)
-      pr->by_rank.push_back({10.0 * b, 100.0 * bins[b][0] / bins[b][2], 100.0 * bins[b][1] / bins[b][2], bins[b][2]});
+      pr->by_rank.push_back(
+          {10.0 * b, 100.0 * bins[b][0] / bins[b][2], 100.0 * bins[b][1] / bins[b][2], bins[b][2]});
 }
 
 // The chart figures of one row; the reliability bins also go into its JSON summary `s`.
@@ -665,7 +673,8 @@ atena::bench::PlotRow PlotRowOf(const RowRuns& runs, const Variant& v, atena::be
 // Every view of the rows: the console tables, the JSON summary, the charts' rows.
 struct Summary {
   json summary = json::array();
-  std::vector<std::vector<std::string>> table{{"method"}}, pass_sr{{"SR per pass"}}, pass_spl{{"SPL per pass"}};
+  std::vector<std::vector<std::string>> table{{"method"}}, pass_sr{{"SR per pass"}},
+      pass_spl{{"SPL per pass"}};
   std::vector<atena::bench::PlotRow> plot_rows;
 };
 

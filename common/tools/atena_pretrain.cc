@@ -37,10 +37,12 @@ struct Args {
 
 // Where the episodes come from and what the policy reads.
 void AddDataOptions(CLI::App& app, Args* a) {
-  app.add_option("--world", a->world, "Embedded-world directory written by atena-world (train/val_seen/val_unseen)");
+  app.add_option("--world", a->world,
+                 "Embedded-world directory written by atena-world (train/val_seen/val_unseen)");
   app.add_option("--connectivity", a->connectivity, "Real data: connectivity directory");
   app.add_option("--train", a->train_file, "Real data: training episode file");
-  app.add_option("--val", a->val_file, "Real data: validation episode file (val_seen) that picks the best epoch");
+  app.add_option("--val", a->val_file,
+                 "Real data: validation episode file (val_seen) that picks the best epoch");
   app.add_option("--bbox", a->bbox, "Real data: REVERIE BBox directory or BBoxes.json");
   app.add_option("--episodes", a->episode_files,
                  "Episode file(s) by name, FILE or SPLIT=FILE, repeatable (split: the file's name less "
@@ -54,7 +56,8 @@ void AddDataOptions(CLI::App& app, Args* a) {
   app.add_option("--input", a->input_name,
                  "Candidate features: objects | image | image+objects (default: image with --features, "
                  "else objects); recorded in the checkpoint");
-  app.add_option("--holdout-scans", a->holdout, "Hold out this many train scans as an unseen split (never trained on)")
+  app.add_option("--holdout-scans", a->holdout,
+                 "Hold out this many train scans as an unseen split (never trained on)")
       ->capture_default_str();
   app.add_option("--holdout-seed", a->holdout_seed,
                  "Seed choosing the held-out scans (default: --seed); atena-bench holds out with seed 1, so "
@@ -69,16 +72,24 @@ void AddTrainingOptions(CLI::App& app, Args* a) {
   app.add_option("--out", a->out, "Checkpoint to write (the best epoch)")->capture_default_str();
   app.add_option("--epochs", a->epochs, "Epochs")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--dim", a->dim, "Model width D")->capture_default_str()->check(CLI::Range(8, 1024));
-  app.add_option("--heads", a->heads, "Attention heads (must divide D)")->capture_default_str()->check(CLI::Range(1, 64));
-  app.add_option("--ffn", a->ffn, "Transformer feed-forward width")->capture_default_str()->check(CLI::Range(8, 8192));
-  app.add_option("--layers", a->layers, "Transformer layers")->capture_default_str()->check(CLI::Range(0, 12));
+  app.add_option("--heads", a->heads, "Attention heads (must divide D)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
+  app.add_option("--ffn", a->ffn, "Transformer feed-forward width")
+      ->capture_default_str()
+      ->check(CLI::Range(8, 8192));
+  app.add_option("--layers", a->layers, "Transformer layers")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 12));
   app.add_option("--visual-dim", a->visual_dim, "Frozen object-embedding width")
       ->capture_default_str()
       ->check(CLI::Range(2, 512));
   app.add_option("--min-count", a->min_count, "Vocabulary minimum word count")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
-  app.add_option("--batch", opt.batch_size, "Episodes per update")->capture_default_str()->check(CLI::Range(1, 4096));
+  app.add_option("--batch", opt.batch_size, "Episodes per update")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4096));
   app.add_option("--lr", opt.lr, "Peak learning rate")->capture_default_str()->check(CLI::Range(1e-7, 1.0));
   app.add_option("--teacher-start", opt.teacher_prob_start, "Teacher-forcing probability, first epoch")
       ->capture_default_str()
@@ -86,7 +97,9 @@ void AddTrainingOptions(CLI::App& app, Args* a) {
   app.add_option("--teacher-end", opt.teacher_prob_end, "Teacher-forcing probability, last epoch")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
-  app.add_option("--threads", opt.threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 256));
+  app.add_option("--threads", opt.threads, "Worker threads")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
   app.add_option("--seed", opt.seed, "Seed (initialisation, order, sampling)")->capture_default_str();
   app.add_option("--val-episodes", a->val_episodes, "Validate on the first N episodes only (0 = all)")
       ->capture_default_str();
@@ -106,7 +119,8 @@ struct Setup {
 atena::Result<atena::DatasetSpec> SpecOf(const Args& a, atena::Task task) {
   atena::DatasetSpec spec;
   if (!a.world.empty()) {
-    if (!a.connectivity.empty()) return atena::Status::InvalidArgument("give --world DIR or --connectivity, not both");
+    if (!a.connectivity.empty())
+      return atena::Status::InvalidArgument("give --world DIR or --connectivity, not both");
     // The world's own files, less those a named file replaces.
     std::vector<std::string> own = {"train", "val_seen", "val_unseen"};
     for (const auto& e : a.episode_files) {
@@ -117,7 +131,8 @@ atena::Result<atena::DatasetSpec> SpecOf(const Args& a, atena::Task task) {
     spec = atena::WorldSpec(a.world, task, own);
   } else {
     if (a.connectivity.empty())
-      return atena::Status::InvalidArgument("give --world DIR, or --connectivity with --train/--val or --episodes");
+      return atena::Status::InvalidArgument(
+          "give --world DIR, or --connectivity with --train/--val or --episodes");
     spec.task = task;
     spec.connectivity_dir = a.connectivity;
     if (!a.train_file.empty()) spec.split_files["train"] = a.train_file;
@@ -148,9 +163,11 @@ atena::Result<Setup> Validate(Args* a) {
   if (a->input_name.empty()) a->input_name = a->features.empty() ? "objects" : "image";
   const auto input = atena::ParseCandidateInput(a->input_name);
   if (!input)
-    return atena::Status::InvalidArgument("--input '" + a->input_name + "': expected objects, image or image+objects");
+    return atena::Status::InvalidArgument("--input '" + a->input_name +
+                                          "': expected objects, image or image+objects");
   if (atena::UsesImage(*input) && a->features.empty())
-    return atena::Status::InvalidArgument("--input " + a->input_name + " needs the image features: give --features FILE");
+    return atena::Status::InvalidArgument("--input " + a->input_name +
+                                          " needs the image features: give --features FILE");
   if (!atena::UsesImage(*input) && !a->features.empty())
     return atena::Status::InvalidArgument(
         "--features is given but --input is objects: use --input image or image+objects");
@@ -211,7 +228,7 @@ constexpr const char* kValSplit = "val_seen";
 // One epoch's validation on every split but train; saves the checkpoint when val_seen's SR is the
 // best yet. `line` gets the console's summary.
 atena::Status ValidateEpoch(const Args& a, const Setup& s, Model& m, int epoch,
-                       const std::map<std::string, atena::EpisodeSet>& val_sets, nlohmann::json* row,
+                            const std::map<std::string, atena::EpisodeSet>& val_sets, nlohmann::json* row,
                             std::string* line, Training* t) {
   atena::NavContext ctx{m.enc.get(), &m.tok};
   atena::PolicyEvalOptions eo;
@@ -220,8 +237,8 @@ atena::Status ValidateEpoch(const Args& a, const Setup& s, Model& m, int epoch,
   eo.max_episodes = a.val_episodes;
   eo.persistent_memory = a.use_memory;
   for (const auto& [name, set] : val_sets) {
-    ATENA_ASSIGN_OR_RETURN(const auto r,
-                           atena::EvaluatePolicy(*m.policy, ctx, m.ds.graphs, set, m.ds.objects_or_null(), eo));
+    ATENA_ASSIGN_OR_RETURN(
+        const auto r, atena::EvaluatePolicy(*m.policy, ctx, m.ds.graphs, set, m.ds.objects_or_null(), eo));
     (*row)[name] = {{"sr", r.mean.sr}, {"spl", r.mean.spl}, {"ne", r.mean.ne}, {"count", r.count}};
     char buf[160];
     std::snprintf(buf, sizeof buf, "  %s SR %.1f SPL %.1f", name.c_str(), r.mean.sr, r.mean.spl);
@@ -245,8 +262,8 @@ atena::Result<Training> Train(const Args& a, const Setup& s, Model& m) {
   atena::NavContext ctx{m.enc.get(), &m.tok};
   atena::PretrainOptions opt = a.opt;
   opt.memory = a.use_memory;
-  atena::Pretrainer trainer(m.policy.get(), ctx, &m.ds.graphs, m.ds.split("train"), m.ds.objects_or_null(), opt,
-                            a.epochs);
+  atena::Pretrainer trainer(m.policy.get(), ctx, &m.ds.graphs, m.ds.split("train"), m.ds.objects_or_null(),
+                            opt, a.epochs);
   // With a memory, validation streams each path's first instruction only: later instructions of a
   // path would find the path itself remembered.
   std::map<std::string, atena::EpisodeSet> val_sets;
@@ -259,13 +276,15 @@ atena::Result<Training> Train(const Args& a, const Setup& s, Model& m) {
     bar.Finish();
     if (!epoch_stats.ok()) return epoch_stats.status();
     const atena::EpochStats& st = *epoch_stats;
-    nlohmann::json row = {
-        {"epoch", e + 1}, {"loss", st.loss}, {"teacher_prob", st.teacher_prob}, {"train_seconds", st.seconds}};
+    nlohmann::json row = {{"epoch", e + 1},
+                          {"loss", st.loss},
+                          {"teacher_prob", st.teacher_prob},
+                          {"train_seconds", st.seconds}};
     std::string line;
     ATENA_RETURN_IF_ERROR(ValidateEpoch(a, s, m, e, val_sets, &row, &line, &t));
     t.log.push_back(row);
-    std::fprintf(stderr, "epoch %d loss %.4f teacher %.2f (%.1fs)%s\n", e + 1, st.loss, st.teacher_prob, st.seconds,
-                 line.c_str());
+    std::fprintf(stderr, "epoch %d loss %.4f teacher %.2f (%.1fs)%s\n", e + 1, st.loss, st.teacher_prob,
+                 st.seconds, line.c_str());
   }
   return t;
 }
@@ -285,6 +304,7 @@ int main(int argc, char** argv) {
   auto trained = Train(a, *setup, **model);
   if (!trained.ok()) return Fail(trained.status());
   std::cout << trained->log.dump(2) << "\n";
-  std::cerr << "atena-pretrain: best " << kValSplit << " SR " << trained->best_sr << ", checkpoint " << a.out << "\n";
+  std::cerr << "atena-pretrain: best " << kValSplit << " SR " << trained->best_sr << ", checkpoint " << a.out
+            << "\n";
   return atena::app::kExitOk;
 }

@@ -85,14 +85,19 @@ void AddOptions(CLI::App& app, Options* o) {
                  "Share of the training paths held out to pick the epoch (never val_seen/unseen/holdout)")
       ->capture_default_str()
       ->check(CLI::Range(0.01, 0.5));
-  app.add_option("--epochs", o->topt.max_epochs, "Most epochs")->capture_default_str()->check(CLI::Range(1, 10000));
-  app.add_option("--patience", o->topt.patience, "Stop after this many epochs without a better validation loss")
+  app.add_option("--epochs", o->topt.max_epochs, "Most epochs")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000));
+  app.add_option("--patience", o->topt.patience,
+                 "Stop after this many epochs without a better validation loss")
       ->capture_default_str()
       ->check(CLI::Range(1, 10000));
   app.add_option("--batch", o->topt.batch_size, "Episodes per Adam step")
       ->capture_default_str()
       ->check(CLI::Range(1, 1 << 20));
-  app.add_option("--lr", o->topt.lr, "Adam learning rate")->capture_default_str()->check(CLI::Range(1e-7, 1.0));
+  app.add_option("--lr", o->topt.lr, "Adam learning rate")
+      ->capture_default_str()
+      ->check(CLI::Range(1e-7, 1.0));
   app.add_option("--weight-decay", o->topt.weight_decay, "AdamW decoupled weight decay")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
@@ -105,8 +110,11 @@ void AddOptions(CLI::App& app, Options* o) {
       ->check(CLI::Range(0, 100));
   app.add_option("--seed", o->topt.seed, "Head initialisation, batch order and the validation carve")
       ->capture_default_str();
-  app.add_option("--threads", o->threads, "Rollout threads")->capture_default_str()->check(CLI::Range(1, 256));
-  app.add_option("--max-episodes", o->max_episodes, "Roll out only the first N episodes of each split (0 = all)")
+  app.add_option("--threads", o->threads, "Rollout threads")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  app.add_option("--max-episodes", o->max_episodes,
+                 "Roll out only the first N episodes of each split (0 = all)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
 }
@@ -123,7 +131,8 @@ atena::Status CheckOptions(const atena::proto::Deployment& cfg, Options* o) {
   // Fail before minutes of rollouts rather than at the end.
   const auto parent = std::filesystem::absolute(o->out).parent_path();
   if (!std::filesystem::is_directory(parent))
-    return atena::Status::InvalidArgument("--out " + o->out + ": directory " + parent.string() + " does not exist");
+    return atena::Status::InvalidArgument("--out " + o->out + ": directory " + parent.string() +
+                                          " does not exist");
   std::error_code e1, e2;
   if (std::filesystem::weakly_canonical(o->out, e1) == std::filesystem::weakly_canonical(checkpoint, e2))
     return atena::Status::InvalidArgument(
@@ -143,7 +152,8 @@ atena::Result<atena::DatasetSpec> SpecOf(const atena::proto::Data& d, atena::Tas
     spec = all;
   }
   if (spec.split_files.count("train") == 0)
-    return atena::Status::InvalidArgument("the head trains on the train split: give --world DIR or --train FILE");
+    return atena::Status::InvalidArgument(
+        "the head trains on the train split: give --world DIR or --train FILE");
   return spec;
 }
 
@@ -158,19 +168,19 @@ struct Inputs {
 };
 
 atena::Result<std::unique_ptr<Inputs>> Load(const std::string& checkpoint, const atena::DatasetSpec& spec,
-                                             atena::Task task) {
+                                            atena::Task task) {
   auto in = std::make_unique<Inputs>();
   ATENA_ASSIGN_OR_RETURN(in->loaded, atena::LoadCheckpoint(checkpoint));
   if (in->loaded.meta.task != atena::TaskName(task))
-    return atena::Status::InvalidArgument("checkpoint " + checkpoint + " was trained for " + in->loaded.meta.task +
-                                          ", --task is " + atena::TaskName(task));
+    return atena::Status::InvalidArgument("checkpoint " + checkpoint + " was trained for " +
+                                          in->loaded.meta.task + ", --task is " + atena::TaskName(task));
   if (in->loaded.self_head)
     std::cerr << "atena-train-head: " << checkpoint << " already holds a self head; it is replaced\n";
   const auto t_load = std::chrono::steady_clock::now();
   ATENA_ASSIGN_OR_RETURN(in->ds, atena::LoadDataset(spec));
   // A memory policy's rollouts carry each building's memory over (CollectHeadRollouts).
-  ATENA_ASSIGN_OR_RETURN(in->enc,
-                         atena::app::MakeEncoder(in->ds, in->loaded, checkpoint, in->loaded.meta.memory_version != 0));
+  ATENA_ASSIGN_OR_RETURN(
+      in->enc, atena::app::MakeEncoder(in->ds, in->loaded, checkpoint, in->loaded.meta.memory_version != 0));
   in->load_s = Seconds(t_load);
   in->ctx = atena::NavContext{in->enc.get(), &in->loaded.tokenizer};
   return in;
@@ -233,9 +243,11 @@ atena::Result<TrainingData> GatherTrainingData(const Inputs& in, const atena::He
 // The trained head and the paper's fresh one on each split: a table on stdout, JSON for the report.
 class Scorer {
  public:
-  Scorer(const adapt::SelfHead<float>& head, const adapt::SelfHead<float>& fresh) : head_(head), fresh_(fresh) {
-    std::printf("%-12s %6s %6s %7s %7s %7s %7s %7s | %-22s %-22s %-22s | fresh acc/auc\n", "split", "count", "SR%",
-                "acc", "AUC", "Brier", "ECE", "pred+", "acc@0.1 (kept)", "acc@0.2 (kept)", "acc@0.3 (kept)");
+  Scorer(const adapt::SelfHead<float>& head, const adapt::SelfHead<float>& fresh)
+      : head_(head), fresh_(fresh) {
+    std::printf("%-12s %6s %6s %7s %7s %7s %7s %7s | %-22s %-22s %-22s | fresh acc/auc\n", "split", "count",
+                "SR%", "acc", "AUC", "Brier", "ECE", "pred+", "acc@0.1 (kept)", "acc@0.2 (kept)",
+                "acc@0.3 (kept)");
   }
 
   atena::Status Score(const std::string& name, const adapt::HeadData& data, double sr) {
@@ -246,8 +258,8 @@ class Scorer {
     splits_[name] = MetricsJson(*m);
     splits_[name]["policy_sr"] = sr;
     splits_[name]["fresh_head"] = MetricsJson(*f);
-    std::printf("%-12s %6d %6.1f %7.3f %7.3f %7.3f %7.3f %7.3f |", name.c_str(), m->count, sr, m->accuracy, m->auc,
-                m->brier, m->ece, m->predicted_positive_rate);
+    std::printf("%-12s %6d %6.1f %7.3f %7.3f %7.3f %7.3f %7.3f |", name.c_str(), m->count, sr, m->accuracy,
+                m->auc, m->brier, m->ece, m->predicted_positive_rate);
     for (const auto& a : m->margins) {
       char buf[32];
       std::snprintf(buf, sizeof buf, "%.3f (%.0f%%)", a.accuracy, 100 * a.kept_share);
@@ -286,12 +298,13 @@ atena::Status ScoreOtherSplits(const Inputs& in, const atena::HeadRolloutOptions
 
 // ---- write ----
 
-atena::Status WriteHeadCheckpoint(const Inputs& in, const std::string& out, const adapt::SelfHead<float>& head,
-                                  const adapt::HeadTrainReport& trained, int fit_episodes, double val_auc) {
+atena::Status WriteHeadCheckpoint(const Inputs& in, const std::string& out,
+                                  const adapt::SelfHead<float>& head, const adapt::HeadTrainReport& trained,
+                                  int fit_episodes, double val_auc) {
   atena::CheckpointMeta meta = in.loaded.meta;
   char note[160];
-  std::snprintf(note, sizeof note, "self head: %d training episodes, epoch %d, train_val AUC %.3f", fit_episodes,
-                trained.best_epoch, val_auc);
+  std::snprintf(note, sizeof note, "self head: %d training episodes, epoch %d, train_val AUC %.3f",
+                fit_episodes, trained.best_epoch, val_auc);
   meta.notes += (meta.notes.empty() ? "" : "; ") + std::string(note);
   return atena::SaveCheckpoint(out, *in.loaded.policy, in.loaded.tokenizer, meta, &head.params());
 }
@@ -373,7 +386,8 @@ int main(int argc, char** argv) {
   Scorer scorer(head, fresh);
   if (auto st = scorer.Score("train_fit", data->fit); !st.ok()) return Fail(st);
   if (auto st = scorer.Score("train_val", data->val); !st.ok()) return Fail(st);
-  nlohmann::json seconds = {{"load_data", in.load_s}, {"rollouts_train", data->rollout_s}, {"train_head", train_s}};
+  nlohmann::json seconds = {
+      {"load_data", in.load_s}, {"rollouts_train", data->rollout_s}, {"train_head", train_s}};
   if (auto st = ScoreOtherSplits(in, ro, &scorer, &seconds); !st.ok()) return Fail(st);
 
   if (auto st = WriteHeadCheckpoint(in, o.out, head, *trained, data->fit.size(),
@@ -382,7 +396,8 @@ int main(int argc, char** argv) {
     return Fail(st);
   std::cerr << "atena-train-head: " << Seconds(t_start) << " s, best epoch " << trained->best_epoch << " of "
             << trained->epochs.size() << (trained->stopped_early ? " (stopped early)" : "") << ", "
-            << data->fit.size() << " fit / " << data->val.size() << " validation episodes; wrote " << o.out << "\n";
+            << data->fit.size() << " fit / " << data->val.size() << " validation episodes; wrote " << o.out
+            << "\n";
   if (!o.report_file.empty()) {
     nlohmann::json rep = ReportJson(o, checkpoint, task, in, *data, *trained);
     rep["splits"] = scorer.splits();

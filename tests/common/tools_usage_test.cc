@@ -56,13 +56,14 @@ class ToolsUsageTest : public ::testing::Test {
 testing::TempDir* ToolsUsageTest::dir_ = nullptr;
 
 TEST_F(ToolsUsageTest, AtenaBenchRefusesABadValueNamingItsFlag) {
-  ExpectUsageErrors("atena-bench", {"--world", File("world"), "--checkpoint", File("none.ckpt")},
-                    {
-                        {{"--threads", "many"}, "--threads"},                  // CLI11 / the flag table
-                        {{"--passes", "0"}, "--passes"},                       // the configuration's range
-                        {{"--memory", "episode", "--memory-agents", "2"}, "--memory-agents"},  // its own check
-                        {{"--sweep-delta", "0.1", "--sweep-lambda", "1"}, "--sweep-delta"},
-                    });
+  ExpectUsageErrors(
+      "atena-bench", {"--world", File("world"), "--checkpoint", File("none.ckpt")},
+      {
+          {{"--threads", "many"}, "--threads"},                                  // CLI11 / the flag table
+          {{"--passes", "0"}, "--passes"},                                       // the configuration's range
+          {{"--memory", "episode", "--memory-agents", "2"}, "--memory-agents"},  // its own check
+          {{"--sweep-delta", "0.1", "--sweep-lambda", "1"}, "--sweep-delta"},
+      });
 }
 
 TEST_F(ToolsUsageTest, AtenaTrainHeadRefusesABadValueNamingItsFlag) {

@@ -25,7 +25,8 @@ namespace console = atena::console;
 
 std::string Framed(const std::vector<std::string>& bodies, bool record_log) {
   std::string out = record_log ? atena::testing::kLogHeader : "";
-  for (const std::string& b : bodies) out += record_log ? atena::testing::LogFrame(b) : atena::testing::LegacyFrame(b);
+  for (const std::string& b : bodies)
+    out += record_log ? atena::testing::LogFrame(b) : atena::testing::LegacyFrame(b);
   return out;
 }
 
@@ -58,7 +59,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const bool framed = data[0] & 1;
   const std::string path = (scratch.Fresh() / "journal.bin").string();
   if (framed) {
-    atena::fuzz::WriteBytes(path, Framed(atena::fuzz::SplitParts(data + 1, size - 1, 4096), (data[0] & 2) != 0));
+    atena::fuzz::WriteBytes(path,
+                            Framed(atena::fuzz::SplitParts(data + 1, size - 1, 4096), (data[0] & 2) != 0));
   } else {
     atena::fuzz::WriteBytes(path, std::string_view(reinterpret_cast<const char*>(data) + 1, size - 1));
   }

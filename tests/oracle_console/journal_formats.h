@@ -17,7 +17,7 @@
 namespace atena::testing {
 
 inline const std::string kLogHeader = std::string("ATENALOG") + '\1';  // record_log.h's header
-inline constexpr uint64_t kLogFrameOverhead = 4 + 1 + 8;                // u32 length, u8 type, u64 checksum
+inline constexpr uint64_t kLogFrameOverhead = 4 + 1 + 8;               // u32 length, u8 type, u64 checksum
 
 inline bool IsRecordLogFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -30,7 +30,8 @@ inline std::vector<uint64_t> RecordStarts(const std::string& path) {
     for (size_t p = header.size(); p < b.size();) {
       out.push_back(p);
       uint64_t len = 0;
-      for (int i = 3; i >= 0; --i) len = (len << 8) | static_cast<unsigned char>(p + i < b.size() ? b[p + i] : 0);
+      for (int i = 3; i >= 0; --i)
+        len = (len << 8) | static_cast<unsigned char>(p + i < b.size() ? b[p + i] : 0);
       p += 4 + 1 + len + 8;
     }
     out.push_back(b.size());

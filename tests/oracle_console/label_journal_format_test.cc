@@ -102,7 +102,8 @@ std::ostream& operator<<(std::ostream& os, const Replay& r) {
   for (const auto& [uid, ok] : r.resends) os << ' ' << uid << (ok ? "+" : "-");
   os << "; recent";
   for (const auto& [uid, state, ok, note] : r.recent) os << ' ' << uid << '/' << state << '/' << note;
-  return os << "; pending " << r.pending << ", unconfirmed " << r.unconfirmed << ", closed " << r.closed.size();
+  return os << "; pending " << r.pending << ", unconfirmed " << r.unconfirmed << ", closed "
+            << r.closed.size();
 }
 
 Replay Observe(LabelDesk& desk, Clock::time_point now, int episodes) {
