@@ -10,6 +10,16 @@
 #include <cstdlib>
 #include <cstring>
 
+// ASan and TSan replace malloc with their own allocator, on which mallopt is a no-op and
+// mallinfo2 does not count its mapped blocks: the property tested here is glibc's.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define ATENA_SANITIZER_ALLOCATOR 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define ATENA_SANITIZER_ALLOCATOR 1
+#endif
+#endif
+
 namespace atena {
 namespace {
 
@@ -18,6 +28,11 @@ void* volatile g_keep = nullptr;  // the allocations must happen
 size_t MappedBlocks() { return mallinfo2().hblks; }
 
 TEST(Heap, MegabyteBlocksStayMappedAfterALargerOneIsFreed) {
+#ifdef ATENA_SANITIZER_ALLOCATOR
+  GTEST_SKIP() << "built with a sanitizer, whose allocator replaces glibc's malloc: mallopt's "
+                  "M_MMAP_THRESHOLD and mallinfo2's mapped-block count, which this test is about, "
+                  "do not apply to it";
+#endif
   app::BoundHeapGrowth();
   g_keep = std::malloc(8u << 20);
   ASSERT_NE(g_keep, nullptr);

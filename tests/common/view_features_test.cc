@@ -17,6 +17,15 @@
 #include "common/data/view_features_hdf5.h"
 #include "tests/support/test_util.h"
 
+// ASan and TSan replace malloc with their own allocator (a test below depends on glibc's).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define ATENA_SANITIZER_ALLOCATOR 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define ATENA_SANITIZER_ALLOCATOR 1
+#endif
+#endif
+
 namespace atena {
 namespace {
 
@@ -374,6 +383,16 @@ TEST(ViewFeatures, DamagedHdf5ThatBreaksLibhdf5IsRefusedWithinBounds) {
   for (const Case& c : {Case{"h5_stored_size_short", "scan_vp0: stores 1 bytes; its shape needs 576"},
                         Case{"h5_unbounded_alloc", "libhdf5 needed more than 2048 MiB"},
                         Case{"h5_large_alloc", "cannot be read"}}) {
+#ifdef ATENA_SANITIZER_ALLOCATOR
+    // Last in the list, so the cases above are still checked under a sanitizer.
+    if (std::string(c.file) == "h5_large_alloc")
+      GTEST_SKIP() << "h5_large_alloc skipped: built with a sanitizer, whose allocator replaces "
+                      "glibc's malloc. The expected refusal (libhdf5's own failure, \"cannot be "
+                      "read\") relies on glibc leaving the ~1.6 GB block libhdf5 asks for mostly "
+                      "non-resident; under the sanitizer's allocator the probe's resident memory "
+                      "passes its 2048 MiB bound first (measured under TSan), so the file is "
+                      "refused, but with another message";
+#endif
     std::ifstream in(crashes + c.file, std::ios::binary);
     ASSERT_TRUE(in) << crashes + c.file;
     std::string bytes((std::istreambuf_iterator<char>(in)), {});
