@@ -229,11 +229,10 @@ atena::Result<TrainingData> GatherTrainingData(const Inputs& in, const atena::He
     atena::HeadRolloutOptions so = ro;
     so.mode = atena::ActionMode::kSample;
     so.seed = o.topt.seed + static_cast<uint64_t>(k);
-    auto more = Collect(in, so, "train", "sampled rollouts " + std::to_string(k));
-    if (!more.ok()) return more.status().WithContext("train (sampled)");
-    adapt::AppendRows(&t.fit, adapt::SelectRows(more->data, fit_rows));
-    adapt::AppendRows(&t.stop, adapt::SelectRows(more->data, val_rows));
-    std::cerr << "atena-train-head: sampled rollouts " << k << ": SR " << more->eval.mean.sr << "\n";
+    ATENA_ASSIGN_OR_RETURN_WITH(auto more, Collect(in, so, "train", "sampled rollouts " + std::to_string(k)), "train (sampled)");
+    adapt::AppendRows(&t.fit, adapt::SelectRows(more.data, fit_rows));
+    adapt::AppendRows(&t.stop, adapt::SelectRows(more.data, val_rows));
+    std::cerr << "atena-train-head: sampled rollouts " << k << ": SR " << more.eval.mean.sr << "\n";
   }
   return t;
 }
@@ -251,21 +250,19 @@ class Scorer {
   }
 
   atena::Status Score(const std::string& name, const adapt::HeadData& data, double sr) {
-    auto m = adapt::EvaluateHeadPredictions(adapt::PredictSuccess(head_, data.states), data.success);
-    if (!m.ok()) return m.status().WithContext(name);
-    auto f = adapt::EvaluateHeadPredictions(adapt::PredictSuccess(fresh_, data.states), data.success);
-    if (!f.ok()) return f.status().WithContext(name);
-    splits_[name] = MetricsJson(*m);
+    ATENA_ASSIGN_OR_RETURN_WITH(auto m, adapt::EvaluateHeadPredictions(adapt::PredictSuccess(head_, data.states), data.success), name);
+    ATENA_ASSIGN_OR_RETURN_WITH(auto f, adapt::EvaluateHeadPredictions(adapt::PredictSuccess(fresh_, data.states), data.success), name);
+    splits_[name] = MetricsJson(m);
     splits_[name]["policy_sr"] = sr;
-    splits_[name]["fresh_head"] = MetricsJson(*f);
-    std::printf("%-12s %6d %6.1f %7.3f %7.3f %7.3f %7.3f %7.3f |", name.c_str(), m->count, sr, m->accuracy,
-                m->auc, m->brier, m->ece, m->predicted_positive_rate);
-    for (const auto& a : m->margins) {
+    splits_[name]["fresh_head"] = MetricsJson(f);
+    std::printf("%-12s %6d %6.1f %7.3f %7.3f %7.3f %7.3f %7.3f |", name.c_str(), m.count, sr, m.accuracy,
+                m.auc, m.brier, m.ece, m.predicted_positive_rate);
+    for (const auto& a : m.margins) {
       char buf[32];
       std::snprintf(buf, sizeof buf, "%.3f (%.0f%%)", a.accuracy, 100 * a.kept_share);
       std::printf(" %-22s", buf);
     }
-    std::printf("| %.3f/%.3f\n", f->accuracy, f->auc);
+    std::printf("| %.3f/%.3f\n", f.accuracy, f.auc);
     return atena::Status::Ok();
   }
   // The policy's SR on episodes already rolled out (their success column).
@@ -288,10 +285,9 @@ atena::Status ScoreOtherSplits(const Inputs& in, const atena::HeadRolloutOptions
   for (const auto& [name, set] : in.ds.splits) {
     if (name == "train") continue;
     const auto t0 = std::chrono::steady_clock::now();
-    auto r = Collect(in, ro, name, "rollouts " + name);
-    if (!r.ok()) return r.status().WithContext(name);
+    ATENA_ASSIGN_OR_RETURN_WITH(auto r, Collect(in, ro, name, "rollouts " + name), name);
     (*seconds)["rollouts_" + name] = Seconds(t0);
-    ATENA_RETURN_IF_ERROR(scorer->Score(name, r->data, r->eval.mean.sr));
+    ATENA_RETURN_IF_ERROR(scorer->Score(name, r.data, r.eval.mean.sr));
   }
   return atena::Status::Ok();
 }
