@@ -10,15 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 
-// ASan and TSan replace malloc with their own allocator, on which mallopt is a no-op and
-// mallinfo2 does not count its mapped blocks: the property tested here is glibc's.
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define ATENA_SANITIZER_ALLOCATOR 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define ATENA_SANITIZER_ALLOCATOR 1
-#endif
-#endif
+#include "tests/support/sanitizer.h"
 
 namespace atena {
 namespace {

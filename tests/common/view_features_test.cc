@@ -15,16 +15,8 @@
 
 #include "common/core/base64.h"
 #include "common/data/view_features_hdf5.h"
+#include "tests/support/sanitizer.h"
 #include "tests/support/test_util.h"
-
-// ASan and TSan replace malloc with their own allocator (a test below depends on glibc's).
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define ATENA_SANITIZER_ALLOCATOR 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define ATENA_SANITIZER_ALLOCATOR 1
-#endif
-#endif
 
 namespace atena {
 namespace {
