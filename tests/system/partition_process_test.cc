@@ -226,7 +226,28 @@ class PartitionProcessTest : public ::testing::Test {
     o.navigated_at_restore = Lines(preds);
     EXPECT_TRUE(net.Cut(false)) << "iptables could not restore the link";
     o.agent_rc = agent.Wait(45);
-    std::this_thread::sleep_for(std::chrono::seconds(1));  // the last labels
+    // The last labels (the oracle answers at once, each after its journal's fsync): until the
+    // learner has logged none for 1.5 s, at most 30 s. A fixed second lost the tail on a busy disk.
+    {
+      auto count = [&] {
+        const std::string log = learner.Output();
+        long n = 0;
+        for (size_t p = log.find("learner: label "); p != std::string::npos;
+             p = log.find("learner: label ", p + 1))
+          ++n;
+        return n;
+      };
+      const auto give_up = Clock::now() + std::chrono::seconds(30);
+      auto quiet_since = Clock::now();
+      for (long last = count();
+           Clock::now() < give_up && Clock::now() - quiet_since < std::chrono::milliseconds(1500);) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(250));
+        if (const long now = count(); now != last) {
+          last = now;
+          quiet_since = Clock::now();
+        }
+      }
+    }
     EXPECT_EQ(learner.Stop(), 0) << learner.Output();
     EXPECT_EQ(oracle.Stop(), 0);
     discovery.Stop(5);
