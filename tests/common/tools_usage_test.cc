@@ -90,5 +90,21 @@ TEST_F(ToolsUsageTest, AtenaPretrainRefusesABadValueNamingItsFlag) {
                     });
 }
 
+// The data tools: atena-world, atena-predict and atena-eval refuse a bad value the same way.
+TEST_F(ToolsUsageTest, TheDataToolsRefuseABadValueNamingItsFlag) {
+  ExpectUsageErrors("atena-world", {"--out", File("world2")},
+                    {{{"--shift-severity", "9"}, "--shift-severity"}, {{"--shifts", "bogus"}, "--shifts"}});
+  EXPECT_FALSE(std::filesystem::exists(File("world2")));
+  const std::vector<std::string> data{"--connectivity", File("world") + "/connectivity", "--episodes",
+                                      File("world") + "/R2R_val_unseen.json"};
+  std::vector<std::string> predict = data;
+  predict.insert(predict.end(), {"--out", File("preds.json")});
+  ExpectUsageErrors("atena-predict", predict, {{{"--agent", "bogus"}, "--agent"}});
+  EXPECT_FALSE(std::filesystem::exists(File("preds.json")));
+  std::vector<std::string> eval = data;
+  eval.insert(eval.end(), {"--predictions", File("preds.json")});
+  ExpectUsageErrors("atena-eval", eval, {{{"--task", "bogus"}, "--task"}});
+}
+
 }  // namespace
 }  // namespace atena
