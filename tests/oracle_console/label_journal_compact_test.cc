@@ -16,6 +16,7 @@
 
 #include "oracle_console/journal.h"
 #include "oracle_console/label_desk.h"
+#include "tests/oracle_console/crash_points.h"
 #include "tests/oracle_console/label_fakes.h"
 
 namespace atena::console {
@@ -402,32 +403,11 @@ TEST(LabelJournalCompact, ACompactedJournalReplaysAsTheOriginal) {
   }
 }
 
-// Runs `body` in a child process that dies (_exit, no destructors, no flushing) wherever the test
-// says; returns its exit code.
-int InChild(const std::function<void()>& body) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    body();
-    ::_exit(3);  // the crash point was never reached
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-struct CrashPoint {
-  RewriteStep step;
-  bool torn;  // the new file cut in half, as by a crash in the middle of writing it
-  const char* name;
-};
+using testing::CrashPoint;
+using testing::InChild;
 
 TEST(LabelJournalCompact, ACompactionKilledAtAnyStepLosesNothing) {
-  const CrashPoint points[] = {{RewriteStep::kWritten, true, "torn new file"},
-                               {RewriteStep::kWritten, false, "written, not synced"},
-                               {RewriteStep::kSynced, false, "synced, not renamed"},
-                               {RewriteStep::kRenamed, false, "renamed, directory not synced"},
-                               {RewriteStep::kDirSynced, false, "done, old file still open"}};
-  for (const CrashPoint& p : points) {
+  for (const CrashPoint& p : testing::kRewriteCrashPoints) {
     for (bool while_running : {false, true}) {
       SCOPED_TRACE(std::string(p.name) + (while_running ? ", while running" : ", on open"));
       testing::FastTempDir dir;

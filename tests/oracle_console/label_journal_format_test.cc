@@ -17,6 +17,7 @@
 
 #include "oracle_console/journal.h"
 #include "oracle_console/label_desk.h"
+#include "tests/oracle_console/crash_points.h"
 #include "tests/oracle_console/journal_formats.h"
 #include "tests/oracle_console/label_fakes.h"
 
@@ -323,35 +324,14 @@ TEST(LabelJournalFormat, ScanningAndConvertingALongJournalStaysBoundedInMemory) 
   }
 }
 
-// Runs `body` in a child process that dies (_exit, no destructors) wherever the test says;
-// returns its exit code.
-int InChild(const std::function<void()>& body) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    body();
-    ::_exit(3);  // the crash point was never reached
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-struct CrashPoint {
-  RewriteStep step;
-  bool torn;  // the new file cut in half, as by a crash in the middle of writing it
-  const char* name;
-};
+using testing::CrashPoint;
+using testing::InChild;
 
 // The conversion on open, killed at each step: by the desk's compaction (a journal with finished
 // decisions to drop), or by the writer's CutTail (a journal with only open decisions, which the
 // desk keeps as it is: the same conversion, driven here by hand to stop it between its steps).
 TEST(LabelJournalFormat, AConversionKilledAtAnyStepLosesNothingAndDoublesNothing) {
-  const CrashPoint points[] = {{RewriteStep::kWritten, true, "torn new file"},
-                               {RewriteStep::kWritten, false, "written, not synced"},
-                               {RewriteStep::kSynced, false, "synced, not renamed"},
-                               {RewriteStep::kRenamed, false, "renamed, directory not synced"},
-                               {RewriteStep::kDirSynced, false, "done, old file still open"}};
-  for (const CrashPoint& p : points) {
+  for (const CrashPoint& p : testing::kRewriteCrashPoints) {
     for (bool by_desk : {true, false}) {
       SCOPED_TRACE(std::string(p.name) + (by_desk ? ", compaction on open" : ", CutTail"));
       testing::FastTempDir dir;
