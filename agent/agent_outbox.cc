@@ -120,8 +120,8 @@ Status AgentOutbox::OpenRun(const std::string& agent_id, uint64_t stream_fingerp
     ATENA_ASSIGN_OR_RETURN(auto j, ReadJsonFile(run_path));
     try {
       if (j.at("agent_id").get<std::string>() != agent_id)
-        return Status::FailedPrecondition(run_path + " belongs to agent '" + j.at("agent_id").get<std::string>() +
-                                          "', not '" + agent_id + "'");
+        return Status::FailedPrecondition(run_path + " belongs to agent '" +
+                                          j.at("agent_id").get<std::string>() + "', not '" + agent_id + "'");
       if (j.at("stream_fingerprint").get<uint64_t>() != stream_fingerprint)
         return Status::FailedPrecondition(
             run_path +
@@ -199,7 +199,8 @@ Status AgentOutbox::ReplayLog(std::map<uint64_t, Prediction>* logged) {
                                           ": the run kept a house memory; resume it with one "
                                           "(agent.memory local or shared)");
       if (r.type == kRecObservations) {
-        ATENA_ASSIGN_OR_RETURN_WITH(observed, memory::DecodeEpisodeObservations(r.payload, memory_bounds_), where);
+        ATENA_ASSIGN_OR_RETURN_WITH(observed, memory::DecodeEpisodeObservations(r.payload, memory_bounds_),
+                                    where);
       } else {
         ATENA_ASSIGN_OR_RETURN_WITH(auto m, memory::DecodeBuildingMemory(r.payload, memory_bounds_), where);
         std::string scan = m.scan();
@@ -235,10 +236,12 @@ Result<std::unique_ptr<AgentOutbox>> AgentOutbox::Open(const std::string& dir, c
   // A trajectory made durable just before a kill (or a power loss), whose prediction line never
   // was: the prediction follows from the trajectory.
   for (auto it = logged.find(o->preds_.size()); it != logged.end(); it = logged.find(o->preds_.size())) {
-    ATENA_RETURN_IF_ERROR(WriteAll(o->preds_fd_, PredictionsToJson({it->second})[0].dump() + "\n", preds_path));
+    ATENA_RETURN_IF_ERROR(
+        WriteAll(o->preds_fd_, PredictionsToJson({it->second})[0].dump() + "\n", preds_path));
     o->preds_.push_back(it->second);
   }
-  if (::fdatasync(o->preds_fd_) != 0) return Status::IoError(preds_path + ": sync failed: " + std::strerror(errno));
+  if (::fdatasync(o->preds_fd_) != 0)
+    return Status::IoError(preds_path + ": sync failed: " + std::strerror(errno));
   // A kill -9 between an append and its sync leaves records that the page cache kept but no sync
   // covered; they are about to be published (for the first time), so they must be durable first.
   ATENA_RETURN_IF_ERROR(o->log_->Sync());

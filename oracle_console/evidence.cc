@@ -200,7 +200,8 @@ Evidence BuildEvidence(const LabelRequestMsg& r, const GraphSet* graphs, const O
   const std::vector<int> path = PathIndices(r, g, &e);
   // Headings along the path: the agent faces the way it last moved.
   std::vector<double> heading{r.start_heading};
-  for (size_t i = 1; i < path.size(); ++i) heading.push_back(HeadingTo(g->position(path[i - 1]), g->position(path[i])));
+  for (size_t i = 1; i < path.size(); ++i)
+    heading.push_back(HeadingTo(g->position(path[i - 1]), g->position(path[i])));
   e.final_heading = heading.back();
 
   const std::string& final_vp = r.path_ids.empty() ? std::string() : r.path_ids.back();

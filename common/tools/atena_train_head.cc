@@ -229,7 +229,8 @@ atena::Result<TrainingData> GatherTrainingData(const Inputs& in, const atena::He
     atena::HeadRolloutOptions so = ro;
     so.mode = atena::ActionMode::kSample;
     so.seed = o.topt.seed + static_cast<uint64_t>(k);
-    ATENA_ASSIGN_OR_RETURN_WITH(auto more, Collect(in, so, "train", "sampled rollouts " + std::to_string(k)), "train (sampled)");
+    ATENA_ASSIGN_OR_RETURN_WITH(auto more, Collect(in, so, "train", "sampled rollouts " + std::to_string(k)),
+                                "train (sampled)");
     adapt::AppendRows(&t.fit, adapt::SelectRows(more.data, fit_rows));
     adapt::AppendRows(&t.stop, adapt::SelectRows(more.data, val_rows));
     std::cerr << "atena-train-head: sampled rollouts " << k << ": SR " << more.eval.mean.sr << "\n";
@@ -250,8 +251,12 @@ class Scorer {
   }
 
   atena::Status Score(const std::string& name, const adapt::HeadData& data, double sr) {
-    ATENA_ASSIGN_OR_RETURN_WITH(auto m, adapt::EvaluateHeadPredictions(adapt::PredictSuccess(head_, data.states), data.success), name);
-    ATENA_ASSIGN_OR_RETURN_WITH(auto f, adapt::EvaluateHeadPredictions(adapt::PredictSuccess(fresh_, data.states), data.success), name);
+    ATENA_ASSIGN_OR_RETURN_WITH(
+        auto m, adapt::EvaluateHeadPredictions(adapt::PredictSuccess(head_, data.states), data.success),
+        name);
+    ATENA_ASSIGN_OR_RETURN_WITH(
+        auto f, adapt::EvaluateHeadPredictions(adapt::PredictSuccess(fresh_, data.states), data.success),
+        name);
     splits_[name] = MetricsJson(m);
     splits_[name]["policy_sr"] = sr;
     splits_[name]["fresh_head"] = MetricsJson(f);

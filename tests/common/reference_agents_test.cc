@@ -36,7 +36,8 @@ struct Grid {
     }
     // From v4 (centre), east (+x) is heading 90°: view index 12 + 3 = 15 (level elevation).
     ObjectView lamp{1, "lamp", {15}, {}}, chair{2, "chair", {15, 16}, {}};
-    EXPECT_TRUE(objects.AddViewpoint("g", "v4", ObjectIndex::ViewpointToJson("v4", {lamp, chair}), "test").ok());
+    EXPECT_TRUE(
+        objects.AddViewpoint("g", "v4", ObjectIndex::ViewpointToJson("v4", {lamp, chair}), "test").ok());
   }
 };
 

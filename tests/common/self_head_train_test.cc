@@ -311,7 +311,8 @@ TEST_F(HeadOnWorldTest, RolloutMeanStateIsWhatTheAdapterReplays) {
     ro.mode = mode;
     for (int i = 0; i < 20; ++i) {
       const Episode& ep = eps.episodes[i];
-      ASSERT_TRUE(Rollout(*policy_, {enc_, tok_}, *ds_->graphs.find(ep.scan), ep, ro, &rng, &cache, &traj).ok());
+      ASSERT_TRUE(
+          Rollout(*policy_, {enc_, tok_}, *ds_->graphs.find(ep.scan), ep, ro, &rng, &cache, &traj).ok());
       adapt::Replay(*policy_, traj, &replayed);
       ASSERT_EQ(replayed.num_steps, cache.num_steps);
       EXPECT_EQ(adapt::MeanState(cache), adapt::MeanState(replayed)) << ep.instr_id;  // bit for bit
@@ -334,7 +335,8 @@ TEST_F(HeadOnWorldTest, LabelsAreTheOraclesAndTheTrainedHeadBeatsChance) {
     const Episode& ep = ds_->split("train")->episodes[i];
     model::Policy<float>::EpisodeCache cache;
     Trajectory traj;
-    ASSERT_TRUE(Rollout(*policy_, {enc_, tok_}, *ds_->graphs.find(ep.scan), ep, {}, nullptr, &cache, &traj).ok());
+    ASSERT_TRUE(
+        Rollout(*policy_, {enc_, tok_}, *ds_->graphs.find(ep.scan), ep, {}, nullptr, &cache, &traj).ok());
     EXPECT_EQ(*oracle.Truth(traj), static_cast<bool>(train->data.success[i])) << ep.instr_id;
     EXPECT_EQ(adapt::MeanState(cache), train->data.states.row(i)) << ep.instr_id;
   }

@@ -110,7 +110,8 @@ TEST(ConsoleKeys, ReadmeListsTheKeymap) {
   std::ifstream in(std::string(ATENA_SOURCE_DIR) + "/docs/console.md");
   std::stringstream readme;
   readme << in.rdbuf();
-  EXPECT_NE(readme.str().find(keys), std::string::npos) << "docs/console.md's key list differs from:\n" << keys;
+  EXPECT_NE(readme.str().find(keys), std::string::npos) << "docs/console.md's key list differs from:\n"
+                                                        << keys;
 }
 
 }  // namespace
